@@ -1,0 +1,1 @@
+//! Ego plan candidates, task utilities, decisions and metrics.

@@ -1,0 +1,1 @@
+//! The candle motion predictor (TIP/TAP), its losses, training and checkpoints.

@@ -1,0 +1,1 @@
+//! How the object agent answers an ego plan: log replay, the paper's heuristic, IDM.

@@ -1,0 +1,23 @@
+//! The world vocabulary of tipsim (scenarios, tracks, road maps) and its I/O: real WOMD
+//! `Scenario` TFRecords read and written, GPUDrive JSON imported, all into one model.
+//!
+//! Reading streams: [`ScenarioReader`] yields one scenario per record, so a multi-GB shard is
+//! processed in bounded memory, and every bad record is an [`Error`] that names the file, the
+//! record index and the byte offset.
+
+pub mod error;
+pub mod gpudrive;
+pub mod model;
+pub mod proto;
+pub mod source;
+pub mod summary;
+pub mod tfrecord;
+pub mod validate;
+pub mod womd;
+
+pub use error::{Error, RecordProblem, Result};
+pub use model::*;
+pub use source::{Format, Located, ScenarioReader, detect_format, expand_paths, write_tfrecord};
+pub use summary::ScenarioSummary;
+pub use validate::{LayoutMismatch, ScenarioProblem};
+pub use womd::{decode_scenario, encode_scenario};

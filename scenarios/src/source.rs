@@ -1,0 +1,257 @@
+//! Reading scenarios from files and folders, whatever their format: the format is told by the
+//! content (a TFRecord header with a matching CRC, or a JSON object), the name only breaking ties.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Read};
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, RecordProblem, Result};
+use crate::gpudrive;
+use crate::model::Scenario;
+use crate::tfrecord::{self, RecordReader, RecordWriter};
+use crate::womd;
+
+/// A file format tipsim reads scenarios from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// TFRecord of WOMD `Scenario` protos.
+    TfRecord,
+    /// GPUDrive JSON, one scenario per file.
+    GpuDriveJson,
+}
+
+/// A value read from a file, with where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Located<T> {
+    /// The file.
+    pub path: PathBuf,
+    /// Record index in the file (0 for a JSON file).
+    pub record: u64,
+    /// Byte offset of the record (0 for a JSON file).
+    pub offset: u64,
+    /// The value.
+    pub value: T,
+}
+
+fn io_error<'a>(action: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> Error + 'a {
+    move |source| Error::Io {
+        action,
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Tells a file's format from its first bytes; `None` when they are neither format's.
+fn sniff_bytes(head: &[u8]) -> Option<Format> {
+    if tfrecord::header_crc_matches(head) {
+        return Some(Format::TfRecord);
+    }
+    match head.iter().find(|b| !b.is_ascii_whitespace()) {
+        Some(b'{') => Some(Format::GpuDriveJson),
+        _ => None,
+    }
+}
+
+fn read_head(path: &Path) -> Result<Vec<u8>> {
+    let mut head = Vec::with_capacity(64);
+    File::open(path)
+        .map_err(io_error("open", path))?
+        .take(64)
+        .read_to_end(&mut head)
+        .map_err(io_error("read", path))?;
+    Ok(head)
+}
+
+/// The format of a file, by content. When the content says neither (say, a TFRecord whose first
+/// header is corrupt), a name ending in `.json` or containing `tfrecord` decides, so that the
+/// reader can report the corrupt record instead of an unknown format.
+pub fn detect_format(path: &Path) -> Result<Format> {
+    let head = read_head(path)?;
+    if head.is_empty() {
+        return Err(Error::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    if let Some(format) = sniff_bytes(&head) {
+        return Ok(format);
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if name.ends_with(".json") {
+        Ok(Format::GpuDriveJson)
+    } else if name.contains("tfrecord") {
+        Ok(Format::TfRecord)
+    } else {
+        Err(Error::UnknownFormat {
+            path: path.to_path_buf(),
+        })
+    }
+}
+
+/// The input files named by `paths`: files as given, folders walked recursively in name order,
+/// keeping the files whose content is a TFRecord or JSON. The second list holds the files in
+/// folders that were left out because they are neither.
+pub fn expand_paths(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+    let mut files = Vec::new();
+    let mut ignored = Vec::new();
+    for path in paths {
+        let meta = std::fs::metadata(path).map_err(io_error("open", path))?;
+        if meta.is_dir() {
+            walk(path, &mut files, &mut ignored)?;
+        } else {
+            files.push(path.clone());
+        }
+    }
+    Ok((files, ignored))
+}
+
+fn walk(dir: &Path, files: &mut Vec<PathBuf>, ignored: &mut Vec<PathBuf>) -> Result<()> {
+    let mut entries = std::fs::read_dir(dir)
+        .map_err(io_error("list", dir))?
+        .map(|e| e.map(|e| e.path()))
+        .collect::<std::io::Result<Vec<_>>>()
+        .map_err(io_error("list", dir))?;
+    entries.sort();
+    for path in entries {
+        if path.is_dir() {
+            walk(&path, files, ignored)?;
+        } else if sniff_bytes(&read_head(&path)?).is_some() {
+            files.push(path);
+        } else {
+            ignored.push(path);
+        }
+    }
+    Ok(())
+}
+
+/// Streams the scenarios of one file, one record at a time.
+///
+/// A bad record yields an `Err`; asking for the next item goes on past it where the framing
+/// allows (see [`RecordReader`]), so a caller can skip corrupt records or stop at the first.
+pub struct ScenarioReader {
+    path: PathBuf,
+    inner: Inner,
+}
+
+enum Inner {
+    Records(RecordReader<BufReader<File>>),
+    Json(Option<Result<Scenario>>),
+}
+
+impl ScenarioReader {
+    /// Opens a file of either format.
+    pub fn open(path: &Path) -> Result<Self> {
+        let inner = match detect_format(path)? {
+            Format::TfRecord => {
+                let file = File::open(path).map_err(io_error("open", path))?;
+                Inner::Records(RecordReader::new(BufReader::with_capacity(1 << 20, file)))
+            }
+            Format::GpuDriveJson => Inner::Json(Some(read_json(path))),
+        };
+        Ok(Self {
+            path: path.to_path_buf(),
+            inner,
+        })
+    }
+
+    /// The file being read.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+fn read_json(path: &Path) -> Result<Scenario> {
+    let text = std::fs::read(path).map_err(io_error("read", path))?;
+    let scenario = gpudrive::parse_scenario(&text).map_err(|problem| Error::Json {
+        path: path.to_path_buf(),
+        problem,
+    })?;
+    scenario
+        .validate()
+        .map_err(|problem| Error::InvalidJsonScenario {
+            path: path.to_path_buf(),
+            problem,
+        })?;
+    Ok(scenario)
+}
+
+impl Iterator for ScenarioReader {
+    type Item = Result<Located<Scenario>>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let path = &self.path;
+        match &mut self.inner {
+            Inner::Json(slot) => slot.take().map(|r| {
+                r.map(|value| Located {
+                    path: path.clone(),
+                    record: 0,
+                    offset: 0,
+                    value,
+                })
+            }),
+            Inner::Records(records) => records.next().map(|item| {
+                let record = item.map_err(|e| Error::Record {
+                    path: path.clone(),
+                    index: e.index,
+                    offset: e.offset,
+                    problem: RecordProblem::Framing(e.problem),
+                })?;
+                let value =
+                    womd::decode_scenario(&record.data).map_err(|problem| Error::Record {
+                        path: path.clone(),
+                        index: record.index,
+                        offset: record.offset,
+                        problem: RecordProblem::Decode(problem),
+                    })?;
+                Ok(Located {
+                    path: path.clone(),
+                    record: record.index,
+                    offset: record.offset,
+                    value,
+                })
+            }),
+        }
+    }
+}
+
+/// Writes scenarios to a TFRecord file atomically: to a temporary file beside it, renamed into
+/// place only once every record is written, so a failure never leaves a half-written file.
+/// Returns how many were written.
+pub fn write_tfrecord<'a>(
+    path: &Path,
+    scenarios: impl IntoIterator<Item = &'a Scenario>,
+) -> Result<usize> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+    let result = (|| {
+        let file = File::create(&tmp).map_err(io_error("create", &tmp))?;
+        let mut writer = RecordWriter::new(BufWriter::with_capacity(1 << 20, file));
+        let mut count = 0;
+        for scenario in scenarios {
+            writer
+                .write_record(&womd::encode_scenario(scenario))
+                .map_err(io_error("write", &tmp))?;
+            count += 1;
+        }
+        let file = writer.into_inner().map_err(io_error("write", &tmp))?;
+        file.into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .map_err(io_error("write", &tmp))?;
+        std::fs::rename(&tmp, path).map_err(io_error("rename into place", path))?;
+        Ok(count)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}

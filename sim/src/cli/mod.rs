@@ -1,0 +1,53 @@
+//! Command-line arguments and dispatch.
+
+mod inspect;
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand};
+
+/// tipsim: closed-loop evaluation of motion prediction for planning.
+#[derive(Debug, Parser)]
+#[command(name = "sim", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Work with scenario files (WOMD TFRecords, GPUDrive JSON).
+    Scenarios {
+        #[command(subcommand)]
+        command: ScenariosCommand,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ScenariosCommand {
+    /// Summarise each scenario: tracks by type, validity, SDC, interactive objects, map counts.
+    Inspect(InspectArgs),
+}
+
+/// Arguments of `sim scenarios inspect`.
+#[derive(Debug, clap::Args)]
+pub struct InspectArgs {
+    /// Files or folders (folders are walked; files are recognised by content).
+    #[arg(required = true)]
+    paths: Vec<PathBuf>,
+    /// Print one JSON object per scenario (JSON Lines) instead of text.
+    #[arg(long)]
+    json: bool,
+    /// Go on past corrupt records and unreadable files, reporting each and how many were skipped.
+    #[arg(long)]
+    skip_corrupt: bool,
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Scenarios {
+            command: ScenariosCommand::Inspect(args),
+        } => inspect::run(&args),
+    }
+}
