@@ -1,1 +1,51 @@
-fn main() {}
+//! Throughput of WOMD I/O: TFRecord framing, `Scenario` decode and encode, GPUDrive JSON import,
+//! on the real fixtures in `../shared/womd/`.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use scenarios::tfrecord::{RecordReader, RecordWriter};
+
+fn womd(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../shared/womd")
+        .join(rel)
+}
+
+fn bench_io(c: &mut Criterion) {
+    let file = std::fs::read(womd("scenario/motion_data_one_scenario.tfrecord")).expect("fixture");
+    let payload = file[12..file.len() - 4].to_vec();
+    let scenario = scenarios::decode_scenario(&payload).expect("fixture decodes");
+    let mut writer = RecordWriter::new(Vec::new());
+    for _ in 0..16 {
+        writer.write_record(&payload).unwrap();
+    }
+    let shard = writer.into_inner().unwrap();
+
+    let mut group = c.benchmark_group("womd_io");
+    group.throughput(Throughput::Bytes(shard.len() as u64));
+    group.bench_function("tfrecord_framing_16_records", |b| {
+        b.iter(|| {
+            RecordReader::new(black_box(&shard[..]))
+                .map(|r| r.unwrap().data.len())
+                .sum::<usize>()
+        })
+    });
+    group.throughput(Throughput::Bytes(payload.len() as u64));
+    group.bench_function("decode_scenario", |b| {
+        b.iter(|| scenarios::decode_scenario(black_box(&payload)).unwrap())
+    });
+    group.bench_function("encode_scenario", |b| {
+        b.iter(|| scenarios::encode_scenario(black_box(&scenario)))
+    });
+    let json = std::fs::read(womd("gpudrive-json/tests_pytest_data_test.json")).expect("fixture");
+    group.throughput(Throughput::Bytes(json.len() as u64));
+    group.bench_function("gpudrive_json_import", |b| {
+        b.iter(|| scenarios::gpudrive::parse_scenario(black_box(&json)).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_io);
+criterion_main!(benches);

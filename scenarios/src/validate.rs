@@ -150,8 +150,8 @@ impl Scenario {
             return Err(ScenarioProblem::NoTimestamps);
         }
         for (step, pair) in self.timestamps_s.windows(2).enumerate() {
-            // Written so that a NaN on either side fails.
-            if !(pair[1] > pair[0]) {
+            // A NaN on either side is incomparable, so it fails too.
+            if pair[1].partial_cmp(&pair[0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(ScenarioProblem::TimestampsNotIncreasing {
                     step: step + 1,
                     value_s: pair[1],

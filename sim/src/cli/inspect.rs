@@ -3,7 +3,6 @@
 
 use std::io::Write;
 
-use anyhow::Context;
 use scenarios::{Located, ScenarioReader, ScenarioSummary, summary::TrackRef};
 use serde::Serialize;
 
@@ -119,7 +118,7 @@ pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
                     skipped += 1;
                     continue;
                 }
-                Err(e) => return Err(e).context("use --skip-corrupt to go on past bad records"),
+                Err(e) => anyhow::bail!("{e}\n(--skip-corrupt goes on past bad records)"),
             };
             let at = Located {
                 path: located.path,

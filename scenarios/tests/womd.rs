@@ -1,0 +1,743 @@
+//! Integration tests of the `scenarios` crate on the real WOMD fixtures in `../shared/womd/`:
+//! the facts its README lists, lossless round trips, and bad input.
+
+use std::path::{Path, PathBuf};
+
+use proptest::prelude::*;
+use scenarios::tfrecord::{FramingProblem, RecordWriter};
+use scenarios::{
+    Difficulty, Error, MapFeatureKind, ObjectType, RecordProblem, Scenario, ScenarioProblem,
+    ScenarioReader, decode_scenario, encode_scenario,
+};
+
+/// `../shared/womd` beside the repository (CI lays `shared/` there), or `$TIPSIM_WOMD_DIR`.
+fn womd_dir() -> PathBuf {
+    let dir = std::env::var_os("TIPSIM_WOMD_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd"));
+    assert!(dir.is_dir(), "WOMD fixtures not found at {}", dir.display());
+    dir
+}
+
+fn fixture(name: &str) -> PathBuf {
+    let dir = womd_dir();
+    let tf = dir.join("scenario").join(name);
+    if tf.exists() {
+        tf
+    } else {
+        dir.join("gpudrive-json").join(name)
+    }
+}
+
+fn read_one(path: &Path) -> Scenario {
+    let mut items: Vec<_> = ScenarioReader::open(path).unwrap().collect();
+    assert_eq!(items.len(), 1, "{}", path.display());
+    items.pop().unwrap().unwrap().value
+}
+
+fn count_type(s: &Scenario, t: ObjectType) -> usize {
+    s.tracks.iter().filter(|tr| tr.object_type == t).count()
+}
+
+const TFRECORDS: [&str; 2] = [
+    "motion_data_one_scenario.tfrecord",
+    "womd_scenario_input.tfrecord",
+];
+const JSONS: [&str; 5] = [
+    "tests_pytest_data_test.json",
+    "tfrecord-00000-of-01000_4.json",
+    "tfrecord-00000-of-01000_325.json",
+    "tfrecord-00000-of-01000_402.json",
+    "tfrecord-00002-of-01000_407.json",
+];
+
+#[test]
+fn motion_data_one_scenario_matches_waymo_tests() {
+    // Facts from ../shared/womd/README.md (what Waymo's own tests assert).
+    let s = read_one(&fixture("motion_data_one_scenario.tfrecord"));
+    assert_eq!(s.id, "637f20cafde22ff8");
+    assert_eq!(s.timestamps_s.len(), 91);
+    assert_eq!(s.current_time_index, 10);
+    assert_eq!(s.tracks.len(), 83);
+    assert_eq!(
+        [s.tracks[0].id, s.tracks[6].id, s.tracks[64].id],
+        [1580, 1603, 1707]
+    );
+    assert!(s.tracks[0].states[10].valid);
+    assert!(!s.tracks[64].states[10].valid);
+    assert_eq!(s.valid_at_current(), 50);
+    let ttp: Vec<(usize, Difficulty)> = s
+        .tracks_to_predict
+        .iter()
+        .map(|r| (r.track_index, r.difficulty))
+        .collect();
+    assert_eq!(
+        ttp,
+        [
+            (72, Difficulty::Level1),
+            (43, Difficulty::Level1),
+            (42, Difficulty::Level2)
+        ]
+    );
+    assert_eq!(count_type(&s, ObjectType::Vehicle), 70);
+    assert_eq!(count_type(&s, ObjectType::Pedestrian), 10);
+    assert_eq!(count_type(&s, ObjectType::Cyclist), 3);
+    let lanes: Vec<_> = s.map.lanes().collect();
+    assert_eq!(lanes.len(), 199);
+    assert_eq!(
+        lanes.iter().map(|(_, l)| l.polyline_m.len()).sum::<usize>(),
+        10_135
+    );
+    assert_eq!(s.map.features.len(), 301);
+    assert_eq!(
+        (s.sdc_track_index, s.tracks[s.sdc_track_index].id),
+        (82, 2406)
+    );
+    assert!(s.objects_of_interest.is_empty());
+    // Real timestamps are not exact multiples of 0.1 s; the last is 9.00004 or 9.022.
+    assert!((s.timestamps_s[90] - 9.0).abs() < 0.03);
+}
+
+#[test]
+fn womd_scenario_input_matches_readme() {
+    let s = read_one(&fixture("womd_scenario_input.tfrecord"));
+    assert_eq!(s.id, "ee519cf571686d19");
+    assert_eq!(s.tracks.len(), 257);
+    assert_eq!(
+        (s.sdc_track_index, s.tracks[s.sdc_track_index].id),
+        (256, 2893)
+    );
+    assert_eq!(s.objects_of_interest, [625, 2694]);
+    assert_eq!(s.map.features.len(), 215);
+    // Lane connectivity survives decoding: some lane names entry and exit lanes.
+    assert!(
+        s.map
+            .lanes()
+            .any(|(_, l)| !l.entry_lanes.is_empty() && !l.exit_lanes.is_empty())
+    );
+}
+
+#[test]
+fn gpudrive_json_files_match_readme() {
+    // (file, scenario_id, objects, roads, sdc_track_index, objects_of_interest), from the README.
+    type Row = (&'static str, &'static str, usize, usize, usize, &'static [i32]);
+    let table: [Row; 5] = [
+        (
+            "tests_pytest_data_test.json",
+            "1c365f15b70ebdbf",
+            25,
+            118,
+            24,
+            &[1847, 1415],
+        ),
+        (
+            "tfrecord-00000-of-01000_4.json",
+            "db4edc9bd0c9d18c",
+            81,
+            102,
+            80,
+            &[18, 284],
+        ),
+        (
+            "tfrecord-00000-of-01000_325.json",
+            "ef3a8f65142f41ac",
+            62,
+            157,
+            61,
+            &[],
+        ),
+        (
+            "tfrecord-00000-of-01000_402.json",
+            "68d5053e5693f4ca",
+            91,
+            225,
+            90,
+            &[],
+        ),
+        (
+            "tfrecord-00002-of-01000_407.json",
+            "bada21415c031740",
+            15,
+            177,
+            14,
+            &[],
+        ),
+    ];
+    for (file, id, objects, roads, sdc, ooi) in table {
+        let s = read_one(&fixture(file));
+        assert_eq!(s.id, id, "{file}");
+        assert_eq!(s.tracks.len(), objects, "{file}");
+        assert_eq!(s.map.features.len(), roads, "{file}");
+        assert_eq!(s.sdc_track_index, sdc, "{file}");
+        assert_eq!(s.objects_of_interest, ooi, "{file}");
+        assert_eq!(
+            (s.timestamps_s.len(), s.current_time_index),
+            (91, 10),
+            "{file}"
+        );
+        // -10000 marks a missing state: it must be invalid and never a position.
+        for t in &s.tracks {
+            for st in &t.states {
+                if st.valid {
+                    assert!(
+                        st.center_m[0] > -9_999.0 && st.center_m[1] > -9_999.0,
+                        "{file}"
+                    );
+                } else {
+                    assert_eq!(st.center_m, [0.0; 3], "{file}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn gpudrive_invalid_positions_become_invalid_states() {
+    // tests_pytest_data_test.json has 16 objects valid at step 10 (counted with Python's json
+    // module over `valid[10]`); every one of its -10000 positions sits where valid is false.
+    let s = read_one(&fixture("tests_pytest_data_test.json"));
+    assert_eq!(s.valid_at_current(), 16);
+    // The pedestrian and vehicle types come through.
+    assert_eq!(
+        (
+            count_type(&s, ObjectType::Vehicle),
+            count_type(&s, ObjectType::Pedestrian)
+        ),
+        (23, 2)
+    );
+    let kinds: Vec<&str> = s.map.features.iter().map(|f| f.kind.name()).collect();
+    assert_eq!(kinds.iter().filter(|k| **k == "lane").count(), 39);
+    assert!(
+        s.map
+            .features
+            .iter()
+            .any(|f| matches!(f.kind, MapFeatureKind::SpeedBump { .. }))
+    );
+}
+
+#[test]
+fn real_fixtures_round_trip_losslessly() {
+    for name in TFRECORDS.iter().chain(JSONS.iter()) {
+        let original = read_one(&fixture(name));
+        let bytes = encode_scenario(&original);
+        let again = decode_scenario(&bytes).unwrap();
+        assert_eq!(again, original, "{name}");
+        // Encoding is a function of the model: the second encoding is byte-identical.
+        assert_eq!(encode_scenario(&again), bytes, "{name}");
+    }
+}
+
+#[test]
+fn written_tfrecord_reads_back_through_the_same_reader() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("all.tfrecord");
+    let originals: Vec<Scenario> = TFRECORDS
+        .iter()
+        .chain(JSONS.iter())
+        .map(|n| read_one(&fixture(n)))
+        .collect();
+    assert_eq!(scenarios::write_tfrecord(&path, &originals).unwrap(), 7);
+    let back: Vec<Scenario> = ScenarioReader::open(&path)
+        .unwrap()
+        .map(|r| r.unwrap().value)
+        .collect();
+    assert_eq!(back, originals);
+    // No temporary file is left beside the output.
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Bad input: each case gets an error that names the file, the record and the byte offset.
+
+fn framed(payloads: &[Vec<u8>]) -> Vec<u8> {
+    let mut w = RecordWriter::new(Vec::new());
+    for p in payloads {
+        w.write_record(p).unwrap();
+    }
+    w.into_inner().unwrap()
+}
+
+fn small_scenario(id: &str) -> Vec<u8> {
+    let mut s = read_one(&fixture("tfrecord-00002-of-01000_407.json"));
+    s.id = id.into();
+    encode_scenario(&s)
+}
+
+/// Writes `bytes` to a file named `name` and reads every item.
+fn read_bytes(
+    dir: &Path,
+    name: &str,
+    bytes: &[u8],
+) -> (
+    PathBuf,
+    Vec<scenarios::Result<scenarios::Located<Scenario>>>,
+) {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    let items = match ScenarioReader::open(&path) {
+        Ok(reader) => reader.collect(),
+        Err(e) => vec![Err(e)],
+    };
+    (path, items)
+}
+
+fn record_error(
+    item: &scenarios::Result<scenarios::Located<Scenario>>,
+) -> (u64, u64, &RecordProblem, String) {
+    match item {
+        Err(
+            e @ Error::Record {
+                index,
+                offset,
+                problem,
+                ..
+            },
+        ) => (*index, *offset, problem, e.to_string()),
+        other => panic!("expected a record error, got {other:?}"),
+    }
+}
+
+#[test]
+fn empty_file_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (path, items) = read_bytes(dir.path(), "empty.tfrecord", b"");
+    let message = items[0].as_ref().unwrap_err().to_string();
+    assert!(
+        message.contains("empty") && message.ends_with(&path.display().to_string()),
+        "{message}"
+    );
+}
+
+#[test]
+fn truncated_record_names_record_and_offset() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = framed(&[small_scenario("a"), small_scenario("b")]);
+    let second = (bytes.len() / 2) as u64;
+    let (path, items) = read_bytes(dir.path(), "cut.tfrecord", &bytes[..bytes.len() - 100]);
+    assert_eq!(items.len(), 2);
+    assert_eq!(items[0].as_ref().unwrap().value.id, "a");
+    let (index, offset, problem, message) = record_error(&items[1]);
+    assert_eq!((index, offset), (1, second));
+    assert!(matches!(
+        problem,
+        RecordProblem::Framing(FramingProblem::Truncated { part: "data", .. })
+    ));
+    assert!(
+        message.contains(&format!("record 1 at byte {second}")),
+        "{message}"
+    );
+    assert!(message.ends_with(&path.display().to_string()), "{message}");
+}
+
+#[test]
+fn flipped_length_byte_is_a_length_crc_error_and_reading_resyncs() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = framed(&[
+        small_scenario("a"),
+        small_scenario("b"),
+        small_scenario("c"),
+    ]);
+    let record_len = bytes.len() / 3;
+    bytes[record_len + 2] ^= 0x10;
+    let (_, items) = read_bytes(dir.path(), "len.tfrecord", &bytes);
+    let (index, offset, problem, message) = record_error(&items[1]);
+    assert_eq!((index, offset), (1, record_len as u64));
+    assert!(
+        matches!(
+            problem,
+            RecordProblem::Framing(FramingProblem::LengthCrc { .. })
+        ),
+        "{message}"
+    );
+    // Skipping on finds record "c" at its true offset.
+    let last = items.last().unwrap().as_ref().unwrap();
+    assert_eq!(
+        (last.value.id.as_str(), last.offset),
+        ("c", 2 * record_len as u64)
+    );
+    assert_eq!(items.len(), 3);
+}
+
+#[test]
+fn flipped_data_byte_is_a_data_crc_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut bytes = framed(&[small_scenario("a"), small_scenario("b")]);
+    let record_len = bytes.len() / 2;
+    bytes[record_len + 500] ^= 0x01;
+    let (_, items) = read_bytes(dir.path(), "data.tfrecord", &bytes);
+    let (index, offset, problem, message) = record_error(&items[1]);
+    assert_eq!((index, offset), (1, record_len as u64));
+    assert!(
+        matches!(
+            problem,
+            RecordProblem::Framing(FramingProblem::DataCrc { .. })
+        ),
+        "{message}"
+    );
+    assert!(message.contains("data CRC mismatch"), "{message}");
+}
+
+#[test]
+fn bytes_that_are_not_a_scenario_are_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    // A well-framed record holding text, and one holding a valid proto of the wrong message.
+    let not_proto = b"this is certainly not a protobuf message".to_vec();
+    let bytes = framed(&[not_proto]);
+    let (_, items) = read_bytes(dir.path(), "text.tfrecord", &bytes);
+    let (index, offset, problem, message) = record_error(&items[0]);
+    assert_eq!((index, offset), (0, 0));
+    assert!(matches!(problem, RecordProblem::Decode(_)), "{message}");
+    // A MapPoint (x = 1.0) decodes as a Scenario with unknown fields and nothing else: invalid.
+    let point = scenarios::proto::MapPoint {
+        x: Some(1.0),
+        y: None,
+        z: None,
+    };
+    let bytes = framed(&[prost::Message::encode_to_vec(&point)]);
+    let (_, items) = read_bytes(dir.path(), "point.tfrecord", &bytes);
+    let (_, _, problem, message) = record_error(&items[0]);
+    assert!(matches!(problem, RecordProblem::Decode(_)), "{message}");
+    assert!(message.contains("invalid scenario"), "{message}");
+}
+
+#[test]
+fn track_with_wrong_state_count_is_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = read_one(&fixture("tfrecord-00002-of-01000_407.json"));
+    s.tracks[3].states.pop();
+    let bytes = framed(&[encode_scenario(&s)]);
+    let (_, items) = read_bytes(dir.path(), "states.tfrecord", &bytes);
+    let (_, _, problem, message) = record_error(&items[0]);
+    let want = ScenarioProblem::StateCount {
+        track: 3,
+        id: s.tracks[3].id,
+        states: 90,
+        timestamps: 91,
+    };
+    assert_eq!(problem, &RecordProblem::Decode(want.into()));
+    assert!(
+        message.contains("track 3") && message.contains("90 states"),
+        "{message}"
+    );
+}
+
+#[test]
+fn json_with_missing_key_names_the_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(fixture("tfrecord-00002-of-01000_407.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["objects"][2].as_object_mut().unwrap().remove("valid");
+    let (path, items) = read_bytes(
+        dir.path(),
+        "missing.json",
+        &serde_json::to_vec_pretty(&json).unwrap(),
+    );
+    let message = items[0].as_ref().unwrap_err().to_string();
+    assert!(
+        message.contains("objects[2]") && message.contains("missing field `valid`"),
+        "{message}"
+    );
+    assert!(
+        message.contains("line ") && message.contains("byte "),
+        "{message}"
+    );
+    assert!(message.ends_with(&path.display().to_string()), "{message}");
+}
+
+#[test]
+fn json_with_mismatched_array_lengths_is_rejected() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(fixture("tfrecord-00002-of-01000_407.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["objects"][1]["heading"].as_array_mut().unwrap().pop();
+    let (_, items) = read_bytes(
+        dir.path(),
+        "short.json",
+        &serde_json::to_vec(&json).unwrap(),
+    );
+    let message = items[0].as_ref().unwrap_err().to_string();
+    assert!(
+        message.contains("objects[1].heading: 90 entries, but position has 91"),
+        "{message}"
+    );
+}
+
+#[test]
+fn not_json_nor_tfrecord_is_an_unknown_format() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, items) = read_bytes(dir.path(), "notes.txt", b"hello world, not a scenario");
+    assert!(matches!(items[0], Err(Error::UnknownFormat { .. })));
+}
+
+#[test]
+fn format_is_told_by_content_not_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = std::fs::read(fixture("tfrecord-00002-of-01000_407.json")).unwrap();
+    let (_, items) = read_bytes(dir.path(), "scenario.data", &json);
+    assert_eq!(items[0].as_ref().unwrap().value.id, "bada21415c031740");
+    let tf = std::fs::read(fixture("motion_data_one_scenario.tfrecord")).unwrap();
+    let (_, items) = read_bytes(dir.path(), "shard-00000-of-00001", &tf);
+    assert_eq!(items[0].as_ref().unwrap().value.id, "637f20cafde22ff8");
+}
+
+#[test]
+fn random_corruptions_never_panic_nor_pass_unnoticed() {
+    // A seeded xorshift flips bytes and cuts the real fixture; every outcome must be an error
+    // or a scenario that still validates (a flip in a float can leave a valid scenario).
+    let original = std::fs::read(fixture("womd_scenario_input.tfrecord")).unwrap();
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    for _ in 0..200 {
+        let mut bytes = original.clone();
+        for _ in 0..(next() % 4 + 1) {
+            let at = (next() % bytes.len() as u64) as usize;
+            bytes[at] ^= 1 << (next() % 8);
+        }
+        if next() % 4 == 0 {
+            bytes.truncate((next() % bytes.len() as u64) as usize);
+        }
+        for item in scenarios::tfrecord::RecordReader::new(&bytes[..]).take(4) {
+            if let Ok(record) = item
+                && let Ok(s) = decode_scenario(&record.data)
+            {
+                assert!(s.validate().is_ok());
+            }
+        }
+        // Payload-level damage that the CRC would catch: decode the damaged payload directly.
+        let payload_end = bytes.len().min(original.len() - 4).max(12);
+        if let Ok(s) = decode_scenario(&bytes[12.min(payload_end)..payload_end]) {
+            assert!(s.validate().is_ok());
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Property: any valid scenario survives encode -> decode unchanged.
+
+mod strategies {
+    use super::*;
+    use proptest::collection::vec;
+    use scenarios::*;
+
+    fn point() -> impl Strategy<Value = Point3> {
+        prop::array::uniform3(-1.0e5f64..1.0e5)
+    }
+
+    fn points() -> impl Strategy<Value = Vec<Point3>> {
+        vec(point(), 0..6)
+    }
+
+    fn state() -> impl Strategy<Value = ObjectState> {
+        (
+            point(),
+            prop::array::uniform3(0.0f32..20.0),
+            -11.0f32..11.0,
+            prop::array::uniform2(-40.0f32..40.0),
+            any::<bool>(),
+        )
+            .prop_map(
+                |(center_m, size, heading_rad, velocity_mps, valid)| ObjectState {
+                    center_m,
+                    length_m: size[0],
+                    width_m: size[1],
+                    height_m: size[2],
+                    heading_rad,
+                    velocity_mps,
+                    valid,
+                },
+            )
+    }
+
+    fn pick<T: Copy + std::fmt::Debug + 'static>(all: &'static [T]) -> impl Strategy<Value = T> {
+        prop::sample::select(all)
+    }
+
+    fn boundary() -> impl Strategy<Value = BoundarySegment> {
+        (
+            any::<i32>(),
+            any::<i32>(),
+            any::<i64>(),
+            pick(RoadLineType::ALL),
+        )
+            .prop_map(|(a, b, id, t)| BoundarySegment {
+                lane_start_index: a,
+                lane_end_index: b,
+                boundary_feature_id: id,
+                boundary_type: t,
+            })
+    }
+
+    fn neighbor() -> impl Strategy<Value = LaneNeighbor> {
+        (
+            any::<i64>(),
+            prop::array::uniform4(any::<i32>()),
+            vec(boundary(), 0..3),
+        )
+            .prop_map(|(id, ix, boundaries)| LaneNeighbor {
+                feature_id: id,
+                self_start_index: ix[0],
+                self_end_index: ix[1],
+                neighbor_start_index: ix[2],
+                neighbor_end_index: ix[3],
+                boundaries,
+            })
+    }
+
+    fn lane() -> impl Strategy<Value = LaneCenter> {
+        (
+            (0.0f64..80.0, pick(LaneType::ALL), any::<bool>(), points()),
+            (vec(any::<i64>(), 0..4), vec(any::<i64>(), 0..4)),
+            (
+                vec(boundary(), 0..3),
+                vec(boundary(), 0..3),
+                vec(neighbor(), 0..2),
+                vec(neighbor(), 0..2),
+            ),
+        )
+            .prop_map(
+                |(
+                    (speed, lane_type, interpolating, polyline_m),
+                    (entry, exit),
+                    (lb, rb, ln, rn),
+                )| LaneCenter {
+                    speed_limit_mph: speed,
+                    lane_type,
+                    interpolating,
+                    polyline_m,
+                    entry_lanes: entry,
+                    exit_lanes: exit,
+                    left_boundaries: lb,
+                    right_boundaries: rb,
+                    left_neighbors: ln,
+                    right_neighbors: rn,
+                },
+            )
+    }
+
+    fn feature() -> impl Strategy<Value = MapFeature> {
+        let kind = prop_oneof![
+            lane().prop_map(MapFeatureKind::Lane),
+            (pick(RoadLineType::ALL), points()).prop_map(|(line_type, polyline_m)| {
+                MapFeatureKind::RoadLine {
+                    line_type,
+                    polyline_m,
+                }
+            }),
+            (pick(RoadEdgeType::ALL), points()).prop_map(|(edge_type, polyline_m)| {
+                MapFeatureKind::RoadEdge {
+                    edge_type,
+                    polyline_m,
+                }
+            }),
+            (vec(any::<i64>(), 0..3), point())
+                .prop_map(|(lanes, position_m)| MapFeatureKind::StopSign { lanes, position_m }),
+            points().prop_map(|polygon_m| MapFeatureKind::Crosswalk { polygon_m }),
+            points().prop_map(|polygon_m| MapFeatureKind::SpeedBump { polygon_m }),
+            points().prop_map(|polygon_m| MapFeatureKind::Driveway { polygon_m }),
+        ];
+        (any::<i64>(), kind).prop_map(|(id, kind)| MapFeature { id, kind })
+    }
+
+    fn signal() -> impl Strategy<Value = TrafficSignalLaneState> {
+        (
+            any::<i64>(),
+            pick(SignalState::ALL),
+            prop::option::of(point()),
+        )
+            .prop_map(|(lane, state, stop_point_m)| TrafficSignalLaneState {
+                lane,
+                state,
+                stop_point_m,
+            })
+    }
+
+    pub fn scenario() -> impl Strategy<Value = Scenario> {
+        (1usize..14, 1usize..6).prop_flat_map(|(steps, n_tracks)| {
+            let tracks = vec((pick(ObjectType::ALL), vec(state(), steps)), n_tracks);
+            let dynamic = prop_oneof![Just(Vec::new()), vec(vec(signal(), 0..3), steps)];
+            (
+                ("[0-9a-f]{16}", 0..steps, 0..n_tracks, 0.05f64..0.2),
+                tracks,
+                vec(feature(), 0..8),
+                dynamic,
+                (
+                    vec(0..n_tracks, 0..3),
+                    vec((0..n_tracks, pick(Difficulty::ALL)), 0..3),
+                ),
+                (
+                    vec(vec(any::<u8>(), 0..8), 0..2),
+                    vec(vec(any::<u8>(), 0..8), 0..2),
+                ),
+            )
+                .prop_map(
+                    move |(
+                        (id, current, sdc, dt),
+                        tracks,
+                        features,
+                        dynamic,
+                        (ooi, ttp),
+                        (lidar, camera),
+                    )| {
+                        let tracks: Vec<Track> = tracks
+                            .into_iter()
+                            .enumerate()
+                            .map(|(i, (object_type, states))| Track {
+                                id: 100 + 3 * i as i32,
+                                object_type,
+                                states,
+                            })
+                            .collect();
+                        Scenario {
+                            id,
+                            timestamps_s: (0..steps).map(|i| i as f64 * dt).collect(),
+                            current_time_index: current,
+                            objects_of_interest: ooi.iter().map(|&i| tracks[i].id).collect(),
+                            tracks,
+                            dynamic_map_states: dynamic
+                                .into_iter()
+                                .map(|lane_states| DynamicMapState { lane_states })
+                                .collect(),
+                            map: RoadMap { features },
+                            sdc_track_index: sdc,
+                            tracks_to_predict: ttp
+                                .into_iter()
+                                .map(|(track_index, difficulty)| RequiredPrediction {
+                                    track_index,
+                                    difficulty,
+                                })
+                                .collect(),
+                            sensors: SensorPayloads {
+                                compressed_frame_laser_data: lidar,
+                                frame_camera_tokens: camera,
+                            },
+                        }
+                    },
+                )
+        })
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn random_scenarios_round_trip(s in strategies::scenario()) {
+        prop_assert_eq!(s.validate(), Ok(()));
+        let decoded = decode_scenario(&encode_scenario(&s)).unwrap();
+        prop_assert_eq!(decoded, s);
+    }
+
+    #[test]
+    fn random_scenarios_round_trip_through_tfrecord_framing(batch in proptest::collection::vec(strategies::scenario(), 1..4)) {
+        let bytes = framed(&batch.iter().map(encode_scenario).collect::<Vec<_>>());
+        let back: Vec<Scenario> = scenarios::tfrecord::RecordReader::new(&bytes[..])
+            .map(|r| decode_scenario(&r.unwrap().data).unwrap())
+            .collect();
+        prop_assert_eq!(back, batch);
+    }
+}

@@ -1,0 +1,118 @@
+//! End-to-end tests of the `sim` binary on the real WOMD fixtures in `../shared/womd/`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn womd_dir() -> PathBuf {
+    let dir = std::env::var_os("TIPSIM_WOMD_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd"));
+    assert!(dir.is_dir(), "WOMD fixtures not found at {}", dir.display());
+    dir
+}
+
+fn sim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .output()
+        .expect("run sim")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+#[test]
+fn inspect_json_reports_every_fixture() {
+    let dir = womd_dir();
+    let out = sim(&["scenarios", "inspect", "--json", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let lines: Vec<serde_json::Value> = text(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 7);
+    let one = lines
+        .iter()
+        .find(|l| l["scenario_id"] == "637f20cafde22ff8")
+        .unwrap();
+    // Facts from ../shared/womd/README.md.
+    assert_eq!(one["tracks"], 83);
+    assert_eq!(one["tracks_by_type"]["vehicle"], 70);
+    assert_eq!(one["tracks_by_type"]["pedestrian"], 10);
+    assert_eq!(one["tracks_by_type"]["cyclist"], 3);
+    assert_eq!(one["valid_at_current"], 50);
+    assert_eq!(one["sdc"]["id"], 2406);
+    assert_eq!(one["map"]["lane"]["features"], 199);
+    assert_eq!(one["map"]["lane"]["points"], 10_135);
+    assert_eq!(one["map_features"], 301);
+    let ttp: Vec<i64> = one["tracks_to_predict"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["index"].as_i64().unwrap())
+        .collect();
+    assert_eq!(ttp, [72, 43, 42]);
+    let input = lines
+        .iter()
+        .find(|l| l["scenario_id"] == "ee519cf571686d19")
+        .unwrap();
+    let ooi: Vec<i64> = input["objects_of_interest"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|t| t["id"].as_i64().unwrap())
+        .collect();
+    assert_eq!(ooi, [625, 2694]);
+    // The README in the folder is neither format: left out, and said so.
+    assert!(text(&out.stderr).contains("left out"));
+}
+
+#[test]
+fn inspect_text_names_the_interactive_pair() {
+    let path = womd_dir().join("gpudrive-json/tfrecord-00000-of-01000_4.json");
+    let out = sim(&["scenarios", "inspect", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stdout = text(&out.stdout);
+    assert!(stdout.contains("scenario db4edc9bd0c9d18c"), "{stdout}");
+    assert!(
+        stdout.contains("objects of interest: 16 (id 18, vehicle), 79 (id 284, cyclist)"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn corrupt_record_fails_unless_skipped() {
+    let good =
+        std::fs::read(womd_dir().join("scenario/motion_data_one_scenario.tfrecord")).unwrap();
+    let mut bad = good.clone();
+    bad[4_000] ^= 0xff;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("three.tfrecord");
+    std::fs::write(&path, [good.as_slice(), &bad, &good].concat()).unwrap();
+    let path = path.to_str().unwrap();
+
+    let out = sim(&["scenarios", "inspect", "--json", path]);
+    assert!(!out.status.success());
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.contains(&format!(
+            "record 1 at byte {}: data CRC mismatch",
+            good.len()
+        )),
+        "{stderr}"
+    );
+    assert!(stderr.contains(path), "{stderr}");
+
+    let out = sim(&["scenarios", "inspect", "--json", "--skip-corrupt", path]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(text(&out.stdout).lines().count(), 2);
+    assert!(text(&out.stderr).contains("1 corrupt records or files skipped"));
+}
+
+#[test]
+fn missing_path_is_a_clear_error() {
+    let out = sim(&["scenarios", "inspect", "/no/such/file.tfrecord"]);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("/no/such/file.tfrecord"));
+}
