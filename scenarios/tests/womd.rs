@@ -120,7 +120,14 @@ fn womd_scenario_input_matches_readme() {
 #[test]
 fn gpudrive_json_files_match_readme() {
     // (file, scenario_id, objects, roads, sdc_track_index, objects_of_interest), from the README.
-    type Row = (&'static str, &'static str, usize, usize, usize, &'static [i32]);
+    type Row = (
+        &'static str,
+        &'static str,
+        usize,
+        usize,
+        usize,
+        &'static [i32],
+    );
     let table: [Row; 5] = [
         (
             "tests_pytest_data_test.json",

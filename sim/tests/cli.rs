@@ -116,3 +116,58 @@ fn missing_path_is_a_clear_error() {
     assert!(!out.status.success());
     assert!(text(&out.stderr).contains("/no/such/file.tfrecord"));
 }
+
+/// The layering of ../shared/DESIGN.md: `scenarios` depends on no member, `reactors` and
+/// `planner` only on `scenarios`, and nothing below `predictor` compiles candle or rerun.
+#[test]
+fn crate_layering_follows_the_design() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let forbidden: [(&str, &[&str]); 3] = [
+        (
+            "scenarios",
+            &[
+                "reactors",
+                "planner",
+                "predictor",
+                "sim",
+                "candle-core",
+                "rerun",
+            ],
+        ),
+        (
+            "reactors",
+            &["planner", "predictor", "sim", "candle-core", "rerun"],
+        ),
+        (
+            "planner",
+            &["reactors", "predictor", "sim", "candle-core", "rerun"],
+        ),
+    ];
+    for (krate, banned) in forbidden {
+        let out = Command::new(&cargo)
+            .current_dir(&root)
+            .args([
+                "tree",
+                "--offline",
+                "-q",
+                "-e",
+                "normal",
+                "--prefix",
+                "none",
+                "-p",
+                krate,
+            ])
+            .output()
+            .expect("run cargo tree");
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let tree = text(&out.stdout);
+        for line in tree.lines() {
+            let name = line.split_whitespace().next().unwrap_or("");
+            assert!(
+                !banned.contains(&name),
+                "{krate} depends on {name}:\n{tree}"
+            );
+        }
+    }
+}
