@@ -7,9 +7,12 @@
 
 pub mod error;
 pub mod gpudrive;
+pub mod interaction;
+pub mod mining;
 pub mod model;
 pub mod proto;
 pub mod source;
+pub mod stats;
 pub mod summary;
 pub mod tfrecord;
 pub mod validate;
@@ -17,7 +20,9 @@ pub mod womd;
 
 pub use error::{Error, RecordProblem, Result};
 pub use model::*;
-pub use source::{Format, Located, ScenarioReader, detect_format, expand_paths, write_tfrecord};
+pub use source::{
+    Format, Located, ScenarioReader, ScenarioWriter, detect_format, expand_paths, write_tfrecord,
+};
 pub use summary::ScenarioSummary;
 pub use validate::{LayoutMismatch, ScenarioProblem};
 pub use womd::{decode_scenario, encode_scenario};

@@ -216,42 +216,77 @@ impl Iterator for ScenarioReader {
     }
 }
 
-/// Writes scenarios to a TFRecord file atomically: to a temporary file beside it, renamed into
-/// place only once every record is written, so a failure never leaves a half-written file.
-/// Returns how many were written.
+/// Writes scenarios to a TFRecord file atomically: records go to a temporary file beside the
+/// target, renamed into place by [`ScenarioWriter::finish`]; dropped unfinished (an error on the
+/// way), it removes the temporary file, so a failure never leaves a half-written output.
+pub struct ScenarioWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    writer: Option<RecordWriter<BufWriter<File>>>,
+    count: usize,
+}
+
+impl ScenarioWriter {
+    /// Starts writing `path`.
+    pub fn create(path: &Path) -> Result<Self> {
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
+        let file = File::create(&tmp).map_err(io_error("create", &tmp))?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            writer: Some(RecordWriter::new(BufWriter::with_capacity(1 << 20, file))),
+            tmp,
+            count: 0,
+        })
+    }
+
+    /// Appends one scenario.
+    pub fn write(&mut self, scenario: &Scenario) -> Result<()> {
+        let writer = self.writer.as_mut().expect("writer lives until finish");
+        writer
+            .write_record(&womd::encode_scenario(scenario))
+            .map_err(io_error("write", &self.tmp))?;
+        self.count += 1;
+        Ok(())
+    }
+
+    /// Flushes, syncs and renames the file into place; returns how many scenarios it holds.
+    pub fn finish(mut self) -> Result<usize> {
+        let writer = self.writer.take().expect("writer lives until finish");
+        let file = writer.into_inner().map_err(io_error("write", &self.tmp))?;
+        file.into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .map_err(io_error("write", &self.tmp))?;
+        std::fs::rename(&self.tmp, &self.path)
+            .map_err(io_error("rename into place", &self.path))?;
+        Ok(self.count)
+    }
+}
+
+impl Drop for ScenarioWriter {
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+/// Writes scenarios to a TFRecord file atomically (see [`ScenarioWriter`]); returns how many.
 pub fn write_tfrecord<'a>(
     path: &Path,
     scenarios: impl IntoIterator<Item = &'a Scenario>,
 ) -> Result<usize> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let file = File::create(&tmp).map_err(io_error("create", &tmp))?;
-        let mut writer = RecordWriter::new(BufWriter::with_capacity(1 << 20, file));
-        let mut count = 0;
-        for scenario in scenarios {
-            writer
-                .write_record(&womd::encode_scenario(scenario))
-                .map_err(io_error("write", &tmp))?;
-            count += 1;
-        }
-        let file = writer.into_inner().map_err(io_error("write", &tmp))?;
-        file.into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
-            .map_err(io_error("write", &tmp))?;
-        std::fs::rename(&tmp, path).map_err(io_error("rename into place", path))?;
-        Ok(count)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    let mut writer = ScenarioWriter::create(path)?;
+    for scenario in scenarios {
+        writer.write(scenario)?;
     }
-    result
+    writer.finish()
 }

@@ -748,3 +748,93 @@ proptest! {
         prop_assert_eq!(back, batch);
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Mining: the pairs the seven real fixtures contain, pinned (see the mining issue's note).
+
+#[test]
+fn mining_the_real_fixtures_finds_their_pairs() {
+    use scenarios::interaction::{ConflictKind, Relation};
+    use scenarios::mining::{PairSource, mine_pairs, pair_scenario};
+    type Pin = (
+        &'static str,
+        &'static [(PairSource, [i32; 2], Relation, ConflictKind)],
+    );
+    const OOI: PairSource = PairSource::ObjectsOfInterest;
+    const MINED: PairSource = PairSource::Mined;
+    let table: [Pin; 7] = [
+        (
+            "tests_pytest_data_test.json",
+            &[(
+                OOI,
+                [1847, 1415],
+                Relation::SecondPassesFirst,
+                ConflictKind::Merging,
+            )],
+        ),
+        (
+            "tfrecord-00000-of-01000_4.json",
+            &[(OOI, [18, 284], Relation::Following, ConflictKind::Following)],
+        ),
+        ("tfrecord-00000-of-01000_325.json", &[]),
+        ("tfrecord-00000-of-01000_402.json", &[]),
+        ("tfrecord-00002-of-01000_407.json", &[]),
+        ("motion_data_one_scenario.tfrecord", &[]),
+        (
+            "womd_scenario_input.tfrecord",
+            &[
+                (
+                    OOI,
+                    [625, 2694],
+                    Relation::SecondPassesFirst,
+                    ConflictKind::Crossing,
+                ),
+                (
+                    MINED,
+                    [2694, 2893],
+                    Relation::SecondPassesFirst,
+                    ConflictKind::Crossing,
+                ),
+            ],
+        ),
+    ];
+    for (file, want) in table {
+        let s = read_one(&fixture(file));
+        let pairs = mine_pairs(&s);
+        let got: Vec<_> = pairs
+            .iter()
+            .map(|p| {
+                (
+                    p.source,
+                    p.tracks.map(|i| s.tracks[i].id),
+                    p.analysis.relation,
+                    p.analysis.conflict.unwrap().kind,
+                )
+            })
+            .collect();
+        assert_eq!(got.len(), want.len(), "{file}: {got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert_eq!((g.0, g.2, g.3), (w.0, w.2, w.3), "{file}: {got:?}");
+            assert_eq!(g.1, w.1, "{file}");
+        }
+        for pair in &pairs {
+            let out = pair_scenario(&s, pair);
+            assert_eq!(out.validate(), Ok(()));
+            assert!(
+                out.id
+                    .starts_with(&format!("{}/{}/", s.id, pair.source.tag())),
+                "{}",
+                out.id
+            );
+            // Mined pairs are fully valid, move, include a vehicle and come within 10 m.
+            if pair.source == MINED {
+                let tracks = pair.tracks.map(|i| &s.tracks[i]);
+                assert!(tracks.iter().all(|t| t.states.iter().all(|st| st.valid)));
+                assert!(tracks.iter().any(|t| t.object_type == ObjectType::Vehicle));
+                assert!(
+                    pair.analysis.closest_approach_m <= scenarios::mining::MAX_CLOSEST_APPROACH_M
+                );
+            }
+        }
+    }
+}

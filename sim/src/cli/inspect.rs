@@ -3,10 +3,11 @@
 
 use std::io::Write;
 
-use scenarios::{Located, ScenarioReader, ScenarioSummary, summary::TrackRef};
+use scenarios::{Located, ScenarioSummary, summary::TrackRef};
 use serde::Serialize;
 
 use super::InspectArgs;
+use super::read::for_each_scenario;
 
 #[derive(Serialize)]
 struct Line<'a> {
@@ -90,61 +91,30 @@ fn print_text(out: &mut impl Write, at: &Located<ScenarioSummary>) -> std::io::R
 
 /// Runs `sim scenarios inspect`.
 pub fn run(args: &InspectArgs) -> anyhow::Result<()> {
-    let (files, ignored) = scenarios::expand_paths(&args.paths)?;
-    for path in &ignored {
-        eprintln!(
-            "note: left out (neither TFRecord nor JSON): {}",
-            path.display()
-        );
-    }
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let (mut scenarios_seen, mut skipped) = (0usize, 0usize);
-    for path in &files {
-        let reader = match ScenarioReader::open(path) {
-            Ok(reader) => reader,
-            Err(e) if args.skip_corrupt => {
-                eprintln!("skipped: {e}");
-                skipped += 1;
-                continue;
-            }
-            Err(e) => return Err(e.into()),
+    let report = for_each_scenario(&args.paths, args.skip_corrupt, |located| {
+        let at = Located {
+            path: located.path,
+            record: located.record,
+            offset: located.offset,
+            value: ScenarioSummary::of(&located.value),
         };
-        for item in reader {
-            let located = match item {
-                Ok(located) => located,
-                Err(e) if args.skip_corrupt => {
-                    eprintln!("skipped: {e}");
-                    skipped += 1;
-                    continue;
-                }
-                Err(e) => anyhow::bail!("{e}\n(--skip-corrupt goes on past bad records)"),
+        if args.json {
+            let line = Line {
+                file: at.path.display().to_string(),
+                record: at.record,
+                offset: at.offset,
+                summary: &at.value,
             };
-            let at = Located {
-                path: located.path,
-                record: located.record,
-                offset: located.offset,
-                value: ScenarioSummary::of(&located.value),
-            };
-            if args.json {
-                let line = Line {
-                    file: at.path.display().to_string(),
-                    record: at.record,
-                    offset: at.offset,
-                    summary: &at.value,
-                };
-                serde_json::to_writer(&mut out, &line)?;
-                writeln!(out)?;
-            } else {
-                print_text(&mut out, &at)?;
-            }
-            scenarios_seen += 1;
+            serde_json::to_writer(&mut out, &line)?;
+            writeln!(out)?;
+        } else {
+            print_text(&mut out, &at)?;
         }
-    }
+        Ok(())
+    })?;
     out.flush()?;
-    eprintln!(
-        "{scenarios_seen} scenarios in {} files; {skipped} corrupt records or files skipped",
-        files.len()
-    );
+    eprintln!("{report}");
     Ok(())
 }

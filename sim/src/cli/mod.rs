@@ -1,6 +1,9 @@
 //! Command-line arguments and dispatch.
 
 mod inspect;
+mod mine;
+mod read;
+mod stats;
 
 use std::path::PathBuf;
 
@@ -27,6 +30,11 @@ enum Command {
 enum ScenariosCommand {
     /// Summarise each scenario: tracks by type, validity, SDC, interactive objects, map counts.
     Inspect(InspectArgs),
+    /// Find interactive pairs (objects of interest, crossing or merging paths) and write one
+    /// scenario per pair.
+    Mine(mine::MineArgs),
+    /// Distributions of the interactive pairs: speed, acceleration, closest approach, relations.
+    Stats(stats::StatsArgs),
 }
 
 /// Arguments of `sim scenarios inspect`.
@@ -49,5 +57,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Scenarios {
             command: ScenariosCommand::Inspect(args),
         } => inspect::run(&args),
+        Command::Scenarios {
+            command: ScenariosCommand::Mine(args),
+        } => mine::run(&args),
+        Command::Scenarios {
+            command: ScenariosCommand::Stats(args),
+        } => stats::run(&args),
     }
 }
