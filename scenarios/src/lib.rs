@@ -5,11 +5,13 @@
 //! processed in bounded memory, and every bad record is an [`Error`] that names the file, the
 //! record index and the byte offset.
 
+pub mod case;
 pub mod error;
 pub mod gpudrive;
 pub mod interaction;
 pub mod mining;
 pub mod model;
+pub mod path;
 pub mod proto;
 pub mod source;
 pub mod stats;

@@ -1,0 +1,264 @@
+//! An evaluation case: one interactive pair as ego and object, normalised around the pair.
+//!
+//! A case is what every later stage reads: the planner builds plans from the ego's logged
+//! future, reactors answer them with the object's future, predictors read the observed steps.
+
+use rand::Rng;
+use serde::Serialize;
+
+use crate::interaction::{Relation, analyse_pair};
+use crate::mining::objects_of_interest_pair;
+use crate::model::{ObjectType, Scenario, Track};
+
+/// WOMD's steps per scenario (91 at 10 Hz).
+pub const WOMD_STEPS: usize = 91;
+/// WOMD's current step index (11 observed steps, the current one included).
+pub const WOMD_CURRENT: usize = 10;
+/// Fewest valid observed steps (the current one included) an agent needs: two give a speed.
+pub const MIN_OBSERVED_STEPS: usize = 2;
+
+/// The ego's three plans, in class order (the optimal-plan label is this index).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlanKind {
+    /// 0.8x progress along the logged path.
+    Conservative = 0,
+    /// 1.0x: the logged path and timing.
+    Normal = 1,
+    /// 1.2x progress.
+    Aggressive = 2,
+}
+
+impl PlanKind {
+    /// All three, in class order.
+    pub const ALL: [PlanKind; 3] = [
+        PlanKind::Conservative,
+        PlanKind::Normal,
+        PlanKind::Aggressive,
+    ];
+
+    /// Scale of the progress along the logged path (paper, Sec. V-A "Task details").
+    pub fn scale(self) -> f32 {
+        match self {
+            PlanKind::Conservative => 0.8,
+            PlanKind::Normal => 1.0,
+            PlanKind::Aggressive => 1.2,
+        }
+    }
+}
+
+/// Who passes the pair's conflict point first in the log, seen from the ego.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectRelation {
+    /// The ego passes first; the object yields.
+    ObjectYields,
+    /// The object passes first; the ego yields.
+    ObjectLeads,
+    /// One follows the other.
+    Following,
+    /// The paths do not meet.
+    None,
+}
+
+/// Why a scenario gives no case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, thiserror::Error)]
+#[serde(rename_all = "snake_case")]
+pub enum SkipReason {
+    /// `objects_of_interest` does not name two tracks that are valid together.
+    #[error("no interactive pair")]
+    NoInteractivePair,
+    /// Neither agent of the pair is a vehicle, so neither can be the ego.
+    #[error("no vehicle in the pair")]
+    NoVehicle,
+    /// Not WOMD's 91 steps with current index 10.
+    #[error("not WOMD's step layout")]
+    WrongLayout,
+    /// An agent has fewer than [`MIN_OBSERVED_STEPS`] valid observed steps or is invalid now.
+    #[error("too few valid observed steps")]
+    TooFewObservedSteps,
+    /// An agent's future is not valid at every step (the plans and truths need all of it).
+    #[error("future not valid at every step")]
+    IncompleteFuture,
+    /// The ego's plans are less than 1 m apart at the end: it is parked.
+    #[error("parked ego")]
+    ParkedEgo,
+}
+
+/// One agent of a case, in the case frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseAgent {
+    /// Index of the track in the scenario.
+    pub track_index: usize,
+    /// Track id.
+    pub track_id: i32,
+    /// Object type.
+    pub object_type: ObjectType,
+    /// Box length, m (at the current step).
+    pub length_m: f32,
+    /// Box width, m (at the current step).
+    pub width_m: f32,
+    /// Box centre at every step, case frame, m; `[0, 0]` where `valid` is false (mask it).
+    pub xy_m: Vec<[f32; 2]>,
+    /// Heading at every step, rad, normalised to (-pi, pi]; 0 where invalid.
+    pub heading_rad: Vec<f32>,
+    /// Validity at every step.
+    pub valid: Vec<bool>,
+}
+
+impl CaseAgent {
+    fn of(track_index: usize, track: &Track, origin_m: [f64; 2], current: usize) -> Self {
+        let now = &track.states[current];
+        let xy_m = track
+            .states
+            .iter()
+            .map(|s| {
+                if s.valid {
+                    [
+                        (s.center_m[0] - origin_m[0]) as f32,
+                        (s.center_m[1] - origin_m[1]) as f32,
+                    ]
+                } else {
+                    [0.0; 2]
+                }
+            })
+            .collect();
+        let heading_rad = track
+            .states
+            .iter()
+            .map(|s| {
+                if s.valid {
+                    normalise_angle(s.heading_rad)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        Self {
+            track_index,
+            track_id: track.id,
+            object_type: track.object_type,
+            length_m: now.length_m,
+            width_m: now.width_m,
+            xy_m,
+            heading_rad,
+            valid: track.states.iter().map(|s| s.valid).collect(),
+        }
+    }
+
+    /// Positions from the current step to the end (the current one first), m.
+    pub fn from_current_m(&self, current: usize) -> &[[f32; 2]] {
+        &self.xy_m[current..]
+    }
+
+    /// Speed at the current step from the last observed displacement, m/s (0 if the step
+    /// before is invalid).
+    pub fn current_speed_mps(&self, current: usize, step_s: f32) -> f32 {
+        if current == 0 || !self.valid[current - 1] || !self.valid[current] {
+            return 0.0;
+        }
+        let (a, b) = (self.xy_m[current - 1], self.xy_m[current]);
+        (b[0] - a[0]).hypot(b[1] - a[1]) / step_s
+    }
+}
+
+/// Angle in (-pi, pi], rad (real WOMD headings reach about 10.2 rad).
+pub fn normalise_angle(a: f32) -> f32 {
+    let tau = std::f32::consts::TAU;
+    let r = a.rem_euclid(tau);
+    if r > std::f32::consts::PI { r - tau } else { r }
+}
+
+/// One evaluation case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    /// Case id: the scenario id (unique per pair for mined and synthetic sets).
+    pub id: String,
+    /// Step period, s (0.1 in WOMD, from the timestamps).
+    pub step_s: f32,
+    /// Index of the current step.
+    pub current: usize,
+    /// The ego (always a vehicle).
+    pub ego: CaseAgent,
+    /// The object that reacts to the ego's plans.
+    pub object: CaseAgent,
+    /// Who passes first in the log.
+    pub relation: ObjectRelation,
+    /// World position of the case frame's origin: the centre of the pair's current positions, m.
+    pub origin_m: [f64; 2],
+}
+
+impl Case {
+    /// Number of future steps (80 in WOMD).
+    pub fn future_steps(&self) -> usize {
+        self.ego.xy_m.len() - self.current - 1
+    }
+}
+
+/// Builds the case of a scenario's `objects_of_interest` pair. When both are vehicles the ego is
+/// picked with `rng` (as in the paper); otherwise the vehicle is the ego. The frame is
+/// translated to the centre of the two agents' current positions (the paper's normalisation).
+pub fn build_case(s: &Scenario, rng: &mut impl Rng) -> Result<Case, SkipReason> {
+    s.expect_layout(WOMD_STEPS, WOMD_CURRENT)
+        .map_err(|_| SkipReason::WrongLayout)?;
+    let pair = objects_of_interest_pair(s).ok_or(SkipReason::NoInteractivePair)?;
+    let [a, b] = pair.tracks;
+    let is_vehicle = |i: usize| s.tracks[i].object_type == ObjectType::Vehicle;
+    let (ego, object) = match (is_vehicle(a), is_vehicle(b)) {
+        (true, true) => {
+            if rng.random_bool(0.5) {
+                (a, b)
+            } else {
+                (b, a)
+            }
+        }
+        (true, false) => (a, b),
+        (false, true) => (b, a),
+        (false, false) => return Err(SkipReason::NoVehicle),
+    };
+    let current = s.current_time_index;
+    for &i in &[ego, object] {
+        let states = &s.tracks[i].states;
+        let observed = states[..=current].iter().filter(|st| st.valid).count();
+        if !states[current].valid || observed < MIN_OBSERVED_STEPS {
+            return Err(SkipReason::TooFewObservedSteps);
+        }
+        if !states[current..].iter().all(|st| st.valid) {
+            return Err(SkipReason::IncompleteFuture);
+        }
+    }
+    let (pe, po) = (
+        s.tracks[ego].states[current].xy_m(),
+        s.tracks[object].states[current].xy_m(),
+    );
+    let origin_m = [(pe[0] + po[0]) / 2.0, (pe[1] + po[1]) / 2.0];
+    let relation = match analyse_pair(s, ego, object).map(|a| a.relation) {
+        Some(Relation::FirstPassesFirst) => ObjectRelation::ObjectYields,
+        Some(Relation::SecondPassesFirst) => ObjectRelation::ObjectLeads,
+        Some(Relation::Following) => ObjectRelation::Following,
+        Some(Relation::None) | None => ObjectRelation::None,
+    };
+    Ok(Case {
+        id: s.id.clone(),
+        // The mean step over the log: real timestamps jitter around 0.1 s.
+        step_s: ((s.timestamps_s[WOMD_STEPS - 1] - s.timestamps_s[0]) / (WOMD_STEPS - 1) as f64)
+            as f32,
+        current,
+        ego: CaseAgent::of(ego, &s.tracks[ego], origin_m, current),
+        object: CaseAgent::of(object, &s.tracks[object], origin_m, current),
+        relation,
+        origin_m,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_are_normalised() {
+        assert!((normalise_angle(10.2) - (10.2 - 2.0 * std::f32::consts::TAU)).abs() < 1e-5);
+        assert!((normalise_angle(-3.5) - (-3.5 + std::f32::consts::TAU)).abs() < 1e-5);
+        assert_eq!(normalise_angle(1.0), 1.0);
+    }
+}

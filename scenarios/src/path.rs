@@ -1,0 +1,245 @@
+//! Motion along a path: arc length, positions past either end, and re-timing a trajectory
+//! along its own path with progress scaled under acceleration limits.
+//!
+//! One piece of code serves the ego's plans (0.8x / 1.0x / 1.2x along its logged path) and the
+//! heuristic reactor's object (sped up or slowed down along its logged path). Everything here is
+//! in the case frame, f32.
+
+/// Largest longitudinal acceleration of a re-timed trajectory, m/s^2: Bokare & Maurya's
+/// maximum for petrol cars (2017), as the paper's plans use.
+pub const MAX_ACCEL_MPS2: f32 = 2.87;
+/// Largest longitudinal deceleration of a re-timed trajectory, m/s^2: nuPlan's comfort bound.
+pub const MAX_DECEL_MPS2: f32 = 4.05;
+
+/// Points closer than this are one point of a path, m.
+const SAME_POINT_M: f32 = 1e-3;
+
+/// Acceleration limits of a re-timed trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AccelLimits {
+    /// Largest acceleration, m/s^2 (positive).
+    pub max_accel_mps2: f32,
+    /// Largest deceleration, m/s^2 (positive).
+    pub max_decel_mps2: f32,
+}
+
+impl Default for AccelLimits {
+    /// [`MAX_ACCEL_MPS2`] and [`MAX_DECEL_MPS2`].
+    fn default() -> Self {
+        Self {
+            max_accel_mps2: MAX_ACCEL_MPS2,
+            max_decel_mps2: MAX_DECEL_MPS2,
+        }
+    }
+}
+
+/// A polyline with its cumulative arc length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polyline {
+    points_m: Vec<[f32; 2]>,
+    arc_m: Vec<f32>,
+}
+
+fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+impl Polyline {
+    /// A polyline through `points` (consecutive duplicates dropped). `None` without points.
+    pub fn new(points: impl IntoIterator<Item = [f32; 2]>) -> Option<Self> {
+        let mut points_m: Vec<[f32; 2]> = Vec::new();
+        let mut arc_m = Vec::new();
+        for p in points {
+            match points_m.last() {
+                None => arc_m.push(0.0),
+                Some(&q) if dist(p, q) < SAME_POINT_M => continue,
+                Some(&q) => arc_m.push(arc_m.last().copied().unwrap_or(0.0) + dist(p, q)),
+            }
+            points_m.push(p);
+        }
+        (!points_m.is_empty()).then_some(Self { points_m, arc_m })
+    }
+
+    /// The points.
+    pub fn points_m(&self) -> &[[f32; 2]] {
+        &self.points_m
+    }
+
+    /// Total length, m.
+    pub fn length_m(&self) -> f32 {
+        self.arc_m.last().copied().unwrap_or(0.0)
+    }
+
+    /// Unit direction of segment `i` (the last for a one-point polyline: +x).
+    fn direction(&self, i: usize) -> [f32; 2] {
+        if self.points_m.len() < 2 {
+            return [1.0, 0.0];
+        }
+        let i = i.min(self.points_m.len() - 2);
+        let (a, b) = (self.points_m[i], self.points_m[i + 1]);
+        let d = dist(a, b);
+        [(b[0] - a[0]) / d, (b[1] - a[1]) / d]
+    }
+
+    /// Segment index holding arc length `s_m` (clamped to the first and last segment).
+    fn segment(&self, s_m: f32) -> usize {
+        let upper = self.arc_m.partition_point(|&a| a <= s_m);
+        upper
+            .saturating_sub(1)
+            .min(self.points_m.len().saturating_sub(2))
+    }
+
+    /// Position at arc length `s_m`; before the start and past the end the path goes on
+    /// straight along its first and last heading.
+    pub fn point_at(&self, s_m: f32) -> [f32; 2] {
+        let i = self.segment(s_m);
+        let d = self.direction(i);
+        let a = self.points_m[i];
+        let along = s_m - self.arc_m[i];
+        [a[0] + d[0] * along, a[1] + d[1] * along]
+    }
+
+    /// Heading at arc length `s_m`, rad.
+    pub fn heading_at(&self, s_m: f32) -> f32 {
+        let d = self.direction(self.segment(s_m));
+        d[1].atan2(d[0])
+    }
+
+    /// Arc length of the point of the path nearest to `p` (on the straight extensions too,
+    /// so a point behind the start has a negative arc length), with its distance, m.
+    pub fn project(&self, p: [f32; 2]) -> (f32, f32) {
+        if self.points_m.len() < 2 {
+            let a = self.points_m[0];
+            let d = self.direction(0);
+            let along = (p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1];
+            return (along, dist(p, self.point_at(along)));
+        }
+        let last = self.points_m.len() - 2;
+        let mut best = (0.0f32, f32::INFINITY);
+        for i in 0..=last {
+            let a = self.points_m[i];
+            let d = self.direction(i);
+            let seg = self.arc_m[i + 1] - self.arc_m[i];
+            let mut along = (p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1];
+            let lo = if i == 0 { f32::NEG_INFINITY } else { 0.0 };
+            let hi = if i == last { f32::INFINITY } else { seg };
+            along = along.clamp(lo, hi);
+            let q = [a[0] + d[0] * along, a[1] + d[1] * along];
+            let distance = dist(p, q);
+            if distance < best.1 {
+                best = (self.arc_m[i] + along, distance);
+            }
+        }
+        best
+    }
+}
+
+/// Distance travelled at each step: 0 at the first point, then cumulative step lengths, m.
+pub fn progress_m(xy_m: &[[f32; 2]]) -> Vec<f32> {
+    let mut total = 0.0;
+    let mut out = Vec::with_capacity(xy_m.len());
+    for (i, &p) in xy_m.iter().enumerate() {
+        if i > 0 {
+            total += dist(xy_m[i - 1], p);
+        }
+        out.push(total);
+    }
+    out
+}
+
+/// Re-times a trajectory along its own path: progress `progress_m` (one value per step,
+/// starting at 0 at the current step) is scaled by `scale`, then the speed is kept at or above
+/// 0 and its change per step within `limits`, starting from `speed0_mps`, the speed at the
+/// current step. Returns the new progress at every step, m.
+pub fn retimed_progress_m(
+    progress_m: &[f32],
+    scale: f32,
+    step_s: f32,
+    speed0_mps: f32,
+    limits: AccelLimits,
+) -> Vec<f32> {
+    let mut out = Vec::with_capacity(progress_m.len());
+    let (mut s, mut v) = (0.0f32, speed0_mps.max(0.0));
+    out.push(s);
+    for w in progress_m.windows(2) {
+        let wanted = scale * (w[1] - w[0]) / step_s;
+        v = wanted
+            .clamp(
+                v - limits.max_decel_mps2 * step_s,
+                v + limits.max_accel_mps2 * step_s,
+            )
+            .max(0.0);
+        s += v * step_s;
+        out.push(s);
+    }
+    out
+}
+
+/// The positions of a re-timed trajectory (see [`retimed_progress_m`]) along `path`, whose arc
+/// length 0 is the current position.
+pub fn retime(
+    path: &Polyline,
+    progress_m: &[f32],
+    scale: f32,
+    step_s: f32,
+    speed0_mps: f32,
+    limits: AccelLimits,
+) -> Vec<[f32; 2]> {
+    retimed_progress_m(progress_m, scale, step_s, speed0_mps, limits)
+        .into_iter()
+        .map(|s| path.point_at(s))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: [f32; 2], b: [f32; 2]) -> bool {
+        dist(a, b) < 1e-4
+    }
+
+    #[test]
+    fn point_at_walks_and_extrapolates() {
+        // An L: (0,0) -> (10,0) -> (10,10); 20 m long.
+        let p = Polyline::new([[0.0, 0.0], [10.0, 0.0], [10.0, 0.0], [10.0, 10.0]]).unwrap();
+        assert_eq!(p.points_m().len(), 3);
+        assert_eq!(p.length_m(), 20.0);
+        assert!(close(p.point_at(5.0), [5.0, 0.0]));
+        assert!(close(p.point_at(15.0), [10.0, 5.0]));
+        assert!(close(p.point_at(25.0), [10.0, 15.0]));
+        assert!(close(p.point_at(-3.0), [-3.0, 0.0]));
+        assert!((p.heading_at(15.0) - std::f32::consts::FRAC_PI_2).abs() < 1e-6);
+        let (s, d) = p.project([12.0, 4.0]);
+        assert!((s - 14.0).abs() < 1e-5 && (d - 2.0).abs() < 1e-5);
+        assert!((p.project([-2.0, 1.0]).0 + 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn scale_one_at_constant_speed_reproduces_the_log() {
+        // 10 m/s for 8 s at 10 Hz: 1 m a step.
+        let progress: Vec<f32> = (0..81).map(|i| i as f32).collect();
+        let out = retimed_progress_m(&progress, 1.0, 0.1, 10.0, AccelLimits::default());
+        assert!(out.iter().zip(&progress).all(|(a, b)| (a - b).abs() < 1e-3));
+    }
+
+    #[test]
+    fn acceleration_is_clamped() {
+        // From 10 m/s, 1.2x wants 12 m/s at once; +2.87 m/s^2 reaches it after 0.7 s.
+        let progress: Vec<f32> = (0..81).map(|i| i as f32).collect();
+        let out = retimed_progress_m(&progress, 1.2, 0.1, 10.0, AccelLimits::default());
+        let speeds: Vec<f32> = out.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
+        assert!((speeds[0] - 10.287).abs() < 1e-3);
+        assert!(
+            speeds
+                .windows(2)
+                .all(|w| (w[1] - w[0]) / 0.1 <= MAX_ACCEL_MPS2 + 1e-3)
+        );
+        assert!((speeds[79] - 12.0).abs() < 1e-3);
+        // Slowing from 10 m/s to 8 m/s: -4.05 m/s^2 at most, never below zero.
+        let slow = retimed_progress_m(&progress, 0.0, 0.1, 10.0, AccelLimits::default());
+        let v: Vec<f32> = slow.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
+        assert!((v[0] - 9.595).abs() < 1e-3 && v.iter().all(|&x| x >= 0.0));
+        assert_eq!(v[79], 0.0);
+    }
+}
