@@ -206,8 +206,8 @@ fn crossing(paths: &[Path; 2]) -> Option<Conflict> {
         for (j, u, v) in paths[1].segments() {
             if let Some((s, t)) = intersect(p, q, u, v) {
                 let angle = angle_between(paths[0].heading(i)?, paths[1].heading(j)?);
-                let kind = if angle >= MERGE_ANGLE_RAD
-                    && angle <= std::f64::consts::PI - MERGE_ANGLE_RAD
+                let kind = if (MERGE_ANGLE_RAD..=std::f64::consts::PI - MERGE_ANGLE_RAD)
+                    .contains(&angle)
                 {
                     ConflictKind::Crossing
                 } else {

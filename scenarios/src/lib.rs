@@ -16,6 +16,7 @@ pub mod proto;
 pub mod source;
 pub mod stats;
 pub mod summary;
+pub mod synth;
 pub mod tfrecord;
 pub mod validate;
 pub mod womd;

@@ -171,3 +171,100 @@ fn crate_layering_follows_the_design() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// `sim run`: the evaluation loop end to end.
+
+fn run_json(args: &[&str], threads: &str) -> (serde_json::Value, Vec<u8>) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results.json");
+    let mut all = vec!["run", "--out", out.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let output = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(&all)
+        .env("RAYON_NUM_THREADS", threads)
+        .output()
+        .expect("run sim");
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let bytes = std::fs::read(&out).unwrap();
+    (serde_json::from_slice(&bytes).unwrap(), bytes)
+}
+
+fn run_by_name<'a>(results: &'a serde_json::Value, name: &str) -> &'a serde_json::Value {
+    results["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["predictor"] == name)
+        .unwrap()
+}
+
+#[test]
+fn run_on_real_pairs_counts_what_it_skips() {
+    let dir = womd_dir();
+    let (results, _) = run_json(
+        &["--reactor", "heuristic", "--data", dir.to_str().unwrap()],
+        "2",
+    );
+    // Seven fixtures, three with an objects_of_interest pair (../shared/womd/README.md).
+    assert_eq!(results["cases"], 3);
+    assert_eq!(results["skipped"]["no_interactive_pair"], 4);
+    assert_eq!(results["task"], "planning");
+    assert_eq!(results["reactor"], "heuristic");
+    for name in ["log", "cv"] {
+        let run = run_by_name(&results, name);
+        assert_eq!(run["cases"].as_array().unwrap().len(), 3);
+        let case = &run["cases"][0];
+        for key in [
+            "case_id",
+            "optimal_plan",
+            "true_utilities",
+            "predicted_utilities",
+            "scores",
+        ] {
+            assert!(!case[key].is_null(), "{key} missing in {case}");
+        }
+        // Three cases cannot hold all three classes: the AUC is reported undefined, not NaN.
+        assert!(run["metrics"]["auc_roc"].is_null());
+        assert!(
+            run["metrics"]["auc_error"]
+                .as_str()
+                .unwrap()
+                .contains("no sample")
+        );
+    }
+    // The oracle forecasts the truth: its utilities are the true ones, its error zero.
+    let log = run_by_name(&results, "log");
+    assert_eq!(log["metrics"]["min_ade_m"], 0.0);
+    for case in log["cases"].as_array().unwrap() {
+        assert_eq!(case["true_utilities"], case["predicted_utilities"]);
+    }
+}
+
+#[test]
+fn run_config_file_is_read_and_flags_override_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("exp.toml");
+    let data = womd_dir();
+    std::fs::write(
+        &config,
+        format!("task = \"warning\"\nreactor = \"idm\"\npredictors = [\"cv\"]\nseed = 7\ndata = [{:?}]\n", data.to_str().unwrap()),
+    )
+    .unwrap();
+    let (results, _) = run_json(
+        &["--config", config.to_str().unwrap(), "--reactor", "log"],
+        "2",
+    );
+    assert_eq!(results["task"], "warning");
+    assert_eq!(results["reactor"], "log");
+    assert_eq!(results["seed"], 7);
+    let runs = results["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 1);
+    let case = &runs[0]["cases"][0];
+    assert!(case["label"].is_u64() && case["score"].is_f64(), "{case}");
+
+    std::fs::write(&config, "task = \"planning\"\nbogus = 1\n").unwrap();
+    let out = sim(&["run", "--config", config.to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(text(&out.stderr).contains("bogus"), "{}", text(&out.stderr));
+}

@@ -1,8 +1,10 @@
 //! Command-line arguments and dispatch.
 
+mod generate;
 mod inspect;
 mod mine;
 mod read;
+mod run;
 mod stats;
 
 use std::path::PathBuf;
@@ -19,6 +21,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Evaluate predictors in the loop: plans, reactive truths, optimal plans, AUC-ROC.
+    Run(run::RunArgs),
     /// Work with scenario files (WOMD TFRecords, GPUDrive JSON).
     Scenarios {
         #[command(subcommand)]
@@ -35,6 +39,8 @@ enum ScenariosCommand {
     Mine(mine::MineArgs),
     /// Distributions of the interactive pairs: speed, acceleration, closest approach, relations.
     Stats(stats::StatsArgs),
+    /// Generate synthetic interactive pairs as WOMD Scenario TFRecords.
+    Generate(generate::GenerateArgs),
 }
 
 /// Arguments of `sim scenarios inspect`.
@@ -54,6 +60,10 @@ pub struct InspectArgs {
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run(args) => run::run(&args),
+        Command::Scenarios {
+            command: ScenariosCommand::Generate(args),
+        } => generate::run(&args),
         Command::Scenarios {
             command: ScenariosCommand::Inspect(args),
         } => inspect::run(&args),

@@ -1,0 +1,96 @@
+//! Case sets: interactive pairs read from files, or the embedded default synthetic set.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use rayon::prelude::*;
+use scenarios::case::{Case, SkipReason, build_case};
+use scenarios::synth::{GenerateConfig, Generator, MapSource};
+use scenarios::{Scenario, ScenarioReader};
+
+use super::seeds::{Stream, case_rng};
+
+/// Seed of the embedded default set (fixed: the set is the same whatever the run's seed).
+pub const DEFAULT_SET_SEED: u64 = 2023;
+/// Size of the embedded default set: enough for a few hundred cases of the rarest plan class.
+pub const DEFAULT_SET_CASES: u64 = 4000;
+
+/// The cases of a run and what was skipped on the way.
+#[derive(Debug, Default)]
+pub struct CaseSet {
+    /// Where the cases came from, for the results file.
+    pub source: String,
+    /// The cases, in input order.
+    pub cases: Vec<Case>,
+    /// Scenarios or cases that could not be evaluated, by reason.
+    pub skipped: BTreeMap<SkipReason, usize>,
+}
+
+impl CaseSet {
+    fn push(&mut self, case: Result<Case, SkipReason>) {
+        match case {
+            Ok(case) => self.cases.push(case),
+            Err(reason) => *self.skipped.entry(reason).or_default() += 1,
+        }
+    }
+
+    /// Counts a case dropped after it was built (a parked ego, found by the planner).
+    pub fn skip(&mut self, reason: SkipReason) {
+        *self.skipped.entry(reason).or_default() += 1;
+    }
+}
+
+fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
+    build_case(
+        scenario,
+        &mut case_rng(run_seed, &scenario.id, Stream::EgoChoice),
+    )
+}
+
+/// The cases of every scenario in `paths` (files or folders, read as `sim scenarios` reads
+/// them). Each scenario's `objects_of_interest` pair is its case.
+pub fn load_case_set(paths: &[PathBuf], run_seed: u64) -> scenarios::Result<CaseSet> {
+    let (files, _ignored) = scenarios::expand_paths(paths)?;
+    let mut set = CaseSet {
+        source: paths
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+        ..CaseSet::default()
+    };
+    for path in files {
+        for item in ScenarioReader::open(&path)? {
+            set.push(case_of(&item?.value, run_seed));
+        }
+    }
+    Ok(set)
+}
+
+/// The embedded default set: `count` synthetic pairs on procedural maps with the fixed seed
+/// [`DEFAULT_SET_SEED`], generated in parallel (the same set whatever the thread count).
+pub fn default_case_set(
+    count: u64,
+    run_seed: u64,
+) -> Result<CaseSet, scenarios::synth::SynthError> {
+    let config = GenerateConfig {
+        seed: DEFAULT_SET_SEED,
+        maps: MapSource::Procedural,
+        background_agents: 0,
+    };
+    let generator = Generator::new(config, &[])?;
+    let cases: Vec<Result<Case, SkipReason>> = (0..count)
+        .into_par_iter()
+        .map(|i| case_of(&generator.scenario(i), run_seed))
+        .collect();
+    let mut set = CaseSet {
+        source: format!(
+            "default synthetic set ({count} procedural pairs, seed {DEFAULT_SET_SEED})"
+        ),
+        ..CaseSet::default()
+    };
+    for case in cases {
+        set.push(case);
+    }
+    Ok(set)
+}

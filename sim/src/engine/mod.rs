@@ -1,0 +1,14 @@
+//! Evaluation of predictors on cases: data sets, seeds, the per-case loop, results.
+
+pub mod dataset;
+pub mod evaluate;
+pub mod oracle;
+pub mod predictors;
+pub mod results;
+pub mod seeds;
+
+pub use dataset::{CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, default_case_set, load_case_set};
+pub use evaluate::{EvalSettings, evaluate};
+pub use oracle::Oracle;
+pub use predictors::PredictorSpec;
+pub use results::RunResults;

@@ -1,0 +1,86 @@
+//! The `log` predictor: the truth itself, an upper bound. It forecasts exactly what the run's
+//! reactor answers to each plan (one sample, weight 1), so its AUC-ROC is 1 unless utilities tie.
+
+use planner::{Forecast, JointForecast, Plan};
+use predictor::{Predictor, PredictorError};
+use reactors::{Reactor, ReactorKind};
+use scenarios::case::{Case, PlanKind};
+
+use super::seeds::{Stream, case_seed};
+
+/// The oracle predictor, bound to the run's reactor and seed.
+pub struct Oracle {
+    reactor: Box<dyn Reactor>,
+    run_seed: u64,
+}
+
+impl Oracle {
+    /// The oracle of a run with this reactor and seed.
+    pub fn new(reactor: ReactorKind, run_seed: u64) -> Self {
+        Self {
+            reactor: reactor.reactor(),
+            run_seed,
+        }
+    }
+}
+
+/// The reactor's answer to a plan, with the run's per-case seed: the one definition of the
+/// truth, shared by the evaluation and the oracle.
+pub fn truth(
+    reactor: &dyn Reactor,
+    run_seed: u64,
+    case: &Case,
+    kind: PlanKind,
+    plan_xy_m: &[[f32; 2]],
+) -> Result<Vec<[f32; 2]>, reactors::ReactorError> {
+    reactor.react(
+        case,
+        kind,
+        plan_xy_m,
+        case_seed(run_seed, &case.id, Stream::Reactor),
+    )
+}
+
+/// The ego's logged future, steps after the current one: the ego's truth for warning.
+pub fn ego_future(case: &Case) -> Vec<[f32; 2]> {
+    case.ego.xy_m[case.current + 1..].to_vec()
+}
+
+fn reactor_failed(case: &Case, e: reactors::ReactorError) -> PredictorError {
+    PredictorError::Input {
+        case: case.id.clone(),
+        reason: e.to_string(),
+    }
+}
+
+impl Predictor for Oracle {
+    fn name(&self) -> String {
+        "log".into()
+    }
+
+    fn forecast_plans(
+        &self,
+        case: &Case,
+        plans: &[Plan; 3],
+    ) -> Result<[Forecast; 3], PredictorError> {
+        let one = |p: &Plan| -> Result<Forecast, PredictorError> {
+            let t = truth(self.reactor.as_ref(), self.run_seed, case, p.kind, &p.xy_m)
+                .map_err(|e| reactor_failed(case, e))?;
+            Ok(Forecast::certain(t)?)
+        };
+        Ok([one(&plans[0])?, one(&plans[1])?, one(&plans[2])?])
+    }
+
+    fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {
+        let ego = ego_future(case);
+        let object = truth(
+            self.reactor.as_ref(),
+            self.run_seed,
+            case,
+            PlanKind::Normal,
+            &ego,
+        )
+        .map_err(|e| reactor_failed(case, e))?;
+        Ok(JointForecast::certain(ego, object)?)
+    }
+}

@@ -1,0 +1,216 @@
+//! `results.json`: what a run measured, per predictor and per case, and its printed table.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use planner::{Accuracy, Task};
+use reactors::ReactorKind;
+use scenarios::case::SkipReason;
+use serde::Serialize;
+
+/// A planning-task case as one predictor saw it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PlanCaseRecord {
+    /// Case id.
+    pub case_id: String,
+    /// Ground-truth optimal plan: 0 conservative, 1 normal, 2 aggressive.
+    pub optimal_plan: usize,
+    /// True utility of each plan, m.
+    pub true_utilities: [f64; 3],
+    /// Predicted utility of each plan, m.
+    pub predicted_utilities: [f64; 3],
+    /// Class scores (softmax of the predicted utilities) used for the AUC.
+    pub scores: [f64; 3],
+    /// Accuracy of the forecasts against the truth, averaged over the three plans.
+    #[serde(skip)]
+    pub accuracy: Accuracy,
+}
+
+/// A warning-task case as one predictor saw it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WarningCaseRecord {
+    /// Case id.
+    pub case_id: String,
+    /// 1 when the true future comes closer than d_warn, else 0.
+    pub label: u8,
+    /// u_W(warn) under the forecast: the binary AUC's score.
+    pub score: f64,
+    /// Accuracy of the joint forecast (mean over ego and object).
+    #[serde(skip)]
+    pub accuracy: Accuracy,
+}
+
+/// One case of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum CaseRecord {
+    /// Planning or altruistic task.
+    Plan(PlanCaseRecord),
+    /// Warning task.
+    Warning(WarningCaseRecord),
+}
+
+impl CaseRecord {
+    /// The forecast's accuracy on this case.
+    pub fn accuracy(&self) -> &Accuracy {
+        match self {
+            CaseRecord::Plan(p) => &p.accuracy,
+            CaseRecord::Warning(w) => &w.accuracy,
+        }
+    }
+}
+
+/// A predictor's metrics over the run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Mean over cases of the best sample's average displacement, m.
+    pub min_ade_m: Option<f64>,
+    /// Mean over cases of the best sample's final displacement, m.
+    pub min_fde_m: Option<f64>,
+    /// Mean over cases of the weight-averaged displacement, m.
+    pub w_ade_m: Option<f64>,
+    /// Mean over cases of the weight-averaged final displacement, m.
+    pub w_fde_m: Option<f64>,
+    /// One-vs-one macro AUC-ROC (planning) or binary AUC-ROC (warning); null when undefined.
+    pub auc_roc: Option<f64>,
+    /// Why the AUC is undefined (a class without cases), when it is.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub auc_error: Option<String>,
+}
+
+impl Metrics {
+    /// Metrics from a mean accuracy and an AUC.
+    pub fn new(accuracy: Option<Accuracy>, auc: planner::Result<f64>) -> Self {
+        let (auc_roc, auc_error) = match auc {
+            Ok(a) => (Some(a), None),
+            Err(e) => (None, Some(e.to_string())),
+        };
+        Self {
+            min_ade_m: accuracy.map(|a| a.min_ade_m),
+            min_fde_m: accuracy.map(|a| a.min_fde_m),
+            w_ade_m: accuracy.map(|a| a.w_ade_m),
+            w_fde_m: accuracy.map(|a| a.w_fde_m),
+            auc_roc,
+            auc_error,
+        }
+    }
+}
+
+/// One predictor's run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PredictorRun {
+    /// Predictor name.
+    pub predictor: String,
+    /// Its metrics.
+    pub metrics: Metrics,
+    /// Every evaluated case, in case order.
+    pub cases: Vec<CaseRecord>,
+}
+
+/// Everything a run measured: the content of `results.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunResults {
+    /// The decision task.
+    pub task: Task,
+    /// The reactor that gave the truth.
+    pub reactor: ReactorKind,
+    /// The run's seed.
+    pub seed: u64,
+    /// Where the cases came from.
+    pub data: String,
+    /// Cases evaluated.
+    pub cases: usize,
+    /// Cases per ground-truth class: optimal plan (conservative, normal, aggressive) for
+    /// planning tasks, label (no near collision, near collision) for warning.
+    pub class_counts: Vec<usize>,
+    /// Scenarios or cases not evaluated, by reason.
+    pub skipped: BTreeMap<String, usize>,
+    /// One run per predictor.
+    pub runs: Vec<PredictorRun>,
+}
+
+/// The snake-case name of a skip reason, as in `results.json`.
+pub fn reason_name(reason: SkipReason) -> String {
+    serde_json::to_value(reason)
+        .ok()
+        .and_then(|v| v.as_str().map(String::from))
+        .unwrap_or_else(|| format!("{reason:?}"))
+}
+
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |v| format!("{v:.digits$}"))
+}
+
+impl RunResults {
+    /// The printed summary: the set, the class shares, and one row per predictor.
+    pub fn table(&self) -> String {
+        let names: &[&str] = if self.task == Task::Warning {
+            &["no warning", "warning"]
+        } else {
+            &["conservative", "normal", "aggressive"]
+        };
+        let total = self.cases.max(1) as f64;
+        let shares: Vec<String> = names
+            .iter()
+            .zip(&self.class_counts)
+            .map(|(n, c)| format!("{n} {c} ({:.1}%)", 100.0 * *c as f64 / total))
+            .collect();
+        let skipped: Vec<String> = self
+            .skipped
+            .iter()
+            .map(|(r, n)| format!("{r} {n}"))
+            .collect();
+        let mut lines = vec![
+            format!(
+                "task {}, reactor {}, seed {}: {} cases from {}",
+                self.task, self.reactor, self.seed, self.cases, self.data
+            ),
+            format!(
+                "skipped: {}",
+                if skipped.is_empty() {
+                    "none".into()
+                } else {
+                    skipped.join(", ")
+                }
+            ),
+            format!("ground-truth classes: {}", shares.join(", ")),
+            format!(
+                "{:<28}{:>9}{:>9}{:>9}{:>9}{:>9}",
+                "predictor", "minADE", "minFDE", "wADE", "wFDE", "AUC-ROC"
+            ),
+        ];
+        for run in &self.runs {
+            let m = &run.metrics;
+            let auc = m.auc_roc.map_or_else(
+                || format!("- ({})", m.auc_error.as_deref().unwrap_or("undefined")),
+                |a| format!("{a:.4}"),
+            );
+            lines.push(format!(
+                "{:<28}{:>9}{:>9}{:>9}{:>9}  {:>7}",
+                run.predictor,
+                cell(m.min_ade_m, 3),
+                cell(m.min_fde_m, 3),
+                cell(m.w_ade_m, 3),
+                cell(m.w_fde_m, 3),
+                auc
+            ));
+        }
+        lines.join("\n")
+    }
+
+    /// Writes `results.json` atomically (a temporary file renamed into place).
+    pub fn write_json(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_vec_pretty(self).map_err(std::io::Error::other)?;
+        let tmp = path.with_file_name(format!(
+            ".{}.tmp-{}",
+            path.file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default(),
+            std::process::id()
+        ));
+        std::fs::write(&tmp, text)?;
+        std::fs::rename(&tmp, path).inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
+    }
+}
