@@ -268,3 +268,75 @@ fn run_config_file_is_read_and_flags_override_it() {
     assert!(!out.status.success());
     assert!(text(&out.stderr).contains("bogus"), "{}", text(&out.stderr));
 }
+
+#[test]
+fn generate_is_byte_identical_whatever_the_thread_count_and_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let womd = womd_dir();
+    let mut files = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.path().join(format!("synth-{threads}.tfrecord"));
+        let status = Command::new(env!("CARGO_BIN_EXE_sim"))
+            .args([
+                "scenarios",
+                "generate",
+                "--count",
+                "1500",
+                "--seed",
+                "11",
+                "--maps",
+                "mixed",
+                "--background",
+                "2",
+            ])
+            .args([
+                "--real-maps",
+                womd.join("scenario").to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("RAYON_NUM_THREADS", threads)
+            .output()
+            .unwrap();
+        assert!(status.status.success(), "{}", text(&status.stderr));
+        files.push(std::fs::read(&out).unwrap());
+    }
+    assert!(files[0] == files[1], "thread count changed the output");
+    // The generated file passes the same reader and validation as real files.
+    let path = dir.path().join("synth-1.tfrecord");
+    let out = sim(&["scenarios", "inspect", "--json", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let lines: Vec<serde_json::Value> = text(&out.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 1500);
+    assert!(
+        lines
+            .iter()
+            .all(|l| l["steps"] == 91 && l["objects_of_interest"].as_array().unwrap().len() == 2)
+    );
+}
+
+#[test]
+fn run_results_do_not_depend_on_the_thread_count() {
+    let args = [
+        "--reactor",
+        "heuristic",
+        "--default-cases",
+        "600",
+        "--seed",
+        "3",
+    ];
+    let (one, bytes_one) = run_json(&args, "1");
+    let (_, bytes_two) = run_json(&args, "2");
+    assert!(bytes_one == bytes_two, "thread count changed results.json");
+    assert_eq!(one["seed"], 3);
+    let counts: Vec<u64> = one["class_counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .collect();
+    assert_eq!(counts.iter().sum::<u64>(), one["cases"].as_u64().unwrap());
+}

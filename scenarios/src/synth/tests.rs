@@ -9,9 +9,16 @@ use crate::model::{ObjectState, Track};
 use driver::{MAX_ACCEL_MPS2, MAX_DECEL_MPS2};
 use geometry::OrientedBox;
 
+/// `../shared/womd` beside the repository (CI lays `shared/` there), or `$TIPSIM_WOMD_DIR`.
+pub(crate) fn womd_dir() -> std::path::PathBuf {
+    std::env::var_os("TIPSIM_WOMD_DIR")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd"))
+}
+
 /// The two real WOMD TFRecord fixtures (they carry lane connectivity).
 pub(crate) fn real_scenarios() -> Vec<Scenario> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd/scenario");
+    let dir = womd_dir().join("scenario");
     [
         "motion_data_one_scenario.tfrecord",
         "womd_scenario_input.tfrecord",
@@ -24,7 +31,7 @@ pub(crate) fn real_scenarios() -> Vec<Scenario> {
 
 /// The five GPUDrive JSON fixtures (no lane connectivity).
 fn json_scenarios() -> Vec<Scenario> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd/gpudrive-json");
+    let dir = womd_dir().join("gpudrive-json");
     let mut paths: Vec<_> = std::fs::read_dir(dir)
         .expect("fixtures")
         .map(|e| e.expect("entry").path())
@@ -352,43 +359,4 @@ fn unusable_real_maps_are_errors() {
     assert!(Generator::new(procedural, &[]).is_ok());
     assert_eq!("mixed".parse::<MapSource>(), Ok(MapSource::Mixed));
     assert!("real maps".parse::<MapSource>().is_err());
-}
-
-/// The generation rate, single-threaded, to report (not a timed assertion): run with
-/// `cargo test --release -p scenarios synth::tests::generation_rate -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn generation_rate() {
-    for maps in [MapSource::Procedural, MapSource::Real, MapSource::Mixed] {
-        for bg in [0, 4] {
-            let g = generator(maps, 1, bg);
-            let start = std::time::Instant::now();
-            let tracks: usize = (0..5000).map(|i| g.scenario(i).tracks.len()).sum();
-            let secs = start.elapsed().as_secs_f64();
-            println!(
-                "{maps:?}, {bg} background: {:.0} scenarios/s ({tracks} tracks)",
-                5000.0 / secs
-            );
-        }
-    }
-}
-
-/// How long indexing the real maps takes, to report: run with `-- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn real_index_time() {
-    let real = real_scenarios();
-    let config = GenerateConfig {
-        seed: 1,
-        maps: MapSource::Real,
-        background_agents: 0,
-    };
-    let start = std::time::Instant::now();
-    let g = Generator::new(config, &real).expect("generator");
-    let secs = start.elapsed().as_secs_f64();
-    println!(
-        "indexed {} maps in {secs:.3} s: {} vehicle route pairs",
-        real.len(),
-        g.real_route_pairs()
-    );
 }
