@@ -340,3 +340,30 @@ fn run_results_do_not_depend_on_the_thread_count() {
         .collect();
     assert_eq!(counts.iter().sum::<u64>(), one["cases"].as_u64().unwrap());
 }
+
+#[test]
+fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
+    // 20,000 default cases under IDM hold every class (about 0.6% conservative, 1.6% normal).
+    let (results, _) = run_json(&["--reactor", "idm", "--default-cases", "20000"], "2");
+    let counts: Vec<u64> = results["class_counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap())
+        .collect();
+    assert!(counts.iter().all(|&c| c >= 50), "{counts:?}");
+    let auc = |name| {
+        run_by_name(&results, name)["metrics"]["auc_roc"]
+            .as_f64()
+            .unwrap()
+    };
+    // Not exactly 1: one-vs-one AUC ranks cases by one class's softmax score, and a correct
+    // decision in every case does not order those scores across cases perfectly.
+    assert!(auc("log") > 0.999, "{}", auc("log"));
+    assert!(
+        auc("cv") < auc("log") - 0.1,
+        "{} vs {}",
+        auc("cv"),
+        auc("log")
+    );
+}

@@ -186,9 +186,9 @@ const CYCLIST_SPREAD_S: f64 = 1.5;
 /// for them.
 const PEDESTRIAN_LAG_S: (f64, f64) = (-0.5, 1.5);
 /// Share of agents that start standing (waiting at a junction, say).
-const STANDING_SHARE: f64 = 0.15;
+const STANDING_SHARE: f64 = 0.25;
 /// Vehicle desired speeds on real maps, m/s (urban WOMD scenes).
-const REAL_SPEED_MPS: (f64, f64) = (4.0, 13.0);
+const REAL_SPEED_MPS: (f64, f64) = (3.0, 11.0);
 /// The ego plans scale progress by up to 1.2: agent 0's route must go on past its last logged
 /// position by this share of its logged future travel, plus [`EGO_ROOM_M`].
 const EGO_ROOM_SHARE: f64 = 0.25;

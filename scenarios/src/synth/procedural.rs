@@ -50,10 +50,11 @@ impl Kind {
     }
 
     /// Range of vehicle desired speeds on this kind of road, m/s (urban intersections about
-    /// 15-43 km/h, arterials and ramps 29-58 km/h).
+    /// 9-36 km/h: WOMD's interactive pairs are slow, the real fixtures' pairs move at a median
+    /// 3.2 m/s; arterials and ramps 29-58 km/h).
     pub(crate) fn vehicle_speed_mps(self) -> (f64, f64) {
         match self {
-            Kind::FourWay | Kind::TJunction => (4.0, 12.0),
+            Kind::FourWay | Kind::TJunction => (2.5, 10.0),
             Kind::OnRamp | Kind::CutIn => (8.0, 16.0),
             Kind::BikeMerge => (6.0, 13.0),
         }

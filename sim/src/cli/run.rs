@@ -39,7 +39,7 @@ pub struct RunArgs {
     /// Results file [default: results.json].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Cases in the embedded default set [default: 4000].
+    /// Cases in the embedded default set [default: 50000].
     #[arg(long)]
     default_cases: Option<u64>,
 }

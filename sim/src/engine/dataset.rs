@@ -12,8 +12,9 @@ use super::seeds::{Stream, case_rng};
 
 /// Seed of the embedded default set (fixed: the set is the same whatever the run's seed).
 pub const DEFAULT_SET_SEED: u64 = 2023;
-/// Size of the embedded default set: enough for a few hundred cases of the rarest plan class.
-pub const DEFAULT_SET_CASES: u64 = 4000;
+/// Size of the embedded default set: the rarest plan class (conservative, about 0.6% under the
+/// IDM reactor) needs about 50,000 cases to hold a few hundred (DESIGN.md, "Pitfalls").
+pub const DEFAULT_SET_CASES: u64 = 50_000;
 
 /// The cases of a run and what was skipped on the way.
 #[derive(Debug, Default)]
