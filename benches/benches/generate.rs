@@ -13,7 +13,8 @@ fn bench_generate(c: &mut Criterion) {
         maps,
         background_agents: 0,
     };
-    let procedural = Generator::new(config(MapSource::Procedural), &[]).expect("procedural generator");
+    let procedural =
+        Generator::new(config(MapSource::Procedural), &[]).expect("procedural generator");
     let mut group = c.benchmark_group("generate");
     group.throughput(Throughput::Elements(1));
     let mut index = 0u64;
@@ -25,7 +26,12 @@ fn bench_generate(c: &mut Criterion) {
     });
     group.throughput(Throughput::Elements(1024));
     group.bench_function("procedural_batch_1024_rayon", |b| {
-        b.iter(|| (0..1024u64).into_par_iter().map(|i| procedural.scenario(i)).collect::<Vec<_>>())
+        b.iter(|| {
+            (0..1024u64)
+                .into_par_iter()
+                .map(|i| procedural.scenario(i))
+                .collect::<Vec<_>>()
+        })
     });
     let womd = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/womd/scenario");
     let real: Vec<_> = std::fs::read_dir(&womd)
@@ -36,7 +42,12 @@ fn bench_generate(c: &mut Criterion) {
         .collect();
     let real_gen = Generator::new(config(MapSource::Real), &real).expect("real-map generator");
     group.bench_function("real_maps_batch_1024_rayon", |b| {
-        b.iter(|| (0..1024u64).into_par_iter().map(|i| real_gen.scenario(i)).collect::<Vec<_>>())
+        b.iter(|| {
+            (0..1024u64)
+                .into_par_iter()
+                .map(|i| real_gen.scenario(i))
+                .collect::<Vec<_>>()
+        })
     });
     group.finish();
 }

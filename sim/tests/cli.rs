@@ -203,7 +203,16 @@ fn run_by_name<'a>(results: &'a serde_json::Value, name: &str) -> &'a serde_json
 fn run_on_real_pairs_counts_what_it_skips() {
     let dir = womd_dir();
     let (results, _) = run_json(
-        &["--reactor", "heuristic", "--data", dir.to_str().unwrap()],
+        &[
+            "--reactor",
+            "heuristic",
+            "--data",
+            dir.to_str().unwrap(),
+            "--predictor",
+            "log",
+            "--predictor",
+            "cv",
+        ],
         "2",
     );
     // Seven fixtures, three with an objects_of_interest pair (../shared/womd/README.md).
@@ -327,6 +336,10 @@ fn run_results_do_not_depend_on_the_thread_count() {
         "600",
         "--seed",
         "3",
+        "--predictor",
+        "log",
+        "--predictor",
+        "cv",
     ];
     let (one, bytes_one) = run_json(&args, "1");
     let (_, bytes_two) = run_json(&args, "2");
@@ -344,7 +357,19 @@ fn run_results_do_not_depend_on_the_thread_count() {
 #[test]
 fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
     // 20,000 default cases under IDM hold every class (about 0.6% conservative, 1.6% normal).
-    let (results, _) = run_json(&["--reactor", "idm", "--default-cases", "20000"], "2");
+    let (results, _) = run_json(
+        &[
+            "--reactor",
+            "idm",
+            "--default-cases",
+            "20000",
+            "--predictor",
+            "log",
+            "--predictor",
+            "cv",
+        ],
+        "2",
+    );
     let counts: Vec<u64> = results["class_counts"]
         .as_array()
         .unwrap()
@@ -365,5 +390,150 @@ fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
         "{} vs {}",
         auc("cv"),
         auc("log")
+    );
+}
+
+#[test]
+fn parked_egos_are_skipped_and_counted() {
+    let (results, _) = run_json(
+        &[
+            "--reactor",
+            "log",
+            "--predictor",
+            "cv",
+            "--default-cases",
+            "3000",
+        ],
+        "2",
+    );
+    // About 0.08% of the default pairs have an ego that barely moves (39 of 50,000).
+    let parked = results["skipped"]["parked_ego"].as_u64().unwrap_or(0);
+    assert!(parked >= 1, "{}", results["skipped"]);
+    assert_eq!(results["cases"].as_u64().unwrap() + parked, 3000);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The AUC-ROC regression guard: TAP and TIP trained on a fixed-seed set, TIP's AUC-ROC checked
+// against the committed baseline in tests/auc_baseline.json (which says how to update it).
+
+fn train(dir: &Path, name: &str, alpha: &str) -> PathBuf {
+    let out = dir.join(format!("{name}.safetensors"));
+    let args = [
+        "train",
+        "--task",
+        "planning",
+        "--reactor",
+        "idm",
+        "--seed",
+        "0",
+        "--alpha",
+        alpha,
+    ];
+    let sizes = [
+        "--train-cases",
+        "3000",
+        "--validation-cases",
+        "500",
+        "--epochs",
+        "4",
+    ];
+    let output = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args(args)
+        .args(sizes)
+        .args(["--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    // One line per epoch, each with its validation metrics.
+    assert_eq!(
+        text(&output.stderr).matches("validation loss").count(),
+        4,
+        "{}",
+        text(&output.stderr)
+    );
+    out
+}
+
+#[test]
+fn tip_auc_roc_does_not_regress() {
+    let dir = tempfile::tempdir().unwrap();
+    let tap = train(dir.path(), "tap", "0");
+    let tip = train(dir.path(), "tip", "20");
+    let (results, _) = run_json(
+        &[
+            "--reactor",
+            "idm",
+            "--default-cases",
+            "20000",
+            "--predictor",
+            &format!("tap:{}", tap.display()),
+            "--predictor",
+            &format!("tip:{}", tip.display()),
+        ],
+        "2",
+    );
+    let auc = |i: usize| results["runs"][i]["metrics"]["auc_roc"].as_f64().unwrap();
+    let (tap_auc, tip_auc) = (auc(0), auc(1));
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/auc_baseline.json");
+    if std::env::var_os("TIPSIM_UPDATE_BASELINE").is_some() {
+        let mut baseline: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+        baseline["tip_auc_roc"] = tip_auc.into();
+        baseline["tap_auc_roc"] = tap_auc.into();
+        std::fs::write(
+            &path,
+            serde_json::to_string_pretty(&baseline).unwrap() + "\n",
+        )
+        .unwrap();
+        return;
+    }
+    let baseline: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let (want, tolerance) = (
+        baseline["tip_auc_roc"].as_f64().unwrap(),
+        baseline["tolerance"].as_f64().unwrap(),
+    );
+    assert!(
+        tip_auc >= want - tolerance,
+        "TIP AUC-ROC {tip_auc:.4} fell below the baseline {want:.4} - {tolerance} (TAP: {tap_auc:.4})"
+    );
+}
+
+#[test]
+fn run_without_predictors_trains_tap_and_tip_and_compares_all() {
+    // The README's main command, on a small set: log, cv, and TAP and TIP trained briefly.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results.json");
+    let output = sim(&[
+        "run",
+        "--task",
+        "warning",
+        "--reactor",
+        "log",
+        "--default-cases",
+        "2000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", text(&output.stderr));
+    let results: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let names: Vec<&str> = results["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["predictor"].as_str().unwrap())
+        .collect();
+    assert_eq!(names.len(), 4, "{names:?}");
+    assert_eq!(&names[..2], ["log", "cv"]);
+    assert!(
+        names[2].starts_with("tap:") && names[3].starts_with("tip:"),
+        "{names:?}"
+    );
+    assert!(dir.path().join("tip-warning-log.safetensors").exists());
+    assert!(dir.path().join("tip-warning-log.json").exists());
+    let stdout = text(&output.stdout);
+    assert!(
+        stdout.contains("tip:") && stdout.contains("AUC-ROC"),
+        "{stdout}"
     );
 }

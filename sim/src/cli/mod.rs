@@ -6,6 +6,7 @@ mod mine;
 mod read;
 mod run;
 mod stats;
+mod train;
 
 use std::path::PathBuf;
 
@@ -23,6 +24,8 @@ pub struct Cli {
 enum Command {
     /// Evaluate predictors in the loop: plans, reactive truths, optimal plans, AUC-ROC.
     Run(run::RunArgs),
+    /// Train TIP (alpha > 0) or TAP (alpha 0) in the loop, checkpointing every epoch.
+    Train(train::TrainArgs),
     /// Work with scenario files (WOMD TFRecords, GPUDrive JSON).
     Scenarios {
         #[command(subcommand)]
@@ -61,6 +64,7 @@ pub struct InspectArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Train(args) => train::run(&args),
         Command::Scenarios {
             command: ScenariosCommand::Generate(args),
         } => generate::run(&args),

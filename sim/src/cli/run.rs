@@ -7,11 +7,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use planner::Task;
+use predictor::TrainConfig;
 use reactors::ReactorKind;
 use serde::Deserialize;
 use sim::engine::{
     DEFAULT_SET_CASES, EvalSettings, PredictorSpec, default_case_set, evaluate, load_case_set,
 };
+
+use super::train::{train_one, training_sets};
 
 /// Arguments of `sim run`.
 #[derive(Debug, clap::Args)]
@@ -23,7 +26,8 @@ pub struct RunArgs {
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
     #[arg(long)]
     reactor: Option<ReactorKind>,
-    /// Predictor to score (repeatable): log (the truth) or cv. Without it, all are compared.
+    /// Predictor to score (repeatable): log (the truth), cv, tip:MODEL.safetensors or
+    /// tap:MODEL.safetensors. Without it: log, cv, and TAP and TIP trained briefly here.
     #[arg(long = "predictor")]
     predictors: Vec<PredictorSpec>,
     /// Decision task: planning, altruistic or warning [default: planning].
@@ -65,6 +69,58 @@ fn read_experiment(path: &Path) -> anyhow::Result<ExperimentFile> {
     toml::from_str(&text).with_context(|| format!("invalid experiment file {}", path.display()))
 }
 
+/// Training cases of the brief TAP/TIP training that `sim run` does when no predictor is named.
+const BRIEF_TRAIN_CASES: u64 = 8_000;
+/// Validation cases of that training.
+const BRIEF_VALIDATION_CASES: u64 = 2_000;
+/// Epochs of that training (the paper trains 20; `sim train` does by default).
+const BRIEF_EPOCHS: usize = 8;
+
+/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) briefly on the default training set,
+/// saving them beside the results file, so the README's main command shows both side by side.
+fn train_brief(
+    settings: &EvalSettings,
+    out: &Path,
+) -> anyhow::Result<Vec<predictor::LearnedPredictor>> {
+    let (train, validation) = training_sets(
+        &[],
+        BRIEF_TRAIN_CASES,
+        BRIEF_VALIDATION_CASES,
+        settings.seed,
+    )?;
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let mut models = Vec::new();
+    for (name, alpha) in [("tap", 0.0), ("tip", TrainConfig::default().alpha)] {
+        let path = dir.join(format!(
+            "{name}-{}-{}.safetensors",
+            settings.task, settings.reactor
+        ));
+        eprintln!(
+            "training {name} briefly ({BRIEF_TRAIN_CASES} cases, {BRIEF_EPOCHS} epochs) into {}",
+            path.display()
+        );
+        let config = TrainConfig {
+            task: settings.task,
+            alpha,
+            epochs: BRIEF_EPOCHS,
+            seed: settings.seed,
+            ..TrainConfig::default()
+        };
+        models.push(train_one(
+            &train,
+            &validation,
+            settings,
+            config,
+            &path,
+            false,
+        )?);
+    }
+    Ok(models)
+}
+
 /// Runs `sim run`.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let file = match &args.config {
@@ -76,11 +132,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         reactor: args.reactor.or(file.reactor).unwrap_or(ReactorKind::Idm),
         seed: args.seed.or(file.seed).unwrap_or(0),
     };
-    let specs = [&args.predictors, &file.predictors]
+    let named = [&args.predictors, &file.predictors]
         .into_iter()
         .find(|p| !p.is_empty())
-        .cloned()
-        .unwrap_or_else(|| PredictorSpec::BUILT_IN.to_vec());
+        .cloned();
     let data = if args.data.is_empty() {
         &file.data
     } else {
@@ -101,8 +156,19 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     } else {
         load_case_set(data, settings.seed)?
     };
-    let predictors: Vec<_> = specs.iter().map(|s| s.build(&settings)).collect();
-    let results = evaluate(set, &settings, &predictors)?;
+    let mut predictors = Vec::new();
+    for spec in named.as_deref().unwrap_or(&PredictorSpec::BUILT_IN) {
+        predictors.push(
+            spec.build(&settings)
+                .with_context(|| format!("predictor {spec}"))?,
+        );
+    }
+    if named.is_none() {
+        for model in train_brief(&settings, &out)? {
+            predictors.push(Box::new(model));
+        }
+    }
+    let results = evaluate(&set, &settings, &predictors)?;
     println!("{}", results.table());
     results
         .write_json(&out)

@@ -10,8 +10,14 @@ use scenarios::{Scenario, ScenarioReader};
 
 use super::seeds::{Stream, case_rng};
 
-/// Seed of the embedded default set (fixed: the set is the same whatever the run's seed).
+/// Generator seed of the embedded default evaluation set (fixed: the set is the same whatever
+/// the run's seed).
 pub const DEFAULT_SET_SEED: u64 = 2023;
+/// Generator seed of the default training set: another seed, so training and evaluation
+/// scenarios never coincide.
+pub const DEFAULT_TRAIN_SEED: u64 = 2024;
+/// Generator seed of the default validation set (per-epoch metrics during training).
+pub const DEFAULT_VALIDATION_SEED: u64 = 2025;
 /// Size of the embedded default set: the rarest plan class (conservative, about 0.6% under the
 /// IDM reactor) needs about 50,000 cases to hold a few hundred (DESIGN.md, "Pitfalls").
 pub const DEFAULT_SET_CASES: u64 = 50_000;
@@ -33,11 +39,6 @@ impl CaseSet {
             Ok(case) => self.cases.push(case),
             Err(reason) => *self.skipped.entry(reason).or_default() += 1,
         }
-    }
-
-    /// Counts a case dropped after it was built (a parked ego, found by the planner).
-    pub fn skip(&mut self, reason: SkipReason) {
-        *self.skipped.entry(reason).or_default() += 1;
     }
 }
 
@@ -68,14 +69,24 @@ pub fn load_case_set(paths: &[PathBuf], run_seed: u64) -> scenarios::Result<Case
     Ok(set)
 }
 
-/// The embedded default set: `count` synthetic pairs on procedural maps with the fixed seed
-/// [`DEFAULT_SET_SEED`], generated in parallel (the same set whatever the thread count).
+/// The embedded default evaluation set: `count` synthetic pairs on procedural maps with the
+/// fixed seed [`DEFAULT_SET_SEED`].
 pub fn default_case_set(
     count: u64,
     run_seed: u64,
 ) -> Result<CaseSet, scenarios::synth::SynthError> {
+    synthetic_case_set(DEFAULT_SET_SEED, count, run_seed)
+}
+
+/// `count` synthetic pairs on procedural maps from generator seed `generator_seed`, generated in
+/// parallel (the same set whatever the thread count).
+pub fn synthetic_case_set(
+    generator_seed: u64,
+    count: u64,
+    run_seed: u64,
+) -> Result<CaseSet, scenarios::synth::SynthError> {
     let config = GenerateConfig {
-        seed: DEFAULT_SET_SEED,
+        seed: generator_seed,
         maps: MapSource::Procedural,
         background_agents: 0,
     };
@@ -86,7 +97,7 @@ pub fn default_case_set(
         .collect();
     let mut set = CaseSet {
         source: format!(
-            "default synthetic set ({count} procedural pairs, seed {DEFAULT_SET_SEED})"
+            "synthetic set ({count} procedural pairs, generator seed {generator_seed})"
         ),
         ..CaseSet::default()
     };
@@ -94,4 +105,28 @@ pub fn default_case_set(
         set.push(case);
     }
     Ok(set)
+}
+
+/// Splits a set into training and validation cases by a stable hash of the case id: about one
+/// case in `every` goes to validation, whatever the order and the seed (recorded in the model's
+/// sidecar through the set's `source`).
+pub fn split_for_validation(set: CaseSet, every: u64) -> (CaseSet, CaseSet) {
+    let mut train = CaseSet {
+        source: format!("{} (training split: id hash % {every} != 0)", set.source),
+        skipped: set.skipped.clone(),
+        ..CaseSet::default()
+    };
+    let mut validation = CaseSet {
+        source: format!("{} (validation split: id hash % {every} == 0)", set.source),
+        ..CaseSet::default()
+    };
+    for case in set.cases {
+        let hash = super::seeds::case_seed(0, &case.id, super::seeds::Stream::Split);
+        if hash.is_multiple_of(every) {
+            validation.cases.push(case)
+        } else {
+            train.cases.push(case)
+        }
+    }
+    (train, validation)
 }

@@ -62,7 +62,7 @@ pub enum EngineError {
 }
 
 /// The truth of one case.
-enum Truth {
+pub(crate) enum Truth {
     /// Planning tasks: the plans, the object's answer to each, and the optimal plan.
     Plans {
         plans: Box<[Plan; 3]>,
@@ -92,7 +92,7 @@ fn predictor_error(p: &dyn Predictor) -> impl FnOnce(PredictorError) -> EngineEr
 }
 
 /// The truth of a case; `Ok(None)` for a parked ego (planning tasks).
-fn case_truth(
+pub(crate) fn case_truth(
     case: &Case,
     settings: &EvalSettings,
     reactor: &dyn reactors::Reactor,
@@ -233,10 +233,11 @@ fn run_metrics(records: &[CaseRecord]) -> Metrics {
 /// Evaluates every predictor on every case of `set`. Cases run in parallel; the results are in
 /// case order and do not depend on the number of threads.
 pub fn evaluate(
-    mut set: CaseSet,
+    set: &CaseSet,
     settings: &EvalSettings,
     predictors: &[Box<dyn Predictor>],
 ) -> Result<RunResults, EngineError> {
+    let mut skipped = set.skipped.clone();
     let reactor = settings.reactor.reactor();
     let per_case: Vec<Option<(Truth, Vec<CaseRecord>)>> = set
         .cases
@@ -259,7 +260,7 @@ pub fn evaluate(
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
     for item in per_case {
         let Some((truth, records)) = item else {
-            set.skip(SkipReason::ParkedEgo);
+            *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
             continue;
         };
         match truth {
@@ -270,8 +271,7 @@ pub fn evaluate(
             run.push(r);
         }
     }
-    let skipped: BTreeMap<String, usize> = set
-        .skipped
+    let skipped: BTreeMap<String, usize> = skipped
         .iter()
         .map(|(r, n)| (super::results::reason_name(*r), *n))
         .collect();
@@ -279,7 +279,7 @@ pub fn evaluate(
         task: settings.task,
         reactor: settings.reactor,
         seed: settings.seed,
-        data: set.source,
+        data: set.source.clone(),
         cases: class_counts.iter().sum(),
         class_counts,
         skipped,

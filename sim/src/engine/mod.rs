@@ -6,9 +6,14 @@ pub mod oracle;
 pub mod predictors;
 pub mod results;
 pub mod seeds;
+pub mod training;
 
-pub use dataset::{CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, default_case_set, load_case_set};
+pub use dataset::{
+    CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
+    default_case_set, load_case_set, split_for_validation, synthetic_case_set,
+};
 pub use evaluate::{EvalSettings, evaluate};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
 pub use results::RunResults;
+pub use training::{model_name, train_model};

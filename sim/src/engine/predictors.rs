@@ -3,7 +3,9 @@
 use std::fmt;
 use std::str::FromStr;
 
-use predictor::{ConstantVelocity, Predictor};
+use std::path::PathBuf;
+
+use predictor::{ConstantVelocity, LearnedPredictor, Predictor, PredictorError};
 use serde::{Deserialize, Serialize};
 
 use super::evaluate::EvalSettings;
@@ -17,17 +19,36 @@ pub enum PredictorSpec {
     Log,
     /// `cv`: constant velocity.
     Cv,
+    /// `tip:PATH` or `tap:PATH`: a trained model's checkpoint (the prefix only names the row).
+    Learned {
+        /// `tip` or `tap`.
+        prefix: String,
+        /// The checkpoint's `.safetensors` file (its `.json` sidecar beside it).
+        path: PathBuf,
+    },
 }
 
 impl PredictorSpec {
     /// Every predictor available without a trained model, compared when none is named.
     pub const BUILT_IN: [PredictorSpec; 2] = [PredictorSpec::Log, PredictorSpec::Cv];
 
-    /// The predictor for a run.
-    pub fn build(&self, settings: &EvalSettings) -> Box<dyn Predictor> {
-        match self {
+    /// The predictor for a run; a learned one is loaded from its checkpoint.
+    pub fn build(&self, settings: &EvalSettings) -> Result<Box<dyn Predictor>, PredictorError> {
+        Ok(match self {
             PredictorSpec::Log => Box::new(Oracle::new(settings.reactor, settings.seed)),
             PredictorSpec::Cv => Box::new(ConstantVelocity),
+            PredictorSpec::Learned { .. } => Box::new(LearnedPredictor::load(
+                self.path().expect("learned"),
+                self.to_string(),
+            )?),
+        })
+    }
+
+    /// The checkpoint of a learned predictor.
+    pub fn path(&self) -> Option<&std::path::Path> {
+        match self {
+            PredictorSpec::Learned { path, .. } => Some(path),
+            _ => None,
         }
     }
 }
@@ -39,7 +60,17 @@ impl FromStr for PredictorSpec {
         match s {
             "log" => Ok(PredictorSpec::Log),
             "cv" => Ok(PredictorSpec::Cv),
-            other => Err(format!("unknown predictor {other:?}: expected log or cv")),
+            other => match other.split_once(':') {
+                Some((prefix @ ("tip" | "tap"), path)) if !path.is_empty() => {
+                    Ok(PredictorSpec::Learned {
+                        prefix: prefix.into(),
+                        path: path.into(),
+                    })
+                }
+                _ => Err(format!(
+                    "unknown predictor {other:?}: expected log, cv, tip:MODEL.safetensors or tap:MODEL.safetensors"
+                )),
+            },
         }
     }
 }
@@ -60,9 +91,10 @@ impl From<PredictorSpec> for String {
 
 impl fmt::Display for PredictorSpec {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(match self {
-            PredictorSpec::Log => "log",
-            PredictorSpec::Cv => "cv",
-        })
+        match self {
+            PredictorSpec::Log => f.write_str("log"),
+            PredictorSpec::Cv => f.write_str("cv"),
+            PredictorSpec::Learned { prefix, path } => write!(f, "{prefix}:{}", path.display()),
+        }
     }
 }

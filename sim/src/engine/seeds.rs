@@ -11,6 +11,8 @@ pub enum Stream {
     EgoChoice = 1,
     /// The reactor's random choices (the heuristic's coin).
     Reactor = 2,
+    /// The training / validation split of a data set (seed 0: the same split for every run).
+    Split = 3,
 }
 
 /// SplitMix64's finaliser: a bijective mix of 64 bits.

@@ -1,0 +1,312 @@
+//! Batches: examples stacked into f32 CPU tensors, each built from one host buffer (one copy per
+//! tensor, none per step).
+//!
+//! Shapes (B examples, T_p observed steps, T_f future steps, agents in the order ego, object):
+//! - `observed_xy` [B, 2, T_p, 2] (m, `[0, 0]` where invalid), `observed_valid` [B, 2, T_p]
+//!   (1 valid, 0 invalid).
+//! - planning: `plans` and `truths` [B, 3, T_f, 2] (m, class order), `plan_start` and
+//!   `object_start` [B, 2] (m), `optimal` \[B\] (u32 class index).
+//! - warning: `truths` [B, T_f, 2, 2] (m; axis 2 is the agent: 0 ego, 1 object), `ego_start` and
+//!   `object_start` [B, 2] (m), `label` \[B\] (u32: 1 warn, 0 not).
+
+use candle_core::{Device, Tensor};
+use planner::Plan;
+
+use crate::PredictorError;
+use crate::example::{Observed, PlanExample, WarningExample};
+use crate::model::ModelInput;
+
+/// Observed steps of several examples as tensors: ([B, 2, T_p, 2] positions, [B, 2, T_p] mask).
+pub fn observed_tensors(
+    observed: &[(&str, &Observed)],
+) -> Result<(Tensor, Tensor), PredictorError> {
+    let Some((_, first)) = observed.first() else {
+        return Err(PredictorError::Config {
+            reason: "an empty batch".into(),
+        });
+    };
+    let steps = first.steps();
+    let b = observed.len();
+    let mut xy = Vec::with_capacity(b * 2 * steps * 2);
+    let mut valid = Vec::with_capacity(b * 2 * steps);
+    for (id, o) in observed {
+        for (pos, ok) in [
+            (&o.ego_xy_m, &o.ego_valid),
+            (&o.object_xy_m, &o.object_valid),
+        ] {
+            if pos.len() != steps || ok.len() != steps {
+                return Err(PredictorError::Input {
+                    case: (*id).to_owned(),
+                    reason: format!(
+                        "{} observed positions and {} flags in a batch of {steps} observed steps",
+                        pos.len(),
+                        ok.len()
+                    ),
+                });
+            }
+            for (p, &v) in pos.iter().zip(ok.iter()) {
+                let p = if v { *p } else { [0.0; 2] };
+                xy.extend_from_slice(&p);
+                valid.push(if v { 1.0f32 } else { 0.0 });
+            }
+        }
+    }
+    let dev = Device::Cpu;
+    Ok((
+        Tensor::from_vec(xy, (b, 2, steps, 2), &dev)?,
+        Tensor::from_vec(valid, (b, 2, steps), &dev)?,
+    ))
+}
+
+/// Appends `xy` to `out`, checking it has `steps` points.
+fn push_points(
+    out: &mut Vec<f32>,
+    id: &str,
+    what: &str,
+    xy: &[[f32; 2]],
+    steps: usize,
+) -> Result<(), PredictorError> {
+    if xy.len() != steps {
+        return Err(PredictorError::Input {
+            case: id.to_owned(),
+            reason: format!(
+                "{what}: {} points in a batch of {steps} future steps",
+                xy.len()
+            ),
+        });
+    }
+    out.extend(xy.iter().flatten());
+    Ok(())
+}
+
+/// `[B, 2]` tensor of points.
+fn points(xy: impl Iterator<Item = [f32; 2]>) -> Result<Tensor, PredictorError> {
+    let v: Vec<f32> = xy.flatten().collect();
+    let b = v.len() / 2;
+    Ok(Tensor::from_vec(v, (b, 2), &Device::Cpu)?)
+}
+
+/// A batch of planning examples.
+#[derive(Debug, Clone)]
+pub struct PlanBatch {
+    /// Observed positions [B, 2, T_p, 2], m.
+    pub observed_xy: Tensor,
+    /// Observed validity [B, 2, T_p], 1 or 0.
+    pub observed_valid: Tensor,
+    /// The plans [B, 3, T_f, 2], m.
+    pub plans: Tensor,
+    /// The ego's current position [B, 2], m.
+    pub plan_start: Tensor,
+    /// The object's current position [B, 2], m.
+    pub object_start: Tensor,
+    /// The object's true future under each plan [B, 3, T_f, 2], m.
+    pub truths: Tensor,
+    /// The optimal plan's class index \[B\], u32.
+    pub optimal: Tensor,
+}
+
+impl PlanBatch {
+    /// The examples as one batch. Errors when there are none or they differ in T_p or T_f.
+    pub fn new(examples: &[&PlanExample]) -> Result<Self, PredictorError> {
+        let obs: Vec<(&str, &Observed)> = examples
+            .iter()
+            .map(|e| (e.case_id.as_str(), &e.observed))
+            .collect();
+        let (observed_xy, observed_valid) = observed_tensors(&obs)?;
+        let steps = examples[0].truths[0].len();
+        let b = examples.len();
+        let mut plans = Vec::with_capacity(b * 3 * steps * 2);
+        let mut truths = Vec::with_capacity(b * 3 * steps * 2);
+        for e in examples {
+            for i in 0..3 {
+                push_points(&mut plans, &e.case_id, "plan", &e.plans[i], steps)?;
+                push_points(&mut truths, &e.case_id, "truth", &e.truths[i], steps)?;
+            }
+            if e.optimal >= 3 {
+                return Err(PredictorError::Input {
+                    case: e.case_id.clone(),
+                    reason: format!("optimal plan index {} is not 0, 1 or 2", e.optimal),
+                });
+            }
+        }
+        let dev = Device::Cpu;
+        let optimal: Vec<u32> = examples.iter().map(|e| e.optimal as u32).collect();
+        Ok(Self {
+            observed_xy,
+            observed_valid,
+            plans: Tensor::from_vec(plans, (b, 3, steps, 2), &dev)?,
+            plan_start: points(examples.iter().map(|e| e.plan_start_xy_m))?,
+            object_start: points(examples.iter().map(|e| e.object_start_xy_m))?,
+            truths: Tensor::from_vec(truths, (b, 3, steps, 2), &dev)?,
+            optimal: Tensor::from_vec(optimal, b, &dev)?,
+        })
+    }
+
+    /// Number of examples B.
+    pub fn len(&self) -> usize {
+        self.optimal.dims().first().copied().unwrap_or(0)
+    }
+
+    /// Whether the batch has no examples (never true for a built batch).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The model's input: observed steps, plans, and the object's start for the offsets.
+    pub fn input(&self) -> Result<ModelInput, PredictorError> {
+        let b = self.len();
+        Ok(ModelInput {
+            observed_xy: self.observed_xy.clone(),
+            observed_valid: self.observed_valid.clone(),
+            plans: Some(self.plans.clone()),
+            start_xy: self.object_start.reshape((b, 1, 2))?,
+        })
+    }
+}
+
+/// The model input for one case's three plans at inference: [1, 3, T_f, 2] plans.
+pub fn plan_input(
+    case_id: &str,
+    observed: &Observed,
+    plans: &[Plan; 3],
+) -> Result<ModelInput, PredictorError> {
+    let (observed_xy, observed_valid) = observed_tensors(&[(case_id, observed)])?;
+    let steps = plans[0].xy_m.len();
+    let mut xy = Vec::with_capacity(3 * steps * 2);
+    for (i, plan) in plans.iter().enumerate() {
+        push_points(&mut xy, case_id, &format!("plan {i}"), &plan.xy_m, steps)?;
+    }
+    if let Some(t) = xy.iter().position(|v| !v.is_finite()) {
+        return Err(PredictorError::Input {
+            case: case_id.to_owned(),
+            reason: format!("plan {} has a non-finite position", t / (steps * 2)),
+        });
+    }
+    let dev = Device::Cpu;
+    Ok(ModelInput {
+        observed_xy,
+        observed_valid,
+        plans: Some(Tensor::from_vec(xy, (1, 3, steps, 2), &dev)?),
+        start_xy: Tensor::from_vec(observed.object_current_xy_m().to_vec(), (1, 1, 2), &dev)?,
+    })
+}
+
+/// The model input for one case's joint forecast at inference.
+pub fn joint_input(case_id: &str, observed: &Observed) -> Result<ModelInput, PredictorError> {
+    let (observed_xy, observed_valid) = observed_tensors(&[(case_id, observed)])?;
+    let [e, o] = [observed.ego_current_xy_m(), observed.object_current_xy_m()];
+    Ok(ModelInput {
+        observed_xy,
+        observed_valid,
+        plans: None,
+        start_xy: Tensor::from_vec(vec![e[0], e[1], o[0], o[1]], (1, 2, 2), &Device::Cpu)?,
+    })
+}
+
+/// A batch of warning examples.
+#[derive(Debug, Clone)]
+pub struct WarningBatch {
+    /// Observed positions [B, 2, T_p, 2], m.
+    pub observed_xy: Tensor,
+    /// Observed validity [B, 2, T_p], 1 or 0.
+    pub observed_valid: Tensor,
+    /// The ego's current position [B, 2], m.
+    pub ego_start: Tensor,
+    /// The object's current position [B, 2], m.
+    pub object_start: Tensor,
+    /// The true futures [B, T_f, 2 (ego, object), 2], m.
+    pub truths: Tensor,
+    /// The labels \[B\], u32 (1 warn).
+    pub label: Tensor,
+}
+
+impl WarningBatch {
+    /// The examples as one batch. Errors when there are none or they differ in T_p or T_f.
+    pub fn new(examples: &[&WarningExample]) -> Result<Self, PredictorError> {
+        let obs: Vec<(&str, &Observed)> = examples
+            .iter()
+            .map(|e| (e.case_id.as_str(), &e.observed))
+            .collect();
+        let (observed_xy, observed_valid) = observed_tensors(&obs)?;
+        let steps = examples[0].ego_truth.len();
+        let b = examples.len();
+        let mut truths = Vec::with_capacity(b * steps * 4);
+        for e in examples {
+            if e.ego_truth.len() != steps || e.object_truth.len() != steps {
+                return Err(PredictorError::Input {
+                    case: e.case_id.clone(),
+                    reason: format!(
+                        "{} ego and {} object truth points in a batch of {steps} future steps",
+                        e.ego_truth.len(),
+                        e.object_truth.len()
+                    ),
+                });
+            }
+            for (p, q) in e.ego_truth.iter().zip(&e.object_truth) {
+                truths.extend_from_slice(&[p[0], p[1], q[0], q[1]]);
+            }
+        }
+        let dev = Device::Cpu;
+        let label: Vec<u32> = examples.iter().map(|e| u32::from(e.label)).collect();
+        Ok(Self {
+            observed_xy,
+            observed_valid,
+            ego_start: points(examples.iter().map(|e| e.observed.ego_current_xy_m()))?,
+            object_start: points(examples.iter().map(|e| e.observed.object_current_xy_m()))?,
+            truths: Tensor::from_vec(truths, (b, steps, 2, 2), &dev)?,
+            label: Tensor::from_vec(label, b, &dev)?,
+        })
+    }
+
+    /// Number of examples B.
+    pub fn len(&self) -> usize {
+        self.label.dims().first().copied().unwrap_or(0)
+    }
+
+    /// Whether the batch has no examples (never true for a built batch).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The model's input: observed steps and both agents' starts for the offsets.
+    pub fn input(&self) -> Result<ModelInput, PredictorError> {
+        Ok(ModelInput {
+            observed_xy: self.observed_xy.clone(),
+            observed_valid: self.observed_valid.clone(),
+            plans: None,
+            start_xy: Tensor::stack(&[&self.ego_start, &self.object_start], 1)?,
+        })
+    }
+}
+
+/// A batch of either kind.
+#[derive(Debug, Clone)]
+pub enum Batch {
+    /// Planning examples.
+    Plan(PlanBatch),
+    /// Warning examples.
+    Warning(WarningBatch),
+}
+
+impl Batch {
+    /// Number of examples B.
+    pub fn len(&self) -> usize {
+        match self {
+            Batch::Plan(b) => b.len(),
+            Batch::Warning(b) => b.len(),
+        }
+    }
+
+    /// Whether the batch has no examples (never true for a built batch).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The model's input.
+    pub fn input(&self) -> Result<ModelInput, PredictorError> {
+        match self {
+            Batch::Plan(b) => b.input(),
+            Batch::Warning(b) => b.input(),
+        }
+    }
+}

@@ -1,0 +1,181 @@
+//! A trained TIP/TAP model behind the [`Predictor`] interface: planning models forecast the
+//! object under the three plans as one batch of 3; the joint (warning) model forecasts ego and
+//! object together. Inference runs without dropout.
+
+use std::path::Path;
+
+use candle_core::{DType, Device};
+use candle_nn::{VarBuilder, VarMap};
+use planner::{Forecast, JointForecast, Plan, Task};
+use scenarios::case::{Case, PlanKind};
+
+use crate::batch::{joint_input, plan_input};
+use crate::checkpoint;
+use crate::example::Observed;
+use crate::init::{SeededInit, sorted_vars};
+use crate::model::{ModelConfig, TipModel};
+use crate::seed::{Stream, rng};
+use crate::{Predictor, PredictorError};
+
+/// A learned predictor.
+#[derive(Debug, Clone)]
+pub struct LearnedPredictor {
+    name: String,
+    task: Task,
+    model: TipModel,
+}
+
+impl LearnedPredictor {
+    /// The model of the checkpoint at `path` (its `.safetensors` file; the sidecar lies beside
+    /// it), shown as `name` (e.g. `tip:runs/p.safetensors`). Errors naming the file when either
+    /// file is missing or malformed, or the weights do not match the recorded model (missing,
+    /// extra or misshapen variables).
+    pub fn load(path: impl AsRef<Path>, name: impl Into<String>) -> Result<Self, PredictorError> {
+        let path = path.as_ref();
+        let (meta, mut tensors) = checkpoint::read(path)?;
+        let err = |reason: String| PredictorError::Checkpoint {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let expected = variable_names(&meta.model)?;
+        if expected != meta.weights {
+            return Err(err(format!(
+                "variables {:?} do not match the model's {expected:?}",
+                meta.weights
+            )));
+        }
+        tensors.retain(|name, _| expected.contains(name));
+        let vb = VarBuilder::from_tensors(tensors, DType::F32, &Device::Cpu);
+        let model = TipModel::new(&meta.model, vb).map_err(|e| err(e.to_string()))?;
+        Self::from_model(name.into(), meta.train.task, model).map_err(|e| err(e.to_string()))
+    }
+
+    /// A predictor over `model`, trained for `task`. Errors when a joint model is given a
+    /// planning task or the reverse.
+    pub fn from_model(name: String, task: Task, model: TipModel) -> Result<Self, PredictorError> {
+        if model.config().joint != (task == Task::Warning) {
+            return Err(PredictorError::Config {
+                reason: format!(
+                    "a {} model cannot serve the {task} task",
+                    if model.config().joint {
+                        "joint"
+                    } else {
+                        "planning"
+                    }
+                ),
+            });
+        }
+        Ok(Self { name, task, model })
+    }
+
+    /// The task the model was trained for.
+    pub fn task(&self) -> Task {
+        self.task
+    }
+
+    /// The model's shape.
+    pub fn model_config(&self) -> &ModelConfig {
+        self.model.config()
+    }
+
+    fn observed(&self, case: &Case) -> Result<Observed, PredictorError> {
+        let observed = Observed::from_case(case)?;
+        let cfg = self.model.config();
+        if observed.steps() != cfg.observed_steps || case.future_steps() != cfg.future_steps {
+            return Err(PredictorError::Input {
+                case: case.id.clone(),
+                reason: format!(
+                    "{} observed and {} future steps, the model takes {} and {}",
+                    observed.steps(),
+                    case.future_steps(),
+                    cfg.observed_steps,
+                    cfg.future_steps
+                ),
+            });
+        }
+        Ok(observed)
+    }
+}
+
+/// The variable names of a model of shape `cfg`, sorted.
+fn variable_names(cfg: &ModelConfig) -> Result<Vec<String>, PredictorError> {
+    let varmap = VarMap::new();
+    TipModel::new(cfg, SeededInit::var_builder(&varmap, rng(0, Stream::Init)))?;
+    Ok(sorted_vars(&varmap)?.into_iter().map(|v| v.0).collect())
+}
+
+/// Rows of `[x, y]` from a flat buffer.
+fn points(flat: &[f32]) -> Vec<[f32; 2]> {
+    flat.chunks_exact(2).map(|p| [p[0], p[1]]).collect()
+}
+
+impl Predictor for LearnedPredictor {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+
+    fn forecast_plans(
+        &self,
+        case: &Case,
+        plans: &[Plan; 3],
+    ) -> Result<[Forecast; 3], PredictorError> {
+        if self.model.config().joint {
+            return Err(PredictorError::Config {
+                reason: format!("{}: a joint (warning) model has no plan input", self.name),
+            });
+        }
+        for (i, (plan, kind)) in plans.iter().zip(PlanKind::ALL).enumerate() {
+            if plan.kind != kind {
+                return Err(planner::Error::PlanOrder {
+                    index: i,
+                    found: plan.kind,
+                }
+                .into());
+            }
+        }
+        let observed = self.observed(case)?;
+        let out = self
+            .model
+            .forward(&plan_input(&case.id, &observed, plans)?)?;
+        let cfg = self.model.config();
+        let (k, t) = (cfg.k, cfg.future_steps);
+        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
+        let forecast = |p: usize| -> Result<Forecast, PredictorError> {
+            let samples = (0..k)
+                .map(|s| {
+                    let at = (p * k + s) * t * 2;
+                    points(&xy[at..at + t * 2])
+                })
+                .collect();
+            Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
+        };
+        Ok([forecast(0)?, forecast(1)?, forecast(2)?])
+    }
+
+    fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {
+        if !self.model.config().joint {
+            return Err(PredictorError::Config {
+                reason: format!("{}: a planning model needs plans", self.name),
+            });
+        }
+        let observed = self.observed(case)?;
+        let out = self.model.forward(&joint_input(&case.id, &observed)?)?;
+        let cfg = self.model.config();
+        let (k, t) = (cfg.k, cfg.future_steps);
+        // [1, 1, K, T, 2 (ego, object), 2].
+        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let agent = |s: usize, a: usize| -> Vec<[f32; 2]> {
+            (0..t)
+                .map(|step| {
+                    let at = ((s * t + step) * 2 + a) * 2;
+                    [xy[at], xy[at + 1]]
+                })
+                .collect()
+        };
+        let ego = (0..k).map(|s| agent(s, 0)).collect();
+        let object = (0..k).map(|s| agent(s, 1)).collect();
+        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
+        Ok(JointForecast::new(ego, object, w)?)
+    }
+}

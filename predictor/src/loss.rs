@@ -1,0 +1,257 @@
+//! The training loss (paper, Eqs. for L, L_acc and L_task): `L = L_acc + alpha L_task`.
+//!
+//! - `L_acc = -log w_k* + mean_t ||x_t^(k*) - x_t||` (m), with k* the sample whose mean
+//!   displacement from the truth is smallest (winner takes all; k* is an index, so no gradient
+//!   flows through the choice). For planning tasks each plan's forecast is scored against the
+//!   object's true future under that plan, and the loss is averaged over examples and plans.
+//!   For the joint (warning) model the displacement is averaged over both agents and the steps,
+//!   so it stays in metres on the same scale as the planning loss.
+//! - Planning tasks: `L_task = -softmax(u / tau)[optimal]`, the softmax over the three plans'
+//!   predicted utilities ([`crate::soft_utility::plan_utilities`]).
+//! - Warning: `L_task = -softmax([u_W(not warn), u_W(warn)] / tau)[label]` with the smooth
+//!   `u_W(warn) = sum_k w_k sigmoid(d_warn - min_t ||x_ego,t - x_obj,t||)` and `u_W(not warn)
+//!   = 1 - u_W(warn)`; class 1 is "warn".
+//!
+//! Both terms are averaged over the batch. The temperature tau is an extension (DESIGN
+//! "Pitfalls": utilities in metres saturate the softmax); tau = 1 is the paper's loss.
+
+use candle_core::{D, Tensor};
+use planner::Task;
+use serde::{Deserialize, Serialize};
+
+use crate::PredictorError;
+use crate::batch::{Batch, PlanBatch, WarningBatch};
+use crate::distance_ops::{Reduce, reduced_distance};
+use crate::model::ModelOutput;
+use crate::soft_utility::{UtilityParams, plan_utilities, warn_utility};
+
+/// The loss's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LossConfig {
+    /// The task whose utility L_task uses.
+    pub task: Task,
+    /// Weight alpha of L_task (paper: 20; 0 gives TAP, the task-agnostic baseline).
+    pub alpha: f64,
+    /// Softmax temperature tau over the utilities (paper: 1).
+    pub temperature: f64,
+    /// The utilities' parameters (paper: d_safe = d_warn = 3.64 m, beta = 5).
+    pub params: UtilityParams,
+}
+
+/// The loss terms of a batch as scalar tensors (`total` carries the gradient).
+#[derive(Debug, Clone)]
+pub struct LossTerms {
+    /// L = L_acc + alpha L_task.
+    pub total: Tensor,
+    /// L_acc, m (plus the -log w term).
+    pub acc: Tensor,
+    /// L_task, in [-1, 0].
+    pub task: Tensor,
+}
+
+impl LossTerms {
+    /// The terms as numbers.
+    pub fn values(&self) -> Result<LossValues, PredictorError> {
+        let v = |t: &Tensor| -> Result<f64, PredictorError> {
+            Ok(f64::from(
+                t.to_dtype(candle_core::DType::F32)?.to_scalar::<f32>()?,
+            ))
+        };
+        Ok(LossValues {
+            total: v(&self.total)?,
+            acc: v(&self.acc)?,
+            task: v(&self.task)?,
+        })
+    }
+}
+
+/// Loss terms as numbers: one batch's, or a mean over examples.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LossValues {
+    /// L = L_acc + alpha L_task.
+    pub total: f64,
+    /// L_acc.
+    pub acc: f64,
+    /// L_task.
+    pub task: f64,
+}
+
+/// Winner-takes-all L_acc over N forecasts of K samples with M points each (M = T A: every
+/// step of every predicted agent): samples N K M points (read row-major as [N, K, M, 2]),
+/// log-weights [N, K], truths N M points -> scalar (mean over N).
+pub fn accuracy_loss(
+    samples: &Tensor,
+    log_weights: &Tensor,
+    truths: &Tensor,
+    points: usize,
+) -> candle_core::Result<Tensor> {
+    let (n, k) = log_weights.dims2()?;
+    // Mean displacement of each sample over its steps and agents: [N, K].
+    let ade = reduced_distance(samples, truths, [n, k, points], Reduce::Mean)?;
+    let best = ade.detach().argmin_keepdim(D::Minus1)?;
+    let ade_best = ade.gather(&best, D::Minus1)?;
+    let log_w_best = log_weights.gather(&best, D::Minus1)?;
+    (ade_best - log_w_best)?.mean_all()
+}
+
+/// `-mean_b softmax(utilities_b / tau)[label_b]`: utilities [B, C], labels \[B\] (u32).
+pub fn task_loss(
+    utilities: &Tensor,
+    labels: &Tensor,
+    temperature: f64,
+) -> candle_core::Result<Tensor> {
+    let r = candle_nn::ops::softmax(&(utilities / temperature)?, D::Minus1)?;
+    r.gather(&labels.unsqueeze(1)?, D::Minus1)?
+        .mean_all()?
+        .neg()
+}
+
+/// L, L_acc and L_task of the model's `output` on `batch`. Errors when the batch's kind does
+/// not match the task (warning examples for a planning task, or the reverse) or shapes differ.
+pub fn loss(
+    cfg: &LossConfig,
+    output: &ModelOutput,
+    batch: &Batch,
+) -> Result<LossTerms, PredictorError> {
+    let (acc, task) = match (batch, cfg.task) {
+        (Batch::Plan(b), Task::Planning | Task::Altruistic) => plan_terms(cfg, output, b)?,
+        (Batch::Warning(b), Task::Warning) => warning_terms(cfg, output, b)?,
+        (_, task) => {
+            return Err(PredictorError::Config {
+                reason: format!("the {task} task cannot be trained on this kind of example"),
+            });
+        }
+    };
+    let total = if cfg.alpha == 0.0 {
+        acc.clone()
+    } else {
+        (&acc + (&task * cfg.alpha)?)?
+    };
+    let task = if cfg.alpha == 0.0 {
+        task.detach()
+    } else {
+        task
+    };
+    Ok(LossTerms { total, acc, task })
+}
+
+/// The six dimensions of the model's offsets [B, P, K, T, A, 2].
+fn dims6(xy: &Tensor) -> Result<[usize; 6], PredictorError> {
+    <[usize; 6]>::try_from(xy.dims()).map_err(|_| PredictorError::Config {
+        reason: format!(
+            "model offsets have shape {:?}, expected 6 dimensions",
+            xy.dims()
+        ),
+    })
+}
+
+fn plan_terms(
+    cfg: &LossConfig,
+    output: &ModelOutput,
+    batch: &PlanBatch,
+) -> Result<(Tensor, Tensor), PredictorError> {
+    // Offsets [B, P, K, T, 1, 2] from the object's start; the truths and plans are moved into
+    // that frame (the utilities and distances are translation-invariant).
+    let [b, p, k, t, a, _] = dims6(&output.offsets_m)?;
+    if a != 1 || p != 3 {
+        return Err(PredictorError::Config {
+            reason: format!(
+                "planning loss needs 3 plans of the object alone, got {p} plans of {a} agents"
+            ),
+        });
+    }
+    let origin = batch.object_start.reshape((b, 1, 1, 2))?;
+    let truths = batch.truths.broadcast_sub(&origin)?;
+    let plans = batch.plans.broadcast_sub(&origin)?;
+    let plan_start = (&batch.plan_start - &batch.object_start)?;
+    let object_start = batch.object_start.zeros_like()?;
+    let log_w = output.log_weights()?;
+    let acc = accuracy_loss(&output.offsets_m, &log_w.reshape((b * p, k))?, &truths, t)?;
+    let u = plan_utilities(
+        cfg.task,
+        &cfg.params,
+        &plans,
+        &plan_start,
+        &object_start,
+        &output.offsets_m,
+        &output.weights()?,
+    )?;
+    let task = task_loss(&u, &batch.optimal, cfg.temperature)?;
+    Ok((acc, task))
+}
+
+fn warning_terms(
+    cfg: &LossConfig,
+    output: &ModelOutput,
+    batch: &WarningBatch,
+) -> Result<(Tensor, Tensor), PredictorError> {
+    // Offsets [B, 1, K, T, 2 (ego, object), 2] from each agent's own start.
+    let [b, p, k, t, a, _] = dims6(&output.offsets_m)?;
+    if a != 2 || p != 1 {
+        return Err(PredictorError::Config {
+            reason: format!("warning loss needs joint samples of 2 agents, got {p} x {a}"),
+        });
+    }
+    let offsets = output.offsets_m.reshape((b, k, t, 2, 2))?;
+    let starts = Tensor::stack(&[&batch.ego_start, &batch.object_start], 1)?;
+    let truths = batch.truths.broadcast_sub(&starts.reshape((b, 1, 2, 2))?)?;
+    let log_w = output.log_weights()?.squeeze(1)?;
+    let acc = accuracy_loss(&offsets, &log_w, &truths, t * 2)?;
+    // Both agents' offsets are from their own starts: the ego's position relative to the
+    // object's start is its offset plus the gap between the starts.
+    let gap = (&batch.ego_start - &batch.object_start)?;
+    let w = output.weights()?.squeeze(1)?;
+    let warn = warn_utility(&offsets, &gap, &w, cfg.params.d_warn_m, true)?;
+    let not_warn = (warn.ones_like()? - &warn)?;
+    let u = Tensor::stack(&[&not_warn, &warn], 1)?;
+    let task = task_loss(&u, &batch.label, cfg.temperature)?;
+    Ok((acc, task))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    #[test]
+    fn winner_takes_all_by_hand() {
+        // N = 1, K = 2, T = 2, A = 1. Truth (0,0), (1,0). Sample 0 off by (0,1) at both steps:
+        // ADE 1. Sample 1 off by (0,3) and (0,4): ADE 3.5. k* = 0 with w = (0.25, 0.75):
+        // L_acc = -ln 0.25 + 1 = 1.3862944 + 1 = 2.3862944.
+        let dev = Device::Cpu;
+        let samples = Tensor::new(&[[[0f32, 1.0], [1.0, 1.0]], [[0.0, 3.0], [1.0, 4.0]]], &dev)
+            .unwrap()
+            .reshape((1, 2, 2, 1, 2))
+            .unwrap();
+        let log_w = Tensor::new(&[[0.25f32.ln(), 0.75f32.ln()]], &dev).unwrap();
+        let truth = Tensor::new(&[[0f32, 0.0], [1.0, 0.0]], &dev)
+            .unwrap()
+            .reshape((1, 2, 1, 2))
+            .unwrap();
+        let l = accuracy_loss(&samples, &log_w, &truth, 2)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!((l - 2.386_294_4).abs() < 1e-5, "{l}");
+    }
+
+    #[test]
+    fn task_loss_by_hand() {
+        // Utilities (0, 1, 2), optimal 2: softmax = e^2 / (1 + e + e^2) = 0.6652410;
+        // with tau = 2: e^1 / (1 + e^0.5 + e^1) = 0.5064804. L_task is the negative.
+        let dev = Device::Cpu;
+        let u = Tensor::new(&[[0f32, 1.0, 2.0]], &dev).unwrap();
+        let label = Tensor::new(&[2u32], &dev).unwrap();
+        let l1 = task_loss(&u, &label, 1.0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        let l2 = task_loss(&u, &label, 2.0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert!((l1 + 0.665_241).abs() < 1e-6, "{l1}");
+        assert!((l2 + 0.506_480_4).abs() < 1e-6, "{l2}");
+    }
+}

@@ -1,0 +1,383 @@
+//! A single-layer LSTM over a whole sequence, written out so that the input projection of all
+//! steps is one matrix product and nothing leaves the tensor graph between steps.
+//!
+//! PyTorch's `nn.LSTM` equations and gate order (i, f, g, o), with its parameter names and
+//! shapes (`weight_ih` [4H, I], `weight_hh` [4H, H], `bias_ih` and `bias_hh` \[4H\]) and its
+//! initialisation (all uniform in ±1/sqrt(H)):
+//!
+//! ```text
+//! [i; f; g; o] = W_ih x_t + b_ih + W_hh h_{t-1} + b_hh
+//! i, f, o = sigmoid(.), g = tanh(.)
+//! c_t = f * c_{t-1} + i * g,   h_t = o * tanh(c_t),   h_0 = c_0 = 0
+//! ```
+
+use std::sync::Mutex;
+
+use candle_core::{CpuStorage, CustomOp2, Device, Layout, Result, Shape, Tensor};
+use candle_nn::VarBuilder;
+
+use crate::host::{cpu_slice, with_host};
+use crate::layers::{affine, pytorch_init};
+
+/// LSTM parameters for input size I and hidden size H.
+#[derive(Debug, Clone)]
+pub struct Lstm {
+    weight_ih: Tensor,
+    weight_hh: Tensor,
+    bias_ih: Tensor,
+    bias_hh: Tensor,
+    hidden: usize,
+}
+
+impl Lstm {
+    /// An LSTM from `input` features to `hidden` units with PyTorch's names and initialisation.
+    pub fn new(input: usize, hidden: usize, vb: VarBuilder) -> Result<Self> {
+        let init = pytorch_init(hidden);
+        let weight_ih = vb.get_with_hints((4 * hidden, input), "weight_ih", init)?;
+        let weight_hh = vb.get_with_hints((4 * hidden, hidden), "weight_hh", init)?;
+        let bias_ih = vb.get_with_hints(4 * hidden, "bias_ih", init)?;
+        let bias_hh = vb.get_with_hints(4 * hidden, "bias_hh", init)?;
+        Ok(Self {
+            weight_ih,
+            weight_hh,
+            bias_ih,
+            bias_hh,
+            hidden,
+        })
+    }
+
+    /// The input projection of every step, `W_ih x_t + b_ih + b_hh`, laid out [T, N, 4H] (one
+    /// matrix product for all steps; each step's slice is contiguous). The biases are summed
+    /// here, on every call, so that the sum follows the variables as training updates them.
+    fn input_projection(&self, x: &Tensor) -> Result<Tensor> {
+        let (n, steps, input) = x.dims3()?;
+        let bias = (&self.bias_ih + &self.bias_hh)?;
+        affine(&x.reshape((n * steps, input))?, &self.weight_ih, &bias)?
+            .reshape((n, steps, 4 * self.hidden))?
+            .transpose(0, 1)?
+            .contiguous()
+    }
+
+    /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1). The
+    /// recurrence runs as one fused operation ([`LstmSequence`]) with a hand-written
+    /// backward pass through time.
+    pub fn last_hidden(&self, x: &Tensor) -> Result<Tensor> {
+        let xproj = self.input_projection(x)?;
+        xproj.apply_op2(
+            &self.weight_hh.contiguous()?,
+            LstmSequence::new(self.hidden),
+        )
+    }
+
+    /// [`Lstm::last_hidden`] in elementary tensor operations, one small graph per step: the
+    /// reference the fused operation is tested against.
+    pub fn last_hidden_unfused(&self, x: &Tensor) -> Result<Tensor> {
+        let xproj = self.input_projection(x)?;
+        let w_hh_t = self.weight_hh.t()?;
+        let hd = self.hidden;
+        let mut state: Option<(Tensor, Tensor)> = None;
+        for t in 0..xproj.dim(0)? {
+            let mut gates = xproj.get(t)?;
+            if let Some((h, _)) = &state {
+                gates = (gates + h.matmul(&w_hh_t)?)?;
+            }
+            let s = candle_nn::ops::sigmoid(&gates)?;
+            let i = s.narrow(1, 0, hd)?;
+            let g = gates.narrow(1, 2 * hd, hd)?.tanh()?;
+            let o = s.narrow(1, 3 * hd, hd)?;
+            let c = match &state {
+                Some((_, c)) => ((s.narrow(1, hd, hd)? * c)? + (i * g)?)?,
+                None => (i * g)?,
+            };
+            let h = (o * c.tanh()?)?;
+            state = Some((h, c));
+        }
+        match state {
+            Some((h, _)) => Ok(h),
+            None => candle_core::bail!("lstm over an empty sequence"),
+        }
+    }
+}
+
+/// `1 / (1 + e^-x)`.
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + (-x).exp())
+}
+
+/// `tanh x = 1 - 2 / (e^{2x} + 1)`: one `exp` (libm's `tanhf` costs several times more and
+/// was the largest item of a training step); absolute error below 1e-7, which is all the
+/// recurrence needs (exact at ±inf: 1 and -1).
+fn tanh(x: f32) -> f32 {
+    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+}
+
+/// What the forward pass keeps for the backward pass, all [T, N, ...] row-major.
+struct Trace {
+    steps: usize,
+    n: usize,
+    /// Activated gates i, f, g, o per step: [T, N, 4H].
+    gates: Vec<f32>,
+    /// Cell states c_t: [T, N, H].
+    c: Vec<f32>,
+    /// tanh(c_t): [T, N, H].
+    tanh_c: Vec<f32>,
+    /// Hidden states h_t: [T, N, H].
+    h: Vec<f32>,
+}
+
+/// The LSTM recurrence over all steps as one graph node: inputs the input projections
+/// [T, N, 4H] and `W_hh` [4H, H], output h_T [N, H]. The matrix products go through candle's
+/// (SIMD) matmul; the gates are plain loops. The forward pass keeps its activations for the
+/// backward pass (recomputed if absent).
+pub struct LstmSequence {
+    hidden: usize,
+    trace: Mutex<Option<Trace>>,
+}
+
+impl LstmSequence {
+    /// The operation for `hidden` units.
+    pub fn new(hidden: usize) -> Self {
+        Self {
+            hidden,
+            trace: Mutex::new(None),
+        }
+    }
+
+    fn run(&self, xproj: &[f32], w_hh: &[f32], steps: usize, n: usize) -> Result<Trace> {
+        let h = self.hidden;
+        let h4 = 4 * h;
+        if steps == 0 || xproj.len() != steps * n * h4 || w_hh.len() != h4 * h {
+            candle_core::bail!(
+                "lstm: {} projected inputs and {} recurrent weights for T {steps}, N {n}, H {h}",
+                xproj.len(),
+                w_hh.len()
+            );
+        }
+        let w_t = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?.t()?;
+        let mut trace = Trace {
+            steps,
+            n,
+            gates: xproj.to_vec(),
+            c: vec![0.0; steps * n * h],
+            tanh_c: vec![0.0; steps * n * h],
+            h: vec![0.0; steps * n * h],
+        };
+        for t in 0..steps {
+            let (gs, hs) = (t * n * h4, t * n * h);
+            if t > 0 {
+                let prev = Tensor::from_slice(&trace.h[hs - n * h..hs], (n, h), &Device::Cpu)?;
+                let rec = prev.matmul(&w_t)?.flatten_all()?.to_vec1::<f32>()?;
+                for (g, r) in trace.gates[gs..gs + n * h4].iter_mut().zip(rec) {
+                    *g += r;
+                }
+            }
+            for row in 0..n {
+                for j in 0..h {
+                    let at = gs + row * h4 + j;
+                    let i = sigmoid(trace.gates[at]);
+                    let f = sigmoid(trace.gates[at + h]);
+                    let g = tanh(trace.gates[at + 2 * h]);
+                    let o = sigmoid(trace.gates[at + 3 * h]);
+                    trace.gates[at] = i;
+                    trace.gates[at + h] = f;
+                    trace.gates[at + 2 * h] = g;
+                    trace.gates[at + 3 * h] = o;
+                    let k = hs + row * h + j;
+                    let c_prev = if t > 0 { trace.c[k - n * h] } else { 0.0 };
+                    let c = f * c_prev + i * g;
+                    let tc = tanh(c);
+                    trace.c[k] = c;
+                    trace.tanh_c[k] = tc;
+                    trace.h[k] = o * tc;
+                }
+            }
+        }
+        Ok(trace)
+    }
+
+    /// Backward pass through time: gradients of the projected inputs [T, N, 4H] and of `W_hh`
+    /// [4H, H] from the gradient of h_T.
+    fn backward(
+        &self,
+        trace: &Trace,
+        w_hh: &[f32],
+        grad_h: &[f32],
+    ) -> Result<(Vec<f32>, Vec<f32>)> {
+        let (steps, n, h) = (trace.steps, trace.n, self.hidden);
+        let h4 = 4 * h;
+        let w = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?;
+        let mut dgates = vec![0f32; steps * n * h4];
+        let mut dh = grad_h.to_vec();
+        let mut dc = vec![0f32; n * h];
+        for t in (0..steps).rev() {
+            let (gs, hs) = (t * n * h4, t * n * h);
+            for row in 0..n {
+                for j in 0..h {
+                    let at = gs + row * h4 + j;
+                    let (i, f, g, o) = (
+                        trace.gates[at],
+                        trace.gates[at + h],
+                        trace.gates[at + 2 * h],
+                        trace.gates[at + 3 * h],
+                    );
+                    let k = row * h + j;
+                    let tc = trace.tanh_c[hs + k];
+                    let c_prev = if t > 0 { trace.c[hs + k - n * h] } else { 0.0 };
+                    let dhk = dh[k];
+                    let dct = dc[k] + dhk * o * (1.0 - tc * tc);
+                    dgates[at] = dct * g * i * (1.0 - i);
+                    dgates[at + h] = dct * c_prev * f * (1.0 - f);
+                    dgates[at + 2 * h] = dct * i * (1.0 - g * g);
+                    dgates[at + 3 * h] = dhk * tc * o * (1.0 - o);
+                    dc[k] = dct * f;
+                }
+            }
+            if t > 0 {
+                let dg = Tensor::from_slice(&dgates[gs..gs + n * h4], (n, h4), &Device::Cpu)?;
+                dh = dg.matmul(&w)?.flatten_all()?.to_vec1::<f32>()?;
+            }
+        }
+        // dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}: one product over all steps.
+        let grad_w = if steps > 1 {
+            let dg = Tensor::from_slice(&dgates[n * h4..], ((steps - 1) * n, h4), &Device::Cpu)?;
+            let hp = Tensor::from_slice(
+                &trace.h[..(steps - 1) * n * h],
+                ((steps - 1) * n, h),
+                &Device::Cpu,
+            )?;
+            dg.t()?.matmul(&hp)?.flatten_all()?.to_vec1::<f32>()?
+        } else {
+            vec![0.0; h4 * h]
+        };
+        Ok((dgates, grad_w))
+    }
+}
+
+impl CustomOp2 for LstmSequence {
+    fn name(&self) -> &'static str {
+        "tip-lstm-sequence"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (steps, n, _) = l1.shape().dims3()?;
+        let trace = self.run(cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, steps, n)?;
+        let h = self.hidden;
+        let last = trace.h[(steps - 1) * n * h..].to_vec();
+        if let Ok(mut slot) = self.trace.lock() {
+            *slot = Some(trace);
+        }
+        Ok((CpuStorage::F32(last), Shape::from((n, h))))
+    }
+
+    fn bwd(
+        &self,
+        xproj: &Tensor,
+        w_hh: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let (steps, n, _) = xproj.dims3()?;
+        let (gx, gw) = with_host(w_hh, |w| {
+            with_host(grad, |g| {
+                let slot = self
+                    .trace
+                    .lock()
+                    .map_err(|_| candle_core::Error::Msg("lstm trace lock poisoned".into()))?;
+                match slot.as_ref() {
+                    Some(trace) => self.backward(trace, w, g),
+                    None => {
+                        let trace = with_host(xproj, |x| self.run(x, w, steps, n))?;
+                        self.backward(&trace, w, g)
+                    }
+                }
+            })
+        })?;
+        Ok((
+            Some(Tensor::from_vec(gx, xproj.shape(), xproj.device())?),
+            Some(Tensor::from_vec(gw, w_hh.shape(), w_hh.device())?),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device};
+    use std::collections::HashMap;
+
+    #[test]
+    fn one_unit_matches_a_hand_calculation() {
+        // I = H = 1; every weight 0.5, every bias 0. Step 1, x = 1: every gate's pre-activation
+        // is 0.5; i = f = o = sigmoid(0.5) = 0.6224593, g = tanh(0.5) = 0.4621172;
+        // c1 = i g = 0.2876491, h1 = o tanh(c1) = 0.6224593 * 0.2799696 = 0.1742697.
+        // Step 2, x = 0: pre = 0.5 h1 = 0.0871349; i = f = o = 0.5217699, g = 0.0869150;
+        // c2 = f c1 + i g = 0.1500867 + 0.0453496 = 0.1954363, h2 = o tanh(c2) = 0.1006940.
+        // (python3: s = lambda z: 1 / (1 + math.exp(-z)); the two steps with math.tanh.)
+        let dev = Device::Cpu;
+        let mut ts = HashMap::new();
+        let fill = |r, c, v: f32| Tensor::full(v, (r, c), &dev).unwrap();
+        ts.insert("weight_ih".to_string(), fill(4, 1, 0.5));
+        ts.insert("weight_hh".to_string(), fill(4, 1, 0.5));
+        ts.insert(
+            "bias_ih".to_string(),
+            Tensor::zeros(4, DType::F32, &dev).unwrap(),
+        );
+        ts.insert(
+            "bias_hh".to_string(),
+            Tensor::zeros(4, DType::F32, &dev).unwrap(),
+        );
+        let lstm = Lstm::new(1, 1, VarBuilder::from_tensors(ts, DType::F32, &dev)).unwrap();
+        let x = Tensor::new(&[[[1f32], [0.0]]], &dev).unwrap();
+        let h = lstm.last_hidden(&x).unwrap().to_vec2::<f32>().unwrap();
+        assert!((h[0][0] - 0.100_694).abs() < 1e-6, "{}", h[0][0]);
+        let h1 = lstm
+            .last_hidden(&x.narrow(1, 0, 1).unwrap())
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
+        assert!((h1[0][0] - 0.174_269_7).abs() < 1e-6, "{}", h1[0][0]);
+    }
+
+    #[test]
+    fn fused_sequence_matches_the_unfused_graph() {
+        use crate::init::{SeededInit, sorted_vars};
+        use crate::seed::{Stream, rng};
+        use candle_core::Var;
+        use candle_nn::VarMap;
+        use rand::{Rng, SeedableRng};
+
+        let vm = VarMap::new();
+        let lstm = Lstm::new(3, 5, SeededInit::var_builder(&vm, rng(9, Stream::Init))).unwrap();
+        let mut r = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        let xs: Vec<f32> = (0..4 * 6 * 3).map(|_| r.random_range(-2.0..2.0)).collect();
+        let x = Var::from_tensor(&Tensor::from_vec(xs, (4, 6, 3), &Device::Cpu).unwrap()).unwrap();
+        let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let close = |a: &[f32], b: &[f32]| {
+            a.len() == b.len() && a.iter().zip(b).all(|(p, q)| (p - q).abs() < 1e-5)
+        };
+        let fused = lstm.last_hidden(&x).unwrap();
+        let plain = lstm.last_hidden_unfused(&x).unwrap();
+        assert!(close(&host(&fused), &host(&plain)));
+        // Gradients of a weighted sum of h_T with respect to the input and every weight.
+        let w = Tensor::from_vec(
+            (0..20).map(|i| 0.1 * i as f32 - 1.0).collect(),
+            (4, 5),
+            &Device::Cpu,
+        )
+        .unwrap();
+        let gf = (fused * &w).unwrap().sum_all().unwrap().backward().unwrap();
+        let gp = (plain * &w).unwrap().sum_all().unwrap().backward().unwrap();
+        let mut vars: Vec<Var> = sorted_vars(&vm).unwrap().into_iter().map(|v| v.1).collect();
+        vars.push(x);
+        for v in &vars {
+            let (a, b) = (gf.get(v).unwrap(), gp.get(v).unwrap());
+            assert!(close(&host(a), &host(b)), "{:?}", v.dims());
+        }
+    }
+}

@@ -1,0 +1,402 @@
+//! The TIP/TAP model (paper, Sec. IV "Approach" and Sec. V-A "Model details"): a state encoder,
+//! a task-information encoder (planning tasks only) and a trajectory decoder.
+//!
+//! - State encoder, per agent (ego, object): each observed position goes through
+//!   Linear(2 -> H) + ReLU + dropout, the encodings of invalid steps are set to zero (the
+//!   paper's zero-masking), and an LSTM(H -> H) runs over the T_p steps; the final hidden
+//!   states of ego and object are concatenated (h_S, 2H). One encoder's weights serve both
+//!   agents (the paper's "for each agent i"; the concatenation order keeps who is who), so both
+//!   run as one batch.
+//! - Task encoder (planning): the plan, T_f x 2 positions flattened, through Linear(2 T_f -> H)
+//!   + ReLU + dropout (h_V).
+//! - Decoder: the paper's "two-layer MLP with 32 neurons": Linear(in -> H) + ReLU, then the
+//!   output layer Linear(H -> K T_f A 2 + K), stored as two blocks (`decoder.traj`, K T_f A 2
+//!   outputs, and `decoder.logits`, K outputs: one linear layer, split so that neither block
+//!   needs slicing), read as K trajectories of A agents (A = 1, the object; A = 2, ego and
+//!   object jointly, for warning) and K logits whose softmax gives the weights.
+//!
+//! Positions are predicted as offsets from each agent's current position: the decoder's output
+//! for step t is `x_t - x_0` (m, case frame); [`ModelOutput::xy_m`] adds `x_0` back, so an
+//! untrained model predicts that everyone stays put rather than sits at the frame's origin. The
+//! loss works on the offsets directly (moving the small truths and plans instead of the big
+//! sample tensor). Inputs are case-frame positions in m, as the paper normalises them (no
+//! further scaling).
+//!
+//! H = 32 and dropout 0.1 are the paper's values ([`ModelConfig::paper`]).
+
+use candle_core::{D, Tensor};
+use candle_nn::VarBuilder;
+use planner::Task;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::PredictorError;
+use crate::layers::{Linear, dropout};
+use crate::lstm::Lstm;
+
+/// The model's shape. Serialised into every checkpoint's sidecar.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelConfig {
+    /// Number of trajectory samples K (paper: 6).
+    pub k: usize,
+    /// Width H of every hidden layer and of the LSTM (paper: 32).
+    pub hidden: usize,
+    /// Observed steps T_p, the current one included (WOMD: 11).
+    pub observed_steps: usize,
+    /// Future steps T_f (WOMD: 80).
+    pub future_steps: usize,
+    /// Joint prediction of ego and object without a plan (warning) instead of the object
+    /// conditioned on a plan (planning tasks).
+    pub joint: bool,
+    /// Dropout probability after the per-step and plan encodings (paper: 0.1).
+    pub dropout: f32,
+}
+
+impl ModelConfig {
+    /// The paper's model for `task` (joint for warning) with `k` samples: H = 32, dropout 0.1.
+    pub fn paper(task: Task, k: usize, observed_steps: usize, future_steps: usize) -> Self {
+        Self {
+            k,
+            hidden: 32,
+            observed_steps,
+            future_steps,
+            joint: task == Task::Warning,
+            dropout: 0.1,
+        }
+    }
+
+    /// Number of predicted agents A: 2 (ego, object) for the joint model, else 1 (object).
+    pub fn agents(&self) -> usize {
+        if self.joint { 2 } else { 1 }
+    }
+
+    /// Checks that every size is at least 1 and the dropout is in [0, 1).
+    pub fn validate(&self) -> Result<(), PredictorError> {
+        let bad = |reason: String| Err(PredictorError::Config { reason });
+        if self.k == 0 || self.hidden == 0 || self.observed_steps == 0 || self.future_steps == 0 {
+            return bad(format!(
+                "model sizes must be >= 1: k {}, hidden {}, observed_steps {}, future_steps {}",
+                self.k, self.hidden, self.observed_steps, self.future_steps
+            ));
+        }
+        if !(self.dropout.is_finite() && (0.0..1.0).contains(&self.dropout)) {
+            return bad(format!("dropout {} is not in [0, 1)", self.dropout));
+        }
+        Ok(())
+    }
+}
+
+/// The model's input, as tensors (see [`crate::batch`] for how examples become these).
+#[derive(Debug, Clone)]
+pub struct ModelInput {
+    /// Observed positions [B, 2 (ego, object), T_p, 2], m.
+    pub observed_xy: Tensor,
+    /// Observed validity [B, 2, T_p], 1 or 0 (f32).
+    pub observed_valid: Tensor,
+    /// Plans [B, P, T_f, 2], m (planning model); `None` for the joint model.
+    pub plans: Option<Tensor>,
+    /// Current positions of the predicted agents [B, A, 2], m: the origin of the offsets.
+    pub start_xy: Tensor,
+}
+
+/// The model's output.
+#[derive(Debug, Clone)]
+pub struct ModelOutput {
+    /// Predicted offsets from each agent's current position [B, P, K, T_f, A, 2], m (P = 1 for
+    /// the joint model; agent 0 is the object for the planning model, agents 0 and 1 are ego
+    /// and object for the joint model).
+    pub offsets_m: Tensor,
+    /// The agents' current positions [B, A, 2], m (the input's `start_xy`).
+    pub start_xy_m: Tensor,
+    /// Logits of the sample weights [B, P, K].
+    pub logits: Tensor,
+}
+
+impl ModelOutput {
+    /// Predicted positions [B, P, K, T_f, A, 2], m: the offsets plus the current positions.
+    pub fn xy_m(&self) -> candle_core::Result<Tensor> {
+        let (b, a) = (self.start_xy_m.dim(0)?, self.start_xy_m.dim(1)?);
+        self.offsets_m
+            .broadcast_add(&self.start_xy_m.reshape((b, 1, 1, 1, a, 2))?)
+    }
+
+    /// The weights, softmax of the logits over K [B, P, K].
+    pub fn weights(&self) -> candle_core::Result<Tensor> {
+        candle_nn::ops::softmax(&self.logits, D::Minus1)
+    }
+
+    /// Log-weights, log-softmax of the logits over K [B, P, K].
+    pub fn log_weights(&self) -> candle_core::Result<Tensor> {
+        candle_nn::ops::log_softmax(&self.logits, D::Minus1)
+    }
+}
+
+/// The encoder-decoder model; weights named `state.embed`, `state.lstm`, `task.embed`,
+/// `decoder.hidden`, `decoder.traj`, `decoder.logits` (each with `weight`/`bias`, the LSTM with PyTorch's
+/// `weight_ih`, `weight_hh`, `bias_ih`, `bias_hh`).
+#[derive(Debug, Clone)]
+pub struct TipModel {
+    cfg: ModelConfig,
+    state_embed: Linear,
+    state_lstm: Lstm,
+    task_embed: Option<Linear>,
+    decoder_hidden: Linear,
+    decoder_traj: Linear,
+    decoder_logits: Linear,
+}
+
+impl TipModel {
+    /// The model of `cfg` with its weights from `vb` (a seeded initialiser for training,
+    /// [`crate::init::SeededInit`], or loaded tensors).
+    pub fn new(cfg: &ModelConfig, vb: VarBuilder) -> Result<Self, PredictorError> {
+        cfg.validate()?;
+        let h = cfg.hidden;
+        let state = vb.pp("state");
+        let state_embed = Linear::new(2, h, state.pp("embed"))?;
+        let state_lstm = Lstm::new(h, h, state.pp("lstm"))?;
+        let task_embed = if cfg.joint {
+            None
+        } else {
+            Some(Linear::new(
+                2 * cfg.future_steps,
+                h,
+                vb.pp("task").pp("embed"),
+            )?)
+        };
+        let decoder_in = 2 * h + if cfg.joint { 0 } else { h };
+        let traj = cfg.k * cfg.future_steps * cfg.agents() * 2;
+        let decoder = vb.pp("decoder");
+        Ok(Self {
+            cfg: cfg.clone(),
+            state_embed,
+            state_lstm,
+            task_embed,
+            decoder_hidden: Linear::new(decoder_in, h, decoder.pp("hidden"))?,
+            decoder_traj: Linear::new(h, traj, decoder.pp("traj"))?,
+            decoder_logits: Linear::new(h, cfg.k, decoder.pp("logits"))?,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &ModelConfig {
+        &self.cfg
+    }
+
+    /// Evaluation-mode forward pass (no dropout).
+    pub fn forward(&self, input: &ModelInput) -> Result<ModelOutput, PredictorError> {
+        self.forward_t(input, false, None)
+    }
+
+    /// Forward pass; with `train` the dropout layers are active and draw their masks from
+    /// `dropout_rng` (a seeded per-batch generator; `None` turns dropout off as well).
+    /// Errors when the input's shapes do not fit the configuration.
+    pub fn forward_t(
+        &self,
+        input: &ModelInput,
+        train: bool,
+        dropout_rng: Option<&mut ChaCha8Rng>,
+    ) -> Result<ModelOutput, PredictorError> {
+        let cfg = &self.cfg;
+        let (b, p) = self.check_input(input)?;
+        let (h, tp, tf, a, k) = (
+            cfg.hidden,
+            cfg.observed_steps,
+            cfg.future_steps,
+            cfg.agents(),
+            cfg.k,
+        );
+        let mut rng = if train { dropout_rng } else { None };
+        // State encoder: [B, 2, T_p, 2] -> [2B, T_p, H] -> masked -> LSTM -> [B, 2H].
+        let x = input.observed_xy.reshape((2 * b, tp, 2))?;
+        let e = self.state_embed.forward(&x)?.relu()?;
+        let e = dropout(&e, cfg.dropout, rng.as_deref_mut())?;
+        let mask = input.observed_valid.reshape((2 * b, tp, 1))?;
+        let e = e.broadcast_mul(&mask)?;
+        let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, 2 * h))?;
+        // Task encoder: [B, P, T_f, 2] -> [B, P, H]; concatenated with h_S for each plan.
+        let joint_in = match (&self.task_embed, &input.plans) {
+            (Some(embed), Some(plans)) => {
+                let v = embed.forward(&plans.reshape((b, p, 2 * tf))?)?.relu()?;
+                let v = dropout(&v, cfg.dropout, rng)?;
+                Tensor::cat(&[&hs.broadcast_as((b, p, 2 * h))?.contiguous()?, &v], 2)?
+            }
+            _ => hs,
+        };
+        // Decoder: [B, P, in] -> [B, P, K T_f A 2] and [B, P, K].
+        let d = self.decoder_hidden.forward(&joint_in)?.relu()?;
+        Ok(ModelOutput {
+            offsets_m: self
+                .decoder_traj
+                .forward(&d)?
+                .reshape((b, p, k, tf, a, 2))?,
+            start_xy_m: input.start_xy.clone(),
+            logits: self.decoder_logits.forward(&d)?,
+        })
+    }
+
+    /// Checks the input's shapes against the configuration; returns (B, P).
+    fn check_input(&self, input: &ModelInput) -> Result<(usize, usize), PredictorError> {
+        let cfg = &self.cfg;
+        let bad = |what: &str, dims: &[usize], expected: String| PredictorError::Config {
+            reason: format!("model input {what} has shape {dims:?}, expected {expected}"),
+        };
+        let dims = input.observed_xy.dims();
+        let b = match dims {
+            [b, 2, t, 2] if *t == cfg.observed_steps && *b > 0 => *b,
+            _ => {
+                return Err(bad(
+                    "observed_xy",
+                    dims,
+                    format!("[B, 2, {}, 2]", cfg.observed_steps),
+                ));
+            }
+        };
+        if input.observed_valid.dims() != [b, 2, cfg.observed_steps] {
+            return Err(bad(
+                "observed_valid",
+                input.observed_valid.dims(),
+                format!("[{b}, 2, {}]", cfg.observed_steps),
+            ));
+        }
+        if input.start_xy.dims() != [b, cfg.agents(), 2] {
+            return Err(bad(
+                "start_xy",
+                input.start_xy.dims(),
+                format!("[{b}, {}, 2]", cfg.agents()),
+            ));
+        }
+        match (&input.plans, cfg.joint) {
+            (None, true) => Ok((b, 1)),
+            (Some(plans), false) => match plans.dims() {
+                [pb, p, t, 2] if *pb == b && *t == cfg.future_steps && *p > 0 => Ok((b, *p)),
+                dims => Err(bad(
+                    "plans",
+                    dims,
+                    format!("[{b}, P, {}, 2]", cfg.future_steps),
+                )),
+            },
+            (Some(_), true) => Err(PredictorError::Config {
+                reason: "the joint (warning) model takes no plans".into(),
+            }),
+            (None, false) => Err(PredictorError::Config {
+                reason: "the planning model needs plans".into(),
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::init::{SeededInit, sorted_vars};
+    use crate::seed::{Stream, rng};
+    use candle_core::Device;
+    use candle_nn::VarMap;
+
+    fn build(cfg: &ModelConfig) -> (VarMap, TipModel) {
+        let vm = VarMap::new();
+        let model = TipModel::new(cfg, SeededInit::var_builder(&vm, rng(5, Stream::Init))).unwrap();
+        (vm, model)
+    }
+
+    #[test]
+    fn shapes_names_and_offsets() {
+        let cfg = ModelConfig::paper(Task::Planning, 6, 11, 80);
+        let (vm, model) = build(&cfg);
+        let names: Vec<String> = sorted_vars(&vm).unwrap().into_iter().map(|v| v.0).collect();
+        assert_eq!(
+            names,
+            [
+                "decoder.hidden.bias",
+                "decoder.hidden.weight",
+                "decoder.logits.bias",
+                "decoder.logits.weight",
+                "decoder.traj.bias",
+                "decoder.traj.weight",
+                "state.embed.bias",
+                "state.embed.weight",
+                "state.lstm.bias_hh",
+                "state.lstm.bias_ih",
+                "state.lstm.weight_hh",
+                "state.lstm.weight_ih",
+                "task.embed.bias",
+                "task.embed.weight",
+            ]
+        );
+        let dev = Device::Cpu;
+        let input = ModelInput {
+            observed_xy: Tensor::zeros((4, 2, 11, 2), candle_core::DType::F32, &dev).unwrap(),
+            observed_valid: Tensor::ones((4, 2, 11), candle_core::DType::F32, &dev).unwrap(),
+            plans: Some(Tensor::zeros((4, 3, 80, 2), candle_core::DType::F32, &dev).unwrap()),
+            start_xy: Tensor::full(100f32, (4, 1, 2), &dev).unwrap(),
+        };
+        let out = model.forward(&input).unwrap();
+        assert_eq!(out.xy_m().unwrap().dims(), &[4, 3, 6, 80, 1, 2]);
+        assert_eq!(out.logits.dims(), &[4, 3, 6]);
+        // Untrained offsets are small (weights within ±1/sqrt(32)): positions stay near the
+        // start at (100, 100), not near the origin.
+        let xy = out
+            .xy_m()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        assert!(xy.iter().all(|v| (v - 100.0).abs() < 10.0));
+        let w = out.weights().unwrap().sum(D::Minus1).unwrap();
+        for s in w.flatten_all().unwrap().to_vec1::<f32>().unwrap() {
+            assert!((s - 1.0).abs() < 1e-5);
+        }
+        // A joint-model input is refused by the planning model.
+        let joint = ModelInput {
+            plans: None,
+            ..input.clone()
+        };
+        assert!(matches!(
+            model.forward(&joint),
+            Err(PredictorError::Config { .. })
+        ));
+        let wrong_steps = ModelInput {
+            plans: Some(Tensor::zeros((4, 3, 79, 2), candle_core::DType::F32, &dev).unwrap()),
+            ..input
+        };
+        assert!(model.forward(&wrong_steps).is_err());
+    }
+
+    #[test]
+    fn dropout_only_in_training_and_seeded() {
+        let cfg = ModelConfig::paper(Task::Warning, 3, 5, 7);
+        let (_, model) = build(&cfg);
+        let dev = Device::Cpu;
+        let xy: Vec<f32> = (0..2 * 2 * 5 * 2).map(|i| i as f32 * 0.3).collect();
+        let input = ModelInput {
+            observed_xy: Tensor::from_vec(xy, (2, 2, 5, 2), &dev).unwrap(),
+            observed_valid: Tensor::ones((2, 2, 5), candle_core::DType::F32, &dev).unwrap(),
+            plans: None,
+            start_xy: Tensor::zeros((2, 2, 2), candle_core::DType::F32, &dev).unwrap(),
+        };
+        let run = |train, seed| {
+            let mut r = rng(seed, Stream::Dropout { epoch: 0, batch: 0 });
+            let out = model.forward_t(&input, train, Some(&mut r)).unwrap();
+            assert_eq!(out.offsets_m.dims(), &[2, 1, 3, 7, 2, 2]);
+            out.offsets_m
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        };
+        let eval = model
+            .forward(&input)
+            .unwrap()
+            .offsets_m
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        assert_eq!(run(false, 1), eval);
+        assert_eq!(run(true, 1), run(true, 1));
+        assert_ne!(run(true, 1), run(true, 2));
+        assert_ne!(run(true, 1), eval);
+    }
+}

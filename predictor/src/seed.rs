@@ -1,0 +1,68 @@
+//! Seed derivation: every random stream of a training run (weight initialisation, the shuffle of
+//! epoch e, the dropout masks of batch i in epoch e) gets its own `ChaCha8Rng`, seeded from the
+//! run's one seed and the stream's coordinates. A stream never depends on how many numbers
+//! another stream drew, so a resumed run draws exactly what an uninterrupted one would.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Which random stream a seed is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// The initial weights.
+    Init,
+    /// The order of the training examples in an epoch.
+    Shuffle {
+        /// Epoch index (0-based).
+        epoch: u64,
+    },
+    /// The dropout masks of one training batch.
+    Dropout {
+        /// Epoch index (0-based).
+        epoch: u64,
+        /// Batch index within the epoch (0-based).
+        batch: u64,
+    },
+}
+
+/// SplitMix64's finaliser (Steele, Lea and Flood 2014): a bijective mix of 64 bits.
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The 64-bit seed of `stream` in the run seeded with `seed`.
+pub fn derive(seed: u64, stream: Stream) -> u64 {
+    let (tag, a, b) = match stream {
+        Stream::Init => (1, 0, 0),
+        Stream::Shuffle { epoch } => (2, epoch, 0),
+        Stream::Dropout { epoch, batch } => (3, epoch, batch),
+    };
+    [tag, a, b]
+        .into_iter()
+        .fold(splitmix64(seed), |h, x| splitmix64(h ^ splitmix64(x)))
+}
+
+/// A `ChaCha8Rng` for `stream` in the run seeded with `seed`.
+pub fn rng(seed: u64, stream: Stream) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(derive(seed, stream))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn streams_differ_and_repeat() {
+        let a = derive(7, Stream::Dropout { epoch: 1, batch: 2 });
+        assert_eq!(a, derive(7, Stream::Dropout { epoch: 1, batch: 2 }));
+        assert_ne!(a, derive(7, Stream::Dropout { epoch: 2, batch: 1 }));
+        assert_ne!(a, derive(8, Stream::Dropout { epoch: 1, batch: 2 }));
+        assert_ne!(
+            derive(7, Stream::Init),
+            derive(7, Stream::Shuffle { epoch: 0 })
+        );
+    }
+}

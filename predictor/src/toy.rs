@@ -1,0 +1,137 @@
+//! Toy examples for tests and benchmarks: right-angle crossings at constant speed with a simple
+//! reaction to the ego's plan, built through the same constructors the engine uses.
+//!
+//! Case (WOMD layout: 91 steps of 0.1 s, current step 10): the ego drives along +x and reaches
+//! the crossing at (0, 0) in 1-4 s at 3-10 m/s; the object drives along +y and reaches it in
+//! 1-4 s at 2-8 m/s. The frame is centred on the two current positions (the paper's
+//! normalisation). The first observed steps are invalid with probability 1/4, to exercise the
+//! mask. Under the aggressive plan the object slows to 0.6x its speed, under the conservative
+//! plan it speeds up to 1.2x, under the normal plan it keeps its speed (a crude stand-in for the
+//! engine's reactors). Not a data set for results: only for tests and timing.
+
+use planner::{TaskUtility, WarningUtility, plan_candidates};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use scenarios::case::{Case, CaseAgent, ObjectRelation, PlanKind};
+use scenarios::model::ObjectType;
+
+use crate::PredictorError;
+use crate::example::{PlanExample, WarningExample};
+
+const STEPS: usize = 91;
+const CURRENT: usize = 10;
+const STEP_S: f32 = 0.1;
+
+fn agent(track_id: i32, xy_m: Vec<[f32; 2]>, valid: Vec<bool>, heading_rad: f32) -> CaseAgent {
+    CaseAgent {
+        track_index: track_id as usize,
+        track_id,
+        object_type: ObjectType::Vehicle,
+        length_m: 4.5,
+        width_m: 2.0,
+        heading_rad: vec![heading_rad; xy_m.len()],
+        xy_m,
+        valid,
+    }
+}
+
+/// The object's position at step `i` along +y: `start_y + speed (i - current) dt`, with the
+/// future re-timed by `scale` from the current step on.
+fn object_y(start_y: f32, speed_mps: f32, i: usize, scale: f32) -> f32 {
+    let t = (i as f32 - CURRENT as f32) * STEP_S;
+    if t <= 0.0 {
+        start_y + speed_mps * t
+    } else {
+        start_y + speed_mps * scale * t
+    }
+}
+
+/// One toy crossing case, drawn from `rng`, with the object's speed and its current y (before
+/// centring) returned for the reactions.
+fn toy_case(id: String, rng: &mut ChaCha8Rng) -> (Case, f32, f32) {
+    let ego_speed = rng.random_range(3.0..10.0f32);
+    let obj_speed = rng.random_range(2.0..8.0f32);
+    let ego_x0 = -ego_speed * rng.random_range(1.0..4.0f32);
+    let obj_y0 = -obj_speed * rng.random_range(1.0..4.0f32);
+    let origin = [ego_x0 / 2.0, obj_y0 / 2.0];
+    let missing = if rng.random_bool(0.25) {
+        rng.random_range(1..CURRENT)
+    } else {
+        0
+    };
+    let valid: Vec<bool> = (0..STEPS).map(|i| i >= missing).collect();
+    let ego_xy = (0..STEPS)
+        .map(|i| {
+            let t = (i as f32 - CURRENT as f32) * STEP_S;
+            [ego_x0 + ego_speed * t - origin[0], -origin[1]]
+        })
+        .collect();
+    let obj_xy = (0..STEPS)
+        .map(|i| [-origin[0], object_y(obj_y0, obj_speed, i, 1.0) - origin[1]])
+        .collect();
+    let mask = |xy: Vec<[f32; 2]>| -> Vec<[f32; 2]> {
+        xy.into_iter()
+            .zip(&valid)
+            .map(|(p, &v)| if v { p } else { [0.0; 2] })
+            .collect()
+    };
+    let case = Case {
+        id,
+        step_s: STEP_S,
+        current: CURRENT,
+        ego: agent(1, mask(ego_xy), valid.clone(), 0.0),
+        object: agent(2, mask(obj_xy), valid.clone(), std::f32::consts::FRAC_PI_2),
+        relation: ObjectRelation::None,
+        origin_m: [f64::from(origin[0]), f64::from(origin[1])],
+    };
+    (case, obj_speed, obj_y0 - origin[1])
+}
+
+/// `n` planning examples from `seed`, labelled by `utility` on the toy reactions. Errors only
+/// if the planner rejects a case (a bug in the toy).
+pub fn plan_examples(
+    n: usize,
+    seed: u64,
+    utility: &dyn TaskUtility,
+) -> Result<Vec<PlanExample>, PredictorError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let (case, speed, y0) = toy_case(format!("toy-{seed}-{i}"), &mut rng);
+            let plans = plan_candidates(&case)?;
+            let x = case.object.xy_m[CURRENT][0];
+            let truths = PlanKind::ALL.map(|kind| {
+                let scale = match kind {
+                    PlanKind::Conservative => 1.2,
+                    PlanKind::Normal => 1.0,
+                    PlanKind::Aggressive => 0.6,
+                };
+                (CURRENT + 1..STEPS)
+                    .map(|s| [x, object_y(y0, speed, s, scale)])
+                    .collect::<Vec<_>>()
+            });
+            PlanExample::labelled(&case, &plans, truths, utility)
+        })
+        .collect()
+}
+
+/// `n` warning examples from `seed`: the logged (constant-speed) futures, labelled by
+/// `utility`.
+pub fn warning_examples(
+    n: usize,
+    seed: u64,
+    utility: &WarningUtility,
+) -> Result<Vec<WarningExample>, PredictorError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let (case, _, _) = toy_case(format!("toy-{seed}-{i}"), &mut rng);
+            WarningExample::from_log(&case, utility)
+        })
+        .collect()
+}
+
+/// One toy case (for predictor tests that need a [`Case`]).
+pub fn case(seed: u64) -> Case {
+    toy_case(format!("toy-{seed}"), &mut ChaCha8Rng::seed_from_u64(seed)).0
+}

@@ -1,0 +1,529 @@
+//! Training (paper, Sec. V-A "Model details"): Adam at lr 1e-3, batch 32, 20 epochs, K = 6,
+//! alpha = 20 (alpha = 0 trains TAP), with a checkpoint after every epoch and exact resumption.
+//!
+//! Determinism: the initial weights, each epoch's shuffle and each batch's dropout masks come
+//! from their own seeded streams ([`crate::seed`]), so epoch e always sees the same order and
+//! masks whether the run started at epoch 0 or resumed at e. Together with Adam's moments in
+//! the checkpoint, training 2 epochs, stopping and resuming for 2 more gives the weights of 4
+//! epochs in one go.
+//!
+//! Threads: candle's operations on these small tensors are fastest on one thread (its own
+//! thread pools only add contention on a busy machine, measured about 1.8x slower on 2 cores),
+//! so every trainer runs its steps on a private single-thread rayon pool; run several trainers
+//! (seeds, alphas) side by side for parallelism. The hook runs on the caller's thread.
+//!
+//! The per-epoch [`Hook`] runs after each epoch's training and before its checkpoint: the caller
+//! validates there (with [`Trainer::evaluate_loss`], or with [`Trainer::predictor`] and the
+//! planner's AUC) and returns named numbers that go into the epoch's [`EpochMetrics`].
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use candle_core::Tensor;
+use candle_nn::{VarBuilder, VarMap};
+use planner::Task;
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+
+use crate::PredictorError;
+use crate::adam::{Adam, AdamConfig};
+use crate::batch::Batch;
+use crate::checkpoint::{self, CheckpointMeta, FORMAT};
+use crate::example::TrainExample;
+use crate::init::{SeededInit, sorted_vars};
+use crate::learned::LearnedPredictor;
+use crate::loss::{LossConfig, LossValues, loss};
+use crate::model::{ModelConfig, TipModel};
+use crate::seed::{self, Stream};
+use crate::soft_utility::UtilityParams;
+
+/// Training settings; the [`Default`] is the paper's (planning task).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// The task whose utility L_task uses (and whose examples the trainer takes).
+    pub task: Task,
+    /// Weight alpha of L_task (paper: 20; 0 gives TAP).
+    pub alpha: f64,
+    /// Number of samples K (paper: 6).
+    pub k: usize,
+    /// Epochs to train (paper: 20).
+    pub epochs: usize,
+    /// Examples per batch (paper: 32); the last batch of an epoch may be smaller.
+    pub batch: usize,
+    /// Adam's learning rate (paper: 1e-3).
+    pub lr: f64,
+    /// The seed of every random choice.
+    pub seed: u64,
+    /// Softmax temperature of L_task (paper: 1; an extension, [`crate::loss`]).
+    pub temperature: f64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            task: Task::Planning,
+            alpha: 20.0,
+            k: 6,
+            epochs: 20,
+            batch: 32,
+            lr: 1e-3,
+            seed: 0,
+            temperature: 1.0,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks the ranges: alpha finite and >= 0, k, epochs and batch >= 1, lr and temperature
+    /// finite and > 0.
+    pub fn validate(&self) -> Result<(), PredictorError> {
+        let bad = |reason: String| Err(PredictorError::Config { reason });
+        if !(self.alpha.is_finite() && self.alpha >= 0.0) {
+            return bad(format!("alpha {} is not finite and >= 0", self.alpha));
+        }
+        if self.k == 0 || self.epochs == 0 || self.batch == 0 {
+            return bad(format!(
+                "k {}, epochs {} and batch {} must be >= 1",
+                self.k, self.epochs, self.batch
+            ));
+        }
+        if !(self.lr.is_finite() && self.lr > 0.0) {
+            return bad(format!("learning rate {} is not finite and > 0", self.lr));
+        }
+        if !(self.temperature.is_finite() && self.temperature > 0.0) {
+            return bad(format!(
+                "temperature {} is not finite and > 0",
+                self.temperature
+            ));
+        }
+        Ok(())
+    }
+
+    /// The loss of this configuration, with the paper's utility parameters.
+    pub fn loss_config(&self) -> LossConfig {
+        LossConfig {
+            task: self.task,
+            alpha: self.alpha,
+            temperature: self.temperature,
+            params: UtilityParams::default(),
+        }
+    }
+}
+
+/// What one epoch gave.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpochMetrics {
+    /// Epoch number, from 1.
+    pub epoch: usize,
+    /// Training examples seen.
+    pub examples: usize,
+    /// Batches (optimizer steps) taken.
+    pub batches: usize,
+    /// Training loss terms, the mean over examples of each batch's loss (with dropout, as the
+    /// weights changed during the epoch).
+    pub train: LossValues,
+    /// What the epoch hook returned (validation loss, AUC, ...), by name. A value that is not
+    /// finite (an undefined AUC, say) is written to the sidecar as `null` and read back as NaN.
+    #[serde(with = "finite_or_null")]
+    pub validation: BTreeMap<String, f64>,
+}
+
+/// JSON has no NaN: numbers that are not finite go out as `null` and come back as NaN.
+mod finite_or_null {
+    use std::collections::BTreeMap;
+
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    pub fn serialize<S: Serializer>(map: &BTreeMap<String, f64>, s: S) -> Result<S::Ok, S::Error> {
+        let out: BTreeMap<&String, Option<f64>> = map
+            .iter()
+            .map(|(k, &v)| (k, v.is_finite().then_some(v)))
+            .collect();
+        out.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<String, f64>, D::Error> {
+        let raw = BTreeMap::<String, Option<f64>>::deserialize(d)?;
+        Ok(raw
+            .into_iter()
+            .map(|(k, v)| (k, v.unwrap_or(f64::NAN)))
+            .collect())
+    }
+}
+
+/// The per-epoch callback: sees the trainer after the epoch's training and the epoch's
+/// metrics, returns named validation numbers to record. An error stops training after the
+/// epoch's checkpoint is written ([`PredictorError::Hook`]).
+pub type Hook<'a> = dyn FnMut(
+        &Trainer,
+        &EpochMetrics,
+    ) -> Result<BTreeMap<String, f64>, Box<dyn std::error::Error + Send + Sync>>
+    + 'a;
+
+/// A model in training: its variables, the optimizer, and the history so far.
+pub struct Trainer {
+    config: TrainConfig,
+    model_config: ModelConfig,
+    varmap: VarMap,
+    model: TipModel,
+    adam: Adam,
+    epochs_done: usize,
+    history: Vec<EpochMetrics>,
+    checkpoint: Option<PathBuf>,
+    pool: Arc<rayon::ThreadPool>,
+}
+
+impl Trainer {
+    /// A fresh model (weights from the seed) for `config` with the shape `model`. Errors when a
+    /// configuration is out of range or they disagree (K, or joint vs the task).
+    pub fn new(config: TrainConfig, model: ModelConfig) -> Result<Self, PredictorError> {
+        config.validate()?;
+        model.validate()?;
+        if model.k != config.k || model.joint != (config.task == Task::Warning) {
+            return Err(PredictorError::Config {
+                reason: format!(
+                    "model (k {}, joint {}) does not fit training (k {}, task {})",
+                    model.k, model.joint, config.k, config.task
+                ),
+            });
+        }
+        let varmap = VarMap::new();
+        let vb = SeededInit::var_builder(&varmap, seed::rng(config.seed, Stream::Init));
+        let tip = TipModel::new(&model, vb)?;
+        let adam = Adam::new(
+            sorted_vars(&varmap)?,
+            AdamConfig {
+                lr: config.lr,
+                ..AdamConfig::default()
+            },
+        )?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .thread_name(|_| "tip-train".into())
+            .build()?;
+        Ok(Self {
+            config,
+            model_config: model,
+            varmap,
+            model: tip,
+            adam,
+            epochs_done: 0,
+            history: Vec::new(),
+            checkpoint: None,
+            pool: Arc::new(pool),
+        })
+    }
+
+    /// A fresh paper-shaped model ([`ModelConfig::paper`]) sized for `examples` (their T_p and
+    /// T_f). Errors when there are no examples or they are of the wrong kind for the task.
+    pub fn for_examples<E: TrainExample>(
+        config: TrainConfig,
+        examples: &[E],
+    ) -> Result<Self, PredictorError> {
+        let first = check_kind(&config, examples)?;
+        let model = ModelConfig::paper(
+            config.task,
+            config.k,
+            first.observed_steps(),
+            first.future_steps(),
+        );
+        Self::new(config, model)
+    }
+
+    /// Writes a checkpoint to `path` (and its sidecar) after every epoch of [`Trainer::fit`].
+    pub fn with_checkpoint(mut self, path: impl Into<PathBuf>) -> Self {
+        self.checkpoint = Some(path.into());
+        self
+    }
+
+    /// The trainer saved at `path`, ready to go on from its last epoch (and to keep writing
+    /// checkpoints there). Errors naming the file when a file is missing or malformed, the two
+    /// disagree, or the weights do not fit the recorded model.
+    pub fn resume(path: impl AsRef<Path>) -> Result<Self, PredictorError> {
+        let path = path.as_ref();
+        let (meta, tensors) = checkpoint::read(path)?;
+        let ckpt_err = |reason: String| PredictorError::Checkpoint {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let mut trainer = Self::new(meta.train.clone(), meta.model.clone())
+            .map_err(|e| ckpt_err(e.to_string()))?;
+        let vars = sorted_vars(&trainer.varmap)?;
+        let names: Vec<&String> = vars.iter().map(|v| &v.0).collect();
+        if names
+            .iter()
+            .map(|n| n.as_str())
+            .ne(meta.weights.iter().map(String::as_str))
+        {
+            return Err(ckpt_err(format!(
+                "variables {:?} do not match the model's {names:?}",
+                meta.weights
+            )));
+        }
+        for (name, var) in &vars {
+            let t = tensors
+                .get(name)
+                .ok_or_else(|| ckpt_err(format!("no tensor {name}")))?;
+            var.set(t)
+                .map_err(|e| ckpt_err(format!("tensor {name}: {e}")))?;
+        }
+        trainer
+            .adam
+            .restore(meta.adam_step, |n| tensors.get(n).cloned())
+            .map_err(|e| ckpt_err(e.to_string()))?;
+        trainer.epochs_done = meta.epochs_done;
+        trainer.history = meta.history;
+        trainer.checkpoint = Some(path.to_path_buf());
+        Ok(trainer)
+    }
+
+    /// The training configuration.
+    pub fn config(&self) -> &TrainConfig {
+        &self.config
+    }
+
+    /// The model's shape.
+    pub fn model_config(&self) -> &ModelConfig {
+        &self.model_config
+    }
+
+    /// The model (its weights are the trainer's, updated in place by every step).
+    pub fn model(&self) -> &TipModel {
+        &self.model
+    }
+
+    /// Epochs completed.
+    pub fn epochs_done(&self) -> usize {
+        self.epochs_done
+    }
+
+    /// Metrics of every completed epoch.
+    pub fn history(&self) -> &[EpochMetrics] {
+        &self.history
+    }
+
+    /// Changes the number of epochs [`Trainer::fit`] trains to (e.g. to extend a resumed run).
+    /// Errors when it is 0.
+    pub fn set_epochs(&mut self, epochs: usize) -> Result<(), PredictorError> {
+        let config = TrainConfig {
+            epochs,
+            ..self.config.clone()
+        };
+        config.validate()?;
+        self.config = config;
+        Ok(())
+    }
+
+    /// Trains from the current epoch up to `config.epochs`; after each epoch runs `hook`, then
+    /// writes the checkpoint (when one is set). Errors when the examples do not fit the
+    /// model, the loss stops being finite, a checkpoint cannot be written, or the hook fails.
+    pub fn fit<E: TrainExample>(
+        &mut self,
+        examples: &[E],
+        hook: &mut Hook,
+    ) -> Result<(), PredictorError> {
+        self.check_examples(examples)?;
+        while self.epochs_done < self.config.epochs {
+            let metrics = self.train_epoch(examples)?;
+            let outcome = hook(self, &metrics);
+            if let (Ok(validation), Some(last)) = (&outcome, self.history.last_mut()) {
+                last.validation = validation.clone();
+            }
+            if let Some(path) = self.checkpoint.clone() {
+                self.save(&path)?;
+            }
+            outcome.map_err(PredictorError::Hook)?;
+        }
+        Ok(())
+    }
+
+    /// Trains one epoch: the examples in this epoch's seeded order, in batches of
+    /// `config.batch`, one Adam step each (on the trainer's own thread). Records and returns
+    /// the epoch's metrics.
+    pub fn train_epoch<E: TrainExample>(
+        &mut self,
+        examples: &[E],
+    ) -> Result<EpochMetrics, PredictorError> {
+        let pool = Arc::clone(&self.pool);
+        pool.install(|| self.train_epoch_here(examples))
+    }
+
+    fn train_epoch_here<E: TrainExample>(
+        &mut self,
+        examples: &[E],
+    ) -> Result<EpochMetrics, PredictorError> {
+        self.check_examples(examples)?;
+        let epoch = self.epochs_done as u64;
+        let mut order: Vec<usize> = (0..examples.len()).collect();
+        order.shuffle(&mut seed::rng(self.config.seed, Stream::Shuffle { epoch }));
+        let loss_cfg = self.config.loss_config();
+        let mut sum = LossValues::default();
+        let mut batches = 0;
+        for (i, chunk) in order.chunks(self.config.batch).enumerate() {
+            let refs: Vec<&E> = chunk.iter().map(|&j| &examples[j]).collect();
+            let batch = E::batch(&refs)?;
+            let mut rng = seed::rng(
+                self.config.seed,
+                Stream::Dropout {
+                    epoch,
+                    batch: i as u64,
+                },
+            );
+            let input = batch.input()?;
+            let out = self.model.forward_t(&input, true, Some(&mut rng))?;
+            let terms = loss(&loss_cfg, &out, &batch)?;
+            let values = terms.values()?;
+            if !values.total.is_finite() {
+                return Err(PredictorError::Diverged {
+                    epoch: self.epochs_done + 1,
+                    batch: i,
+                });
+            }
+            self.adam.step(&terms.total.backward()?)?;
+            accumulate(&mut sum, &values, refs.len());
+            batches += 1;
+        }
+        self.epochs_done += 1;
+        let metrics = EpochMetrics {
+            epoch: self.epochs_done,
+            examples: examples.len(),
+            batches,
+            train: mean(&sum, examples.len()),
+            validation: BTreeMap::new(),
+        };
+        self.history.push(metrics.clone());
+        Ok(metrics)
+    }
+
+    /// The loss terms on `examples` without dropout and without training, the mean over
+    /// examples (batches of `config.batch`, in the given order).
+    pub fn evaluate_loss<E: TrainExample>(
+        &self,
+        examples: &[E],
+    ) -> Result<LossValues, PredictorError> {
+        self.pool.install(|| self.evaluate_loss_here(examples))
+    }
+
+    fn evaluate_loss_here<E: TrainExample>(
+        &self,
+        examples: &[E],
+    ) -> Result<LossValues, PredictorError> {
+        self.check_examples(examples)?;
+        let loss_cfg = self.config.loss_config();
+        let refs: Vec<&E> = examples.iter().collect();
+        let mut sum = LossValues::default();
+        for chunk in refs.chunks(self.config.batch) {
+            let batch: Batch = E::batch(chunk)?;
+            let out = self.model.forward(&batch.input()?)?;
+            let values = loss(&loss_cfg, &out, &batch)?.values()?;
+            accumulate(&mut sum, &values, chunk.len());
+        }
+        Ok(mean(&sum, examples.len()))
+    }
+
+    /// The model's variables by name (copies, so later training does not change them).
+    pub fn weights(&self) -> Result<HashMap<String, Tensor>, PredictorError> {
+        sorted_vars(&self.varmap)?
+            .into_iter()
+            .map(|(name, var)| Ok((name, var.as_tensor().copy()?)))
+            .collect()
+    }
+
+    /// The current model as a [`Predictor`](crate::Predictor) named `name` (a snapshot of the
+    /// weights), e.g. to score validation cases in the epoch hook.
+    pub fn predictor(&self, name: impl Into<String>) -> Result<LearnedPredictor, PredictorError> {
+        let vb = VarBuilder::from_tensors(
+            self.weights()?,
+            candle_core::DType::F32,
+            &candle_core::Device::Cpu,
+        );
+        LearnedPredictor::from_model(
+            name.into(),
+            self.config.task,
+            TipModel::new(&self.model_config, vb)?,
+        )
+    }
+
+    /// Writes the checkpoint (weights, optimizer state, sidecar) to `path`, atomically.
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), PredictorError> {
+        let vars = sorted_vars(&self.varmap)?;
+        let meta = CheckpointMeta {
+            format: FORMAT.to_owned(),
+            train: self.config.clone(),
+            model: self.model_config.clone(),
+            epochs_done: self.epochs_done,
+            adam_step: self.adam.step_count(),
+            weights: vars.iter().map(|v| v.0.clone()).collect(),
+            history: self.history.clone(),
+        };
+        let mut tensors: HashMap<String, Tensor> = vars
+            .into_iter()
+            .map(|(name, var)| (name, var.as_tensor().clone()))
+            .collect();
+        tensors.extend(self.adam.state());
+        checkpoint::write(path.as_ref(), &meta, tensors)
+    }
+
+    /// Checks that `examples` are of the task's kind and fit the model's T_p and T_f.
+    fn check_examples<E: TrainExample>(&self, examples: &[E]) -> Result<(), PredictorError> {
+        check_kind(&self.config, examples)?;
+        if let Some(e) = examples.iter().find(|e| {
+            e.observed_steps() != self.model_config.observed_steps
+                || e.future_steps() != self.model_config.future_steps
+        }) {
+            return Err(PredictorError::Input {
+                case: e.case_id().to_owned(),
+                reason: format!(
+                    "{} observed and {} future steps, the model takes {} and {}",
+                    e.observed_steps(),
+                    e.future_steps(),
+                    self.model_config.observed_steps,
+                    self.model_config.future_steps
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The first example, after checking there is one and the kind fits the task.
+fn check_kind<'a, E: TrainExample>(
+    config: &TrainConfig,
+    examples: &'a [E],
+) -> Result<&'a E, PredictorError> {
+    if E::JOINT != (config.task == Task::Warning) {
+        return Err(PredictorError::Config {
+            reason: format!(
+                "the {} task takes {} examples",
+                config.task,
+                if config.task == Task::Warning {
+                    "warning"
+                } else {
+                    "planning"
+                }
+            ),
+        });
+    }
+    examples.first().ok_or_else(|| PredictorError::Config {
+        reason: "no training examples".into(),
+    })
+}
+
+fn accumulate(sum: &mut LossValues, v: &LossValues, n: usize) {
+    let n = n as f64;
+    sum.total += v.total * n;
+    sum.acc += v.acc * n;
+    sum.task += v.task * n;
+}
+
+fn mean(sum: &LossValues, n: usize) -> LossValues {
+    let n = n.max(1) as f64;
+    LossValues {
+        total: sum.total / n,
+        acc: sum.acc / n,
+        task: sum.task / n,
+    }
+}

@@ -1,0 +1,169 @@
+//! `sim train`: train TIP (alpha > 0) or TAP (alpha 0) in the loop, with per-epoch validation.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use planner::Task;
+use predictor::{EpochMetrics, TrainConfig};
+use reactors::ReactorKind;
+use sim::engine::{
+    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, load_case_set,
+    split_for_validation, synthetic_case_set, train_model,
+};
+
+use super::read::progress;
+
+/// One validation case in this many, by case-id hash, when training on `--data`.
+const VALIDATION_EVERY: u64 = 10;
+
+/// Arguments of `sim train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// Task whose utility the task loss uses.
+    #[arg(long, default_value = "planning")]
+    task: Task,
+    /// Weight of the task loss (paper: 20; 0 trains TAP).
+    #[arg(long, default_value_t = 20.0)]
+    alpha: f64,
+    /// Samples per forecast (paper: 6).
+    #[arg(long, default_value_t = 6)]
+    k: usize,
+    /// Reactor that gives the training truths.
+    #[arg(long, default_value = "idm")]
+    reactor: ReactorKind,
+    /// Scenario files or folders (one in ten cases, by id hash, validates). Without it, a
+    /// synthetic training set and a separate validation set, never the evaluation set.
+    #[arg(long)]
+    data: Vec<PathBuf>,
+    /// Epochs (paper: 20).
+    #[arg(long, default_value_t = 20)]
+    epochs: usize,
+    /// Seed of every random choice (weights, dropout, shuffling, ego choice, reactor coins).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Checkpoint: `MODEL.safetensors` and its `MODEL.json` sidecar, written every epoch.
+    #[arg(long, default_value = "model.safetensors")]
+    out: PathBuf,
+    /// Continue the checkpoint at `--out` up to `--epochs`.
+    #[arg(long)]
+    resume: bool,
+    /// Synthetic training cases (without `--data`).
+    #[arg(long, default_value_t = 20_000)]
+    train_cases: u64,
+    /// Synthetic validation cases (without `--data`).
+    #[arg(long, default_value_t = 5_000)]
+    validation_cases: u64,
+    /// Softmax temperature of the task loss (paper: 1; an extension).
+    #[arg(long, default_value_t = 1.0)]
+    temperature: f64,
+}
+
+/// Training and validation sets: from `--data` split by id hash, or the synthetic ones.
+pub fn training_sets(
+    data: &[PathBuf],
+    train_cases: u64,
+    validation_cases: u64,
+    seed: u64,
+) -> anyhow::Result<(CaseSet, CaseSet)> {
+    if data.is_empty() {
+        Ok((
+            synthetic_case_set(DEFAULT_TRAIN_SEED, train_cases, seed)?,
+            synthetic_case_set(DEFAULT_VALIDATION_SEED, validation_cases, seed)?,
+        ))
+    } else {
+        Ok(split_for_validation(
+            load_case_set(data, seed)?,
+            VALIDATION_EVERY,
+        ))
+    }
+}
+
+/// One line per epoch: the training loss terms and the validation metrics.
+pub fn epoch_line(m: &EpochMetrics) -> String {
+    let v = |k: &str| m.validation.get(k).copied().unwrap_or(f64::NAN);
+    format!(
+        "epoch {:>3}: train loss {:.3} (acc {:.3}, task {:.4}); validation loss {:.3}, minADE {:.3} m, minFDE {:.3} m, AUC-ROC {:.4}",
+        m.epoch,
+        m.train.total,
+        m.train.acc,
+        m.train.task,
+        v("loss"),
+        v("min_ade_m"),
+        v("min_fde_m"),
+        v("auc_roc")
+    )
+}
+
+/// Trains one model and reports each epoch on stderr (with a progress bar on a terminal).
+pub fn train_one(
+    train: &CaseSet,
+    validation: &CaseSet,
+    settings: &EvalSettings,
+    config: TrainConfig,
+    out: &Path,
+    resume: bool,
+) -> anyhow::Result<predictor::LearnedPredictor> {
+    let bar = progress(config.epochs as u64, "epochs");
+    let label = sim::engine::model_name(config.alpha, out);
+    let mut on_epoch = |m: &EpochMetrics| {
+        bar.suspend(|| eprintln!("{label} {}", epoch_line(m)));
+        bar.set_position(m.epoch as u64);
+    };
+    let model = train_model(
+        train,
+        validation,
+        settings,
+        config,
+        out,
+        resume,
+        &mut on_epoch,
+    )
+    .with_context(|| format!("training {}", out.display()))?;
+    bar.finish_and_clear();
+    Ok(model)
+}
+
+/// Runs `sim train`.
+pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
+    let settings = EvalSettings {
+        task: args.task,
+        reactor: args.reactor,
+        seed: args.seed,
+    };
+    let (train, validation) = training_sets(
+        &args.data,
+        args.train_cases,
+        args.validation_cases,
+        args.seed,
+    )?;
+    eprintln!(
+        "training on {} cases ({}), validating on {} ({})",
+        train.cases.len(),
+        train.source,
+        validation.cases.len(),
+        validation.source
+    );
+    let config = TrainConfig {
+        task: args.task,
+        alpha: args.alpha,
+        k: args.k,
+        epochs: args.epochs,
+        seed: args.seed,
+        temperature: args.temperature,
+        ..TrainConfig::default()
+    };
+    train_one(
+        &train,
+        &validation,
+        &settings,
+        config,
+        &args.out,
+        args.resume,
+    )?;
+    eprintln!(
+        "model written to {} (sidecar {})",
+        args.out.display(),
+        predictor::sidecar_path(&args.out).display()
+    );
+    Ok(())
+}
