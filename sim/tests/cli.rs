@@ -537,3 +537,44 @@ fn run_without_predictors_trains_tap_and_tip_and_compares_all() {
         "{stdout}"
     );
 }
+
+#[test]
+fn resumed_training_reaches_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |out: &Path, epochs: &str, resume: bool| {
+        let mut args = vec![
+            "train",
+            "--task",
+            "altruistic",
+            "--reactor",
+            "heuristic",
+            "--seed",
+            "5",
+        ];
+        args.extend([
+            "--train-cases",
+            "400",
+            "--validation-cases",
+            "100",
+            "--epochs",
+            epochs,
+        ]);
+        args.extend(["--out", out.to_str().unwrap()]);
+        if resume {
+            args.push("--resume");
+        }
+        let output = sim(&args);
+        assert!(output.status.success(), "{}", text(&output.stderr));
+    };
+    let (straight, resumed) = (
+        dir.path().join("straight.safetensors"),
+        dir.path().join("resumed.safetensors"),
+    );
+    run(&straight, "3", false);
+    run(&resumed, "2", false);
+    run(&resumed, "3", true);
+    assert!(
+        std::fs::read(&straight).unwrap() == std::fs::read(&resumed).unwrap(),
+        "weights differ"
+    );
+}
