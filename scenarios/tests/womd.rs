@@ -838,3 +838,61 @@ fn mining_the_real_fixtures_finds_their_pairs() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Cases: every reason a scenario gives no case, on a real pair.
+
+#[test]
+fn cases_are_built_or_skipped_with_a_reason() {
+    use rand::SeedableRng;
+    use scenarios::case::{ObjectRelation, SkipReason, build_case};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    // tests_pytest_data_test.json: objects of interest 1847 (track 24) and 1415 (track 7), both
+    // vehicles; the second passes the merge point first (pinned by the mining test).
+    let s = read_one(&fixture("tests_pytest_data_test.json"));
+    let case = build_case(&s, &mut rng).unwrap();
+    assert_eq!(case.ego.object_type, ObjectType::Vehicle);
+    let relation = if case.ego.track_id == 1847 {
+        ObjectRelation::ObjectLeads
+    } else {
+        ObjectRelation::ObjectYields
+    };
+    assert_eq!(case.relation, relation);
+    // The frame's origin is the centre of the pair's current positions.
+    let (e, o) = (case.ego.xy_m[10], case.object.xy_m[10]);
+    assert!((e[0] + o[0]).abs() < 1e-3 && (e[1] + o[1]).abs() < 1e-3);
+    // Both vehicles: the seeded coin picks either as the ego.
+    let egos: std::collections::BTreeSet<i32> = (0..32)
+        .map(|seed| {
+            build_case(&s, &mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))
+                .unwrap()
+                .ego
+                .track_id
+        })
+        .collect();
+    assert_eq!(egos.into_iter().collect::<Vec<_>>(), [1415, 1847]);
+
+    let skip = |s: &Scenario| build_case(s, &mut rng.clone()).unwrap_err();
+    let mut none = s.clone();
+    none.objects_of_interest.clear();
+    assert_eq!(skip(&none), SkipReason::NoInteractivePair);
+    let mut walkers = s.clone();
+    for i in [7, 24] {
+        walkers.tracks[i].object_type = ObjectType::Pedestrian;
+    }
+    assert_eq!(skip(&walkers), SkipReason::NoVehicle);
+    let mut short = s.clone();
+    short.timestamps_s.pop();
+    short.tracks.iter_mut().for_each(|t| {
+        t.states.pop();
+    });
+    assert_eq!(skip(&short), SkipReason::WrongLayout);
+    let mut unobserved = s.clone();
+    unobserved.tracks[7].states[..10]
+        .iter_mut()
+        .for_each(|st| st.valid = false);
+    assert_eq!(skip(&unobserved), SkipReason::TooFewObservedSteps);
+    let mut gap = s.clone();
+    gap.tracks[24].states[50].valid = false;
+    assert_eq!(skip(&gap), SkipReason::IncompleteFuture);
+}
