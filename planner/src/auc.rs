@@ -24,11 +24,14 @@ fn check_scores(labels: usize, scores: usize, finite: impl Iterator<Item = bool>
     }
 }
 
+/// One distinct score with its number of positives and negatives.
+type TieGroup = (f64, u64, u64);
+
 /// (score, is positive) pairs grouped by equal score, ascending: (positives, negatives) per
 /// distinct score, with the score.
-fn tie_groups(pairs: &mut [(f64, bool)]) -> Vec<(f64, u64, u64)> {
+fn tie_groups(pairs: &mut [(f64, bool)]) -> Vec<TieGroup> {
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let mut groups: Vec<(f64, u64, u64)> = Vec::new();
+    let mut groups: Vec<TieGroup> = Vec::new();
     for &(s, positive) in pairs.iter() {
         match groups.last_mut() {
             Some(g) if g.0 == s => {
@@ -44,8 +47,9 @@ fn tie_groups(pairs: &mut [(f64, bool)]) -> Vec<(f64, u64, u64)> {
     groups
 }
 
-/// Mann-Whitney AUC of already checked (score, is positive) pairs.
-fn auc_of_pairs(pairs: &mut [(f64, bool)]) -> Result<f64> {
+/// [`tie_groups`] with the totals of positives and negatives; errors when either is zero
+/// ([`Error::MissingClass`]: class 1 for no positive, 0 for no negative).
+fn counted_tie_groups(pairs: &mut [(f64, bool)]) -> Result<(Vec<TieGroup>, u64, u64)> {
     let groups = tie_groups(pairs);
     let positives: u64 = groups.iter().map(|g| g.1).sum();
     let negatives: u64 = groups.iter().map(|g| g.2).sum();
@@ -55,6 +59,12 @@ fn auc_of_pairs(pairs: &mut [(f64, bool)]) -> Result<f64> {
     if negatives == 0 {
         return Err(Error::MissingClass { class: 0 });
     }
+    Ok((groups, positives, negatives))
+}
+
+/// Mann-Whitney AUC of already checked (score, is positive) pairs.
+fn auc_of_pairs(pairs: &mut [(f64, bool)]) -> Result<f64> {
+    let (groups, positives, negatives) = counted_tie_groups(pairs)?;
     // Twice the number of wins: 2 per (positive, lower negative) pair, 1 per tie.
     let (mut twice_wins, mut negatives_below) = (0u128, 0u128);
     for &(_, p, n) in &groups {
@@ -192,15 +202,7 @@ pub fn roc_curve(labels: &[bool], scores: &[f64]) -> Result<Vec<RocPoint>> {
 }
 
 fn roc_of_pairs(pairs: &mut [(f64, bool)]) -> Result<Vec<RocPoint>> {
-    let groups = tie_groups(pairs);
-    let positives: u64 = groups.iter().map(|g| g.1).sum();
-    let negatives: u64 = groups.iter().map(|g| g.2).sum();
-    if positives == 0 {
-        return Err(Error::MissingClass { class: 1 });
-    }
-    if negatives == 0 {
-        return Err(Error::MissingClass { class: 0 });
-    }
+    let (groups, positives, negatives) = counted_tie_groups(pairs)?;
     let mut out = Vec::with_capacity(groups.len() + 1);
     out.push(RocPoint {
         threshold: f64::INFINITY,

@@ -22,15 +22,21 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
-#[test]
-fn inspect_json_reports_every_fixture() {
-    let dir = womd_dir();
-    let out = sim(&["scenarios", "inspect", "--json", dir.to_str().unwrap()]);
+/// `sim scenarios inspect --json PATH`: one JSON object per scenario, and the stderr report.
+fn inspect_json(path: &Path) -> (Vec<serde_json::Value>, String) {
+    let out = sim(&["scenarios", "inspect", "--json", path.to_str().unwrap()]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let lines: Vec<serde_json::Value> = text(&out.stdout)
+    let lines = text(&out.stdout)
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
+    (lines, text(&out.stderr))
+}
+
+#[test]
+fn inspect_json_reports_every_fixture() {
+    let dir = womd_dir();
+    let (lines, stderr) = inspect_json(&dir);
     assert_eq!(lines.len(), 7);
     let one = lines
         .iter()
@@ -65,7 +71,7 @@ fn inspect_json_reports_every_fixture() {
         .collect();
     assert_eq!(ooi, [625, 2694]);
     // The README in the folder is neither format: left out, and said so.
-    assert!(text(&out.stderr).contains("left out"));
+    assert!(stderr.contains("left out"));
 }
 
 #[test]
@@ -313,12 +319,7 @@ fn generate_is_byte_identical_whatever_the_thread_count_and_reads_back() {
     assert!(files[0] == files[1], "thread count changed the output");
     // The generated file passes the same reader and validation as real files.
     let path = dir.path().join("synth-1.tfrecord");
-    let out = sim(&["scenarios", "inspect", "--json", path.to_str().unwrap()]);
-    assert!(out.status.success(), "{}", text(&out.stderr));
-    let lines: Vec<serde_json::Value> = text(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let (lines, _) = inspect_json(&path);
     assert_eq!(lines.len(), 1500);
     assert!(
         lines

@@ -5,8 +5,8 @@
 use std::collections::BTreeMap;
 
 use planner::{
-    Accuracy, AccuracyMean, Forecast, Plan, PlanDecision, Task, WarningUtility, accuracy,
-    binary_auc, decide_warning, is_parked, joint_accuracy, optimal_plan, ovo_macro_auc,
+    Accuracy, AccuracyMean, Forecast, Plan, PlanDecision, Task, TaskUtility, WarningUtility,
+    accuracy, binary_auc, decide_warning, is_parked, joint_accuracy, optimal_plan, ovo_macro_auc,
     plan_candidates, plan_utilities,
 };
 use predictor::{Predictor, PredictorError};
@@ -62,9 +62,11 @@ pub enum EngineError {
 }
 
 /// The truth of one case.
-pub(crate) enum Truth {
-    /// Planning tasks: the plans, the object's answer to each, and the optimal plan.
+pub(crate) enum Truth<'u> {
+    /// Planning tasks: the utility that scores them, the plans, the object's answer to each,
+    /// and the optimal plan.
     Plans {
+        utility: &'u (dyn TaskUtility + Send + Sync),
         plans: Box<[Plan; 3]>,
         truths: [Vec<[f32; 2]>; 3],
         optimal: planner::OptimalPlan,
@@ -91,12 +93,14 @@ fn predictor_error(p: &dyn Predictor) -> impl FnOnce(PredictorError) -> EngineEr
     }
 }
 
-/// The truth of a case; `Ok(None)` for a parked ego (planning tasks).
-pub(crate) fn case_truth(
+/// The truth of a case; `Ok(None)` for a parked ego (planning tasks). `utility` is the task's
+/// plan utility (`settings.task.plan_utility()`), `None` for warning.
+pub(crate) fn case_truth<'u>(
     case: &Case,
     settings: &EvalSettings,
+    utility: Option<&'u (dyn TaskUtility + Send + Sync)>,
     reactor: &dyn reactors::Reactor,
-) -> Result<Option<Truth>, EngineError> {
+) -> Result<Option<Truth<'u>>, EngineError> {
     let react = |kind: PlanKind, plan_xy_m: &[[f32; 2]]| {
         truth(reactor, settings.seed, case, kind, plan_xy_m).map_err(|source| {
             EngineError::Reactor {
@@ -106,7 +110,7 @@ pub(crate) fn case_truth(
         })
     };
     let object_start = case.object.xy_m[case.current];
-    match settings.task.plan_utility() {
+    match utility {
         Some(utility) => {
             let plans = plan_candidates(case).map_err(planner_error(case))?;
             if is_parked(&plans) {
@@ -118,13 +122,14 @@ pub(crate) fn case_truth(
                 react(plans[2].kind, &plans[2].xy_m)?,
             ];
             let optimal = optimal_plan(
-                utility.as_ref(),
+                utility,
                 &plans,
                 object_start,
                 [&truths[0], &truths[1], &truths[2]],
             )
             .map_err(planner_error(case))?;
             Ok(Some(Truth::Plans {
+                utility,
                 plans: Box::new(plans),
                 truths,
                 optimal,
@@ -153,30 +158,18 @@ fn mean_over_plans(
 }
 
 /// One predictor's record of one case.
-fn record(
-    case: &Case,
-    truth: &Truth,
-    settings: &EvalSettings,
-    p: &dyn Predictor,
-) -> Result<CaseRecord, EngineError> {
+fn record(case: &Case, truth: &Truth, p: &dyn Predictor) -> Result<CaseRecord, EngineError> {
     match truth {
         Truth::Plans {
+            utility,
             plans,
             truths,
             optimal,
         } => {
             let forecasts = p.forecast_plans(case, plans).map_err(predictor_error(p))?;
-            let utility = settings
-                .task
-                .plan_utility()
-                .expect("planning tasks have a plan utility");
-            let utilities = plan_utilities(
-                utility.as_ref(),
-                plans,
-                case.object.xy_m[case.current],
-                &forecasts,
-            )
-            .map_err(planner_error(case))?;
+            let utilities =
+                plan_utilities(*utility, plans, case.object.xy_m[case.current], &forecasts)
+                    .map_err(planner_error(case))?;
             let decision = PlanDecision::from_utilities(utilities);
             Ok(CaseRecord::Plan(PlanCaseRecord {
                 case_id: case.id.clone(),
@@ -239,16 +232,18 @@ pub fn evaluate(
 ) -> Result<RunResults, EngineError> {
     let mut skipped = set.skipped.clone();
     let reactor = settings.reactor.reactor();
+    let utility = settings.task.plan_utility();
     let per_case: Vec<Option<(Truth, Vec<CaseRecord>)>> = set
         .cases
         .par_iter()
         .map(|case| {
-            let Some(truth) = case_truth(case, settings, reactor.as_ref())? else {
+            let Some(truth) = case_truth(case, settings, utility.as_deref(), reactor.as_ref())?
+            else {
                 return Ok(None);
             };
             let records = predictors
                 .iter()
-                .map(|p| record(case, &truth, settings, p.as_ref()))
+                .map(|p| record(case, &truth, p.as_ref()))
                 .collect::<Result<Vec<_>, _>>()?;
             Ok(Some((truth, records)))
         })

@@ -48,10 +48,11 @@ fn training_error(source: PredictorError) -> EngineError {
 /// evaluation). Built in parallel, in case order.
 pub fn build_examples(set: &CaseSet, settings: &EvalSettings) -> Result<Examples, EngineError> {
     let reactor = settings.reactor.reactor();
+    let utility = settings.task.plan_utility();
     let truths: Vec<Option<Truth>> = set
         .cases
         .par_iter()
-        .map(|case| case_truth(case, settings, reactor.as_ref()))
+        .map(|case| case_truth(case, settings, utility.as_deref(), reactor.as_ref()))
         .collect::<Result<_, _>>()?;
     let pairs = set
         .cases
@@ -65,6 +66,7 @@ pub fn build_examples(set: &CaseSet, settings: &EvalSettings) -> Result<Examples
                     plans,
                     truths,
                     optimal,
+                    ..
                 } => Some(PlanExample::new(
                     case,
                     &plans,
