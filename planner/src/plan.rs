@@ -152,6 +152,7 @@ pub(crate) mod tests {
             current: 10,
             ego: agent(ego),
             object: agent(object),
+            others: Vec::new(),
             relation: ObjectRelation::None,
             origin_m: [0.0; 2],
         }

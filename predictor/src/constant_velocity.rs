@@ -87,6 +87,7 @@ mod tests {
             current: 2,
             ego: a.clone(),
             object: a,
+            others: Vec::new(),
             relation: scenarios::case::ObjectRelation::None,
             origin_m: [0.0; 2],
         };

@@ -81,6 +81,7 @@ fn toy_case(id: String, rng: &mut ChaCha8Rng) -> (Case, f32, f32) {
         current: CURRENT,
         ego: agent(1, mask(ego_xy), valid.clone(), 0.0),
         object: agent(2, mask(obj_xy), valid.clone(), std::f32::consts::FRAC_PI_2),
+        others: Vec::new(),
         relation: ObjectRelation::None,
         origin_m: [f64::from(origin[0]), f64::from(origin[1])],
     };

@@ -71,6 +71,7 @@ pub fn case(id: &str, ego: CaseAgent, object: CaseAgent, relation: ObjectRelatio
         current: CURRENT,
         ego,
         object,
+        others: Vec::new(),
         relation,
         origin_m: [0.0; 2],
     }

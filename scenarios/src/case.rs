@@ -182,6 +182,10 @@ pub struct Case {
     pub ego: CaseAgent,
     /// The object that reacts to the ego's plans.
     pub object: CaseAgent,
+    /// Every other track valid at the current step, nearest to the ego first (by current
+    /// centre distance; ties by track index). They replay their logs: closed-loop obstacles and
+    /// the extra agents of the multi-agent warning task.
+    pub others: Vec<CaseAgent>,
     /// Who passes first in the log.
     pub relation: ObjectRelation,
     /// World position of the case frame's origin: the centre of the pair's current positions, m.
@@ -246,9 +250,32 @@ pub fn build_case(s: &Scenario, rng: &mut impl Rng) -> Result<Case, SkipReason> 
         current,
         ego: CaseAgent::of(ego, &s.tracks[ego], origin_m, current),
         object: CaseAgent::of(object, &s.tracks[object], origin_m, current),
+        others: others_by_distance(s, [ego, object], origin_m),
         relation,
         origin_m,
     })
+}
+
+/// The tracks other than `pair` that are valid at the current step, in the case frame, nearest
+/// to the ego (`pair[0]`) first.
+fn others_by_distance(s: &Scenario, pair: [usize; 2], origin_m: [f64; 2]) -> Vec<CaseAgent> {
+    let current = s.current_time_index;
+    let ego_m = s.tracks[pair[0]].states[current].xy_m();
+    let mut others: Vec<(f64, usize)> = s
+        .tracks
+        .iter()
+        .enumerate()
+        .filter(|&(i, t)| !pair.contains(&i) && t.states[current].valid)
+        .map(|(i, t)| {
+            let p = t.states[current].xy_m();
+            ((p[0] - ego_m[0]).hypot(p[1] - ego_m[1]), i)
+        })
+        .collect();
+    others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    others
+        .into_iter()
+        .map(|(_, i)| CaseAgent::of(i, &s.tracks[i], origin_m, current))
+        .collect()
 }
 
 #[cfg(test)]

@@ -871,6 +871,23 @@ fn cases_are_built_or_skipped_with_a_reason() {
         })
         .collect();
     assert_eq!(egos.into_iter().collect::<Vec<_>>(), [1415, 1847]);
+    // Every other track valid at the current step is carried, nearest to the ego first.
+    let valid_now = s.tracks.iter().filter(|t| t.states[10].valid).count();
+    assert_eq!(case.others.len(), valid_now - 2);
+    let distance = |a: &scenarios::case::CaseAgent| {
+        let (p, e) = (a.xy_m[10], case.ego.xy_m[10]);
+        (p[0] - e[0]).hypot(p[1] - e[1])
+    };
+    assert!(
+        case.others
+            .windows(2)
+            .all(|w| distance(&w[0]) <= distance(&w[1]))
+    );
+    assert!(
+        case.others
+            .iter()
+            .all(|a| ![1415, 1847].contains(&a.track_id))
+    );
 
     let skip = |s: &Scenario| build_case(s, &mut rng.clone()).unwrap_err();
     let mut none = s.clone();
