@@ -14,9 +14,18 @@
 //!
 //! Both terms are averaged over the batch. The temperature tau is an extension (DESIGN
 //! "Pitfalls": utilities in metres saturate the softmax); tau = 1 is the paper's loss.
+//!
+//! Utility noise (the paper's robustness study, Sec. V-B "Robustness to noisy utilities"):
+//! with [`LossConfig::utility_noise`] F > 0 and a noise generator, every estimated utility u
+//! in L_task becomes `u + F |u| z` with z ~ N(0, 1) drawn per example and class (and |u| held
+//! constant for the gradient), so its standard deviation is F times its magnitude. Validation
+//! losses are computed without noise.
 
 use candle_core::{D, Tensor};
 use planner::Task;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 use crate::PredictorError;
@@ -36,6 +45,9 @@ pub struct LossConfig {
     pub temperature: f64,
     /// The utilities' parameters (paper: d_safe = d_warn = 3.64 m, beta = 5).
     pub params: UtilityParams,
+    /// Standard deviation of the Gaussian noise added to each estimated utility in L_task, as a
+    /// fraction of the utility's magnitude (paper's robustness study: up to 0.25; 0: none).
+    pub utility_noise: f64,
 }
 
 /// The loss terms of a batch as scalar tensors (`total` carries the gradient).
@@ -95,6 +107,24 @@ pub fn accuracy_loss(
     (ade_best - log_w_best)?.mean_all()
 }
 
+/// `u + fraction |u| z` with z ~ N(0, 1) from `rng`, one draw per element of `utilities`
+/// (row-major); |u| carries no gradient. Without a generator or with fraction 0, `u` itself.
+pub fn perturb_utilities(
+    utilities: &Tensor,
+    fraction: f64,
+    rng: Option<&mut ChaCha8Rng>,
+) -> candle_core::Result<Tensor> {
+    let Some(rng) = rng.filter(|_| fraction > 0.0) else {
+        return Ok(utilities.clone());
+    };
+    let z: Vec<f32> = (0..utilities.elem_count())
+        .map(|_| rng.sample::<f32, _>(StandardNormal))
+        .collect();
+    let z = Tensor::from_vec(z, utilities.shape(), utilities.device())?;
+    let scale = (utilities.detach().abs()? * fraction)?;
+    utilities + (scale * z)?
+}
+
 /// `-mean_b softmax(utilities_b / tau)[label_b]`: utilities [B, C], labels \[B\] (u32).
 pub fn task_loss(
     utilities: &Tensor,
@@ -107,16 +137,19 @@ pub fn task_loss(
         .neg()
 }
 
-/// L, L_acc and L_task of the model's `output` on `batch`. Errors when the batch's kind does
-/// not match the task (warning examples for a planning task, or the reverse) or shapes differ.
+/// L, L_acc and L_task of the model's `output` on `batch`; `noise` draws the utility noise
+/// (training with [`LossConfig::utility_noise`] > 0; `None` for none). Errors when the batch's
+/// kind does not match the task (warning examples for a planning task, or the reverse) or
+/// shapes differ.
 pub fn loss(
     cfg: &LossConfig,
     output: &ModelOutput,
     batch: &Batch,
+    noise: Option<&mut ChaCha8Rng>,
 ) -> Result<LossTerms, PredictorError> {
     let (acc, task) = match (batch, cfg.task) {
-        (Batch::Plan(b), Task::Planning | Task::Altruistic) => plan_terms(cfg, output, b)?,
-        (Batch::Warning(b), Task::Warning) => warning_terms(cfg, output, b)?,
+        (Batch::Plan(b), Task::Planning | Task::Altruistic) => plan_terms(cfg, output, b, noise)?,
+        (Batch::Warning(b), Task::Warning) => warning_terms(cfg, output, b, noise)?,
         (_, task) => {
             return Err(PredictorError::Config {
                 reason: format!("the {task} task cannot be trained on this kind of example"),
@@ -150,6 +183,7 @@ fn plan_terms(
     cfg: &LossConfig,
     output: &ModelOutput,
     batch: &PlanBatch,
+    noise: Option<&mut ChaCha8Rng>,
 ) -> Result<(Tensor, Tensor), PredictorError> {
     // Offsets [B, P, K, T, 1, 2] from the object's start; the truths and plans are moved into
     // that frame (the utilities and distances are translation-invariant).
@@ -177,6 +211,7 @@ fn plan_terms(
         &output.offsets_m,
         &output.weights()?,
     )?;
+    let u = perturb_utilities(&u, cfg.utility_noise, noise)?;
     let task = task_loss(&u, &batch.optimal, cfg.temperature)?;
     Ok((acc, task))
 }
@@ -185,6 +220,7 @@ fn warning_terms(
     cfg: &LossConfig,
     output: &ModelOutput,
     batch: &WarningBatch,
+    noise: Option<&mut ChaCha8Rng>,
 ) -> Result<(Tensor, Tensor), PredictorError> {
     // Offsets [B, 1, K, T, 2 (ego, object), 2] from each agent's own start.
     let [b, p, k, t, a, _] = dims6(&output.offsets_m)?;
@@ -205,6 +241,7 @@ fn warning_terms(
     let warn = warn_utility(&offsets, &gap, &w, cfg.params.d_warn_m, true)?;
     let not_warn = (warn.ones_like()? - &warn)?;
     let u = Tensor::stack(&[&not_warn, &warn], 1)?;
+    let u = perturb_utilities(&u, cfg.utility_noise, noise)?;
     let task = task_loss(&u, &batch.label, cfg.temperature)?;
     Ok((acc, task))
 }
@@ -253,5 +290,40 @@ mod tests {
             .unwrap();
         assert!((l1 + 0.665_241).abs() < 1e-6, "{l1}");
         assert!((l2 + 0.506_480_4).abs() < 1e-6, "{l2}");
+    }
+
+    #[test]
+    fn utility_noise_has_the_asked_spread() {
+        use rand::SeedableRng;
+        // 30,000 utilities of 2.0 with F = 0.25: the noisy values have mean 2 and standard
+        // deviation 0.25 * 2 = 0.5; the sample mean's standard error is 0.5 / sqrt(30000) =
+        // 0.003, so 0.02 is more than 6 standard errors.
+        let dev = Device::Cpu;
+        let u = Tensor::full(2f32, (10_000, 3), &dev).unwrap();
+        let draw = |seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            perturb_utilities(&u, 0.25, Some(&mut rng))
+                .unwrap()
+                .flatten_all()
+                .unwrap()
+                .to_vec1::<f32>()
+                .unwrap()
+        };
+        let v = draw(3);
+        let mean = v.iter().map(|&x| f64::from(x)).sum::<f64>() / v.len() as f64;
+        let var = v
+            .iter()
+            .map(|&x| (f64::from(x) - mean).powi(2))
+            .sum::<f64>()
+            / v.len() as f64;
+        assert!((mean - 2.0).abs() < 0.02, "{mean}");
+        assert!((var.sqrt() - 0.5).abs() < 0.01, "{}", var.sqrt());
+        assert_eq!(v, draw(3));
+        assert_ne!(v, draw(4));
+        // No generator, or F = 0: the utilities themselves.
+        let same = perturb_utilities(&u, 0.0, Some(&mut ChaCha8Rng::seed_from_u64(3))).unwrap();
+        assert_eq!(same.to_vec2::<f32>().unwrap(), u.to_vec2::<f32>().unwrap());
+        let same = perturb_utilities(&u, 0.25, None).unwrap();
+        assert_eq!(same.to_vec2::<f32>().unwrap(), u.to_vec2::<f32>().unwrap());
     }
 }

@@ -23,6 +23,13 @@ pub enum Stream {
         /// Batch index within the epoch (0-based).
         batch: u64,
     },
+    /// The utility noise of one training batch ([`crate::loss::perturb_utilities`]).
+    UtilityNoise {
+        /// Epoch index (0-based).
+        epoch: u64,
+        /// Batch index within the epoch (0-based).
+        batch: u64,
+    },
 }
 
 /// SplitMix64's finaliser (Steele, Lea and Flood 2014): a bijective mix of 64 bits.
@@ -39,6 +46,7 @@ pub fn derive(seed: u64, stream: Stream) -> u64 {
         Stream::Init => (1, 0, 0),
         Stream::Shuffle { epoch } => (2, epoch, 0),
         Stream::Dropout { epoch, batch } => (3, epoch, batch),
+        Stream::UtilityNoise { epoch, batch } => (4, epoch, batch),
     };
     [tag, a, b]
         .into_iter()

@@ -58,6 +58,9 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Softmax temperature of L_task (paper: 1; an extension, [`crate::loss`]).
     pub temperature: f64,
+    /// Gaussian noise on the estimated utilities of L_task, as a fraction of their magnitude
+    /// (the paper's robustness study: 0.25; 0: none). See [`crate::loss`].
+    pub utility_noise: f64,
 }
 
 impl Default for TrainConfig {
@@ -71,6 +74,7 @@ impl Default for TrainConfig {
             lr: 1e-3,
             seed: 0,
             temperature: 1.0,
+            utility_noise: 0.0,
         }
     }
 }
@@ -92,6 +96,12 @@ impl TrainConfig {
         if !(self.lr.is_finite() && self.lr > 0.0) {
             return bad(format!("learning rate {} is not finite and > 0", self.lr));
         }
+        if !(self.utility_noise.is_finite() && self.utility_noise >= 0.0) {
+            return bad(format!(
+                "utility noise {} is not finite and >= 0",
+                self.utility_noise
+            ));
+        }
         if !(self.temperature.is_finite() && self.temperature > 0.0) {
             return bad(format!(
                 "temperature {} is not finite and > 0",
@@ -108,6 +118,7 @@ impl TrainConfig {
             alpha: self.alpha,
             temperature: self.temperature,
             params: UtilityParams::default(),
+            utility_noise: self.utility_noise,
         }
     }
 }
@@ -374,7 +385,14 @@ impl Trainer {
             );
             let input = batch.input()?;
             let out = self.model.forward_t(&input, true, Some(&mut rng))?;
-            let terms = loss(&loss_cfg, &out, &batch)?;
+            let mut noise = seed::rng(
+                self.config.seed,
+                Stream::UtilityNoise {
+                    epoch,
+                    batch: i as u64,
+                },
+            );
+            let terms = loss(&loss_cfg, &out, &batch, Some(&mut noise))?;
             let values = terms.values()?;
             if !values.total.is_finite() {
                 return Err(PredictorError::Diverged {
@@ -418,7 +436,7 @@ impl Trainer {
         for chunk in refs.chunks(self.config.batch) {
             let batch: Batch = E::batch(chunk)?;
             let out = self.model.forward(&batch.input()?)?;
-            let values = loss(&loss_cfg, &out, &batch)?.values()?;
+            let values = loss(&loss_cfg, &out, &batch, None)?.values()?;
             accumulate(&mut sum, &values, chunk.len());
         }
         Ok(mean(&sum, examples.len()))

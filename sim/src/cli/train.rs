@@ -56,6 +56,10 @@ pub struct TrainArgs {
     /// Softmax temperature of the task loss (paper: 1; an extension).
     #[arg(long, default_value_t = 1.0)]
     temperature: f64,
+    /// Gaussian noise on the task loss's estimated utilities, as a fraction of their magnitude
+    /// (the paper's robustness study: 0.25).
+    #[arg(long, default_value_t = 0.0)]
+    utility_noise: f64,
 }
 
 /// Training and validation sets: from `--data` split by id hash, or the synthetic ones.
@@ -150,6 +154,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         epochs: args.epochs,
         seed: args.seed,
         temperature: args.temperature,
+        utility_noise: args.utility_noise,
         ..TrainConfig::default()
     };
     train_one(
