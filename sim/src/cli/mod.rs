@@ -6,6 +6,7 @@ mod mine;
 mod read;
 mod run;
 mod stats;
+mod sweep;
 mod train;
 
 use std::path::PathBuf;
@@ -26,6 +27,9 @@ enum Command {
     Run(run::RunArgs),
     /// Train TIP (alpha > 0) or TAP (alpha 0) in the loop, checkpointing every epoch.
     Train(train::TrainArgs),
+    /// The paper's studies: train and score TAP and TIP over alpha or K (several seeds, both
+    /// reactors) and write the tables (markdown, CSV) and figures (SVG).
+    Sweep(sweep::SweepArgs),
     /// Work with scenario files (WOMD TFRecords, GPUDrive JSON).
     Scenarios {
         #[command(subcommand)]
@@ -65,6 +69,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run(args) => run::run(&args),
         Command::Train(args) => train::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Scenarios {
             command: ScenariosCommand::Generate(args),
         } => generate::run(&args),

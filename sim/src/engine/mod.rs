@@ -3,9 +3,11 @@
 pub mod dataset;
 pub mod evaluate;
 pub mod oracle;
+pub mod plot;
 pub mod predictors;
 pub mod results;
 pub mod seeds;
+pub mod sweep;
 pub mod training;
 
 pub use dataset::{
@@ -16,4 +18,5 @@ pub use evaluate::{EvalSettings, evaluate};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
 pub use results::RunResults;
+pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};
 pub use training::{model_name, train_model};

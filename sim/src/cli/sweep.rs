@@ -1,0 +1,113 @@
+//! `sim sweep`: the paper's alpha and K studies in one command each.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use planner::Task;
+use predictor::TrainConfig;
+use reactors::ReactorKind;
+use sim::engine::sweep::{SweepAxis, SweepSpec, run_sweep};
+
+use super::read::progress;
+
+/// Arguments of `sim sweep`.
+#[derive(Debug, clap::Args)]
+#[command(group(clap::ArgGroup::new("axis").required(true).args(["alpha", "k"])))]
+pub struct SweepArgs {
+    /// Sweep the task-loss weight over these values (paper: 0,1,5,20,100); K is `--k-fixed`.
+    #[arg(long, value_delimiter = ',')]
+    alpha: Vec<f64>,
+    /// Sweep the number of samples over these values (paper: 1,2,4,6,8); TIP's alpha is
+    /// `--alpha-fixed`.
+    #[arg(long, value_delimiter = ',')]
+    k: Vec<usize>,
+    /// `planning` (trains TIP_P and TIP_Pa, scores each on AUC-ROC_P and AUC-ROC_Pa) or
+    /// `warning`.
+    #[arg(long, default_value = "planning")]
+    task: Task,
+    /// Reactors, each swept separately.
+    #[arg(long, value_delimiter = ',', default_value = "idm,heuristic")]
+    reactor: Vec<ReactorKind>,
+    /// Seeds; every model is trained and scored once per seed.
+    #[arg(long, value_delimiter = ',', default_value = "0,1,2")]
+    seeds: Vec<u64>,
+    /// K of every model in an alpha sweep (paper: 6).
+    #[arg(long, default_value_t = 6)]
+    k_fixed: usize,
+    /// Alpha of the TIP models in a K sweep (paper: 20).
+    #[arg(long, default_value_t = 20.0)]
+    alpha_fixed: f64,
+    /// Epochs per model (paper: 20).
+    #[arg(long, default_value_t = 10)]
+    epochs: usize,
+    /// Synthetic training cases per model.
+    #[arg(long, default_value_t = 8_000)]
+    train_cases: u64,
+    /// Synthetic validation cases per model.
+    #[arg(long, default_value_t = 2_000)]
+    validation_cases: u64,
+    /// Cases of the default evaluation set each model is scored on.
+    #[arg(long, default_value_t = 20_000)]
+    eval_cases: u64,
+    /// Gaussian noise on the task loss's estimated utilities, as a fraction of their magnitude.
+    #[arg(long, default_value_t = 0.0)]
+    utility_noise: f64,
+    /// Output folder: tables.md, summary.csv, runs.csv, sweep.json, one SVG per reactor, and
+    /// the checkpoints under models/ (reused when the sweep runs again).
+    #[arg(long, default_value = "sweep")]
+    out: PathBuf,
+}
+
+/// Runs `sim sweep`.
+pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
+    let axis = if args.alpha.is_empty() {
+        SweepAxis::K(args.k.clone())
+    } else {
+        SweepAxis::Alpha(args.alpha.clone())
+    };
+    let spec = SweepSpec {
+        axis,
+        family: args.task,
+        reactors: args.reactor.clone(),
+        seeds: args.seeds.clone(),
+        train: TrainConfig {
+            alpha: args.alpha_fixed,
+            k: args.k_fixed,
+            epochs: args.epochs,
+            utility_noise: args.utility_noise,
+            ..TrainConfig::default()
+        },
+        train_cases: args.train_cases,
+        validation_cases: args.validation_cases,
+        eval_cases: args.eval_cases,
+    };
+    let total = sim::engine::sweep::jobs(&spec)?.len();
+    eprintln!(
+        "sweep over {}: {total} models into {}",
+        spec.axis.name(),
+        args.out.join("models").display()
+    );
+    let bar = progress(total as u64, "models");
+    let results = run_sweep(&spec, &args.out, &|job, took, reused| {
+        bar.suspend(|| {
+            eprintln!(
+                "{} {} {} alpha {} k {} seed {} in {:.1} s",
+                if reused { "checkpoint of" } else { "trained" },
+                job.reactor,
+                job.kind.name(),
+                job.config.alpha,
+                job.config.k,
+                job.config.seed,
+                took.as_secs_f64()
+            )
+        });
+        bar.inc(1);
+    })
+    .with_context(|| format!("sweep into {}", args.out.display()))?;
+    bar.finish_and_clear();
+    println!("{}", results.markdown());
+    for path in results.write(&args.out)? {
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
