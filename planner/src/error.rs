@@ -69,6 +69,14 @@ pub enum Error {
         /// Object samples.
         object: usize,
     },
+    /// Not one truth per agent of a joint forecast.
+    #[error("joint forecast of {forecast} agents scored against {truths} true futures")]
+    AgentCount {
+        /// Agents in the forecast.
+        forecast: usize,
+        /// True futures given.
+        truths: usize,
+    },
     /// Not one weight per sample.
     #[error("forecast has {samples} samples but {weights} weights")]
     WeightCount {

@@ -73,11 +73,14 @@ impl Forecast {
     }
 }
 
-/// Weighted joint samples of the ego's and the object's futures (the warning task).
+/// Weighted joint samples of the ego's and the object's futures (the warning task), and of
+/// any further object agents (the paper's appendix: the ego and the 3 closest objects).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JointForecast {
     ego: Vec<Vec<[f32; 2]>>,
     object: Vec<Vec<[f32; 2]>>,
+    /// Further object agents, each K x T_f positions (empty for the pair alone).
+    others: Vec<Vec<Vec<[f32; 2]>>>,
     weights: Vec<f32>,
 }
 
@@ -109,8 +112,32 @@ impl JointForecast {
         Ok(Self {
             ego,
             object,
+            others: Vec::new(),
             weights,
         })
+    }
+
+    /// The forecast with further object agents, each K x T_f positions (sample k of each
+    /// belongs to joint sample k). Errors as [`JointForecast::new`] when one does not match.
+    pub fn with_others(mut self, others: Vec<Vec<Vec<[f32; 2]>>>) -> Result<Self> {
+        for agent in &others {
+            check_samples("other agent", agent)?;
+            if agent.len() != self.ego.len() {
+                return Err(Error::JointSampleCount {
+                    ego: self.ego.len(),
+                    object: agent.len(),
+                });
+            }
+            if agent[0].len() != self.steps() {
+                return Err(Error::StepMismatch {
+                    what: "joint forecast other-agent samples vs ego samples",
+                    expected: self.steps(),
+                    found: agent[0].len(),
+                });
+            }
+        }
+        self.others = others;
+        Ok(self)
     }
 
     /// One certain pair of futures (weight 1): the ground truth.
@@ -128,6 +155,22 @@ impl JointForecast {
         &self.object
     }
 
+    /// The further object agents' samples, each K x T_f positions, m.
+    pub fn others(&self) -> &[Vec<Vec<[f32; 2]>>] {
+        &self.others
+    }
+
+    /// Number of agents: the ego, the object and the others.
+    pub fn agents(&self) -> usize {
+        2 + self.others.len()
+    }
+
+    /// Sample `k` of every object agent (the object first, then the others).
+    pub fn objects_of(&self, k: usize) -> impl Iterator<Item = &[[f32; 2]]> {
+        std::iter::once(self.object[k].as_slice())
+            .chain(self.others.iter().map(move |a| a[k].as_slice()))
+    }
+
     /// The weights, K values summing to 1.
     pub fn weights(&self) -> &[f32] {
         &self.weights
@@ -143,7 +186,8 @@ impl JointForecast {
         self.ego[0].len()
     }
 
-    /// Samples as (weight, ego trajectory, object trajectory).
+    /// Samples as (weight, ego trajectory, object trajectory); see
+    /// [`JointForecast::objects_of`] for the other agents.
     pub fn iter(&self) -> impl Iterator<Item = (f32, &[[f32; 2]], &[[f32; 2]])> {
         self.weights
             .iter()
@@ -302,5 +346,16 @@ mod tests {
             })
         ));
         assert!(JointForecast::certain(s(4), s(4)).is_ok());
+        let three = j.clone().with_others(vec![vec![s(2), s(2)]]).unwrap();
+        assert_eq!(three.agents(), 3);
+        assert_eq!(three.objects_of(1).count(), 2);
+        assert!(matches!(
+            j.clone().with_others(vec![vec![s(2)]]),
+            Err(Error::JointSampleCount { ego: 2, object: 1 })
+        ));
+        assert!(matches!(
+            j.with_others(vec![vec![s(3), s(3)]]),
+            Err(Error::StepMismatch { found: 3, .. })
+        ));
     }
 }

@@ -87,22 +87,31 @@ pub fn accuracy(forecast: &Forecast, truth_xy_m: &[[f32; 2]]) -> Result<Accuracy
     ))
 }
 
-/// The accuracy of a joint forecast against the true futures of both agents, m: a joint
-/// sample's ADE and FDE are the means of the ego's and the object's (WOMD's joint metrics
-/// score a joint sample as a whole), then min and weighted as for [`accuracy`].
-pub fn joint_accuracy(
-    forecast: &JointForecast,
-    ego_truth_xy_m: &[[f32; 2]],
-    object_truth_xy_m: &[[f32; 2]],
-) -> Result<Accuracy> {
-    check_truth(ego_truth_xy_m, forecast.steps())?;
-    check_truth(object_truth_xy_m, forecast.steps())?;
+/// The accuracy of a joint forecast against the true futures of its agents, m: `truths` holds
+/// the ego's, the object's and each other agent's, in the forecast's order. A joint sample's
+/// ADE and FDE are the means over its agents (WOMD's joint metrics score a joint sample as a
+/// whole), then min and weighted as for [`accuracy`].
+pub fn joint_accuracy(forecast: &JointForecast, truths: &[&[[f32; 2]]]) -> Result<Accuracy> {
+    if truths.len() != forecast.agents() {
+        return Err(Error::AgentCount {
+            forecast: forecast.agents(),
+            truths: truths.len(),
+        });
+    }
+    for t in truths {
+        check_truth(t, forecast.steps())?;
+    }
+    let agents = truths.len() as f64;
     Ok(combine(
         forecast.weights(),
-        forecast.iter().map(|(_, e, o)| {
-            let (ade_e, fde_e) = displacement_m(e, ego_truth_xy_m);
-            let (ade_o, fde_o) = displacement_m(o, object_truth_xy_m);
-            ((ade_e + ade_o) / 2.0, (fde_e + fde_o) / 2.0)
+        (0..forecast.num_samples()).map(|k| {
+            let samples =
+                std::iter::once(forecast.ego()[k].as_slice()).chain(forecast.objects_of(k));
+            let (ade, fde) = samples
+                .zip(truths)
+                .map(|(s, t)| displacement_m(s, t))
+                .fold((0.0, 0.0), |(a, f), (da, df)| (a + da, f + df));
+            (ade / agents, fde / agents)
         }),
     ))
 }
@@ -222,8 +231,22 @@ mod tests {
             vec![1.0],
         )
         .unwrap();
-        let a = joint_accuracy(&f, &ego, &obj).unwrap();
+        let a = joint_accuracy(&f, &[&ego, &obj]).unwrap();
         assert!(close(a.min_ade_m, 2.0) && close(a.w_fde_m, 2.0), "{a:?}");
+        // A third agent 6 m off: mean (1 + 3 + 6) / 3 = 10 / 3.
+        let third = vec![[0.0, -5.0], [1.0, -5.0]];
+        let f3 = f
+            .with_others(vec![vec![third.iter().map(|p| [p[0], 1.0]).collect()]])
+            .unwrap();
+        let a = joint_accuracy(&f3, &[&ego, &obj, &third]).unwrap();
+        assert!(close(a.min_fde_m, 10.0 / 3.0), "{a:?}");
+        assert!(matches!(
+            joint_accuracy(&f3, &[&ego, &obj]),
+            Err(Error::AgentCount {
+                forecast: 3,
+                truths: 2
+            })
+        ));
     }
 
     #[test]

@@ -39,15 +39,43 @@ impl WarningUtility {
     /// ground-truth label of the warning task (1 = warn). Errors when the lengths differ or
     /// the trajectories are empty.
     pub fn near_collision(&self, ego_xy_m: &[[f32; 2]], object_xy_m: &[[f32; 2]]) -> Result<bool> {
-        Ok(closest_approach(ego_xy_m, object_xy_m)?.1 < self.d_warn_m)
+        self.near_collision_any(ego_xy_m, &[object_xy_m])
     }
 
-    /// u_W(warn) = `sum_k w_k [min_t ||x_ego,t^(k) - x_obj,t^(k)|| < d_warn]`, in [0, 1].
+    /// Whether any of the objects' futures comes closer to the ego's than d_warn (strictly) at
+    /// some future step: the label with several object agents (the paper's appendix: "the
+    /// warning signal is triggered if any of the object agents is getting too close").
+    pub fn near_collision_any(
+        &self,
+        ego_xy_m: &[[f32; 2]],
+        objects: &[&[[f32; 2]]],
+    ) -> Result<bool> {
+        for object in objects {
+            if closest_approach(ego_xy_m, object)?.1 < self.d_warn_m {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    /// Closest approach of joint sample `k`'s ego to any of its objects, m.
+    fn sample_min_distance(forecast: &JointForecast, k: usize) -> f64 {
+        let ego = &forecast.ego()[k];
+        forecast
+            .objects_of(k)
+            .map(|o| closest_approach_unchecked(ego, o).1)
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// u_W(warn) = `sum_k w_k [min_j min_t ||x_ego,t^(k) - x_j,t^(k)|| < d_warn]`, in [0, 1],
+    /// over the object agents j (the object alone for a pair).
     pub fn warn_utility(&self, forecast: &JointForecast) -> f64 {
         forecast
+            .weights()
             .iter()
-            .map(|(w, ego, object)| {
-                let near = closest_approach_unchecked(ego, object).1 < self.d_warn_m;
+            .enumerate()
+            .map(|(k, &w)| {
+                let near = Self::sample_min_distance(forecast, k) < self.d_warn_m;
                 if near { f64::from(w) } else { 0.0 }
             })
             .sum()
@@ -58,13 +86,15 @@ impl WarningUtility {
         1.0 - self.warn_utility(forecast)
     }
 
-    /// The smooth u_W(warn) used for training: `sum_k w_k sigmoid(d_warn - min_t
-    /// ||x_ego,t^(k) - x_obj,t^(k)||)` with `sigmoid(z) = 1 / (1 + exp(-z))`, distances in m.
+    /// The smooth u_W(warn) used for training: `sum_k w_k sigmoid(d_warn - min_j min_t
+    /// ||x_ego,t^(k) - x_j,t^(k)||)` with `sigmoid(z) = 1 / (1 + exp(-z))`, distances in m.
     pub fn smooth_warn_utility(&self, forecast: &JointForecast) -> f64 {
         forecast
+            .weights()
             .iter()
-            .map(|(w, ego, object)| {
-                let z = self.d_warn_m - closest_approach_unchecked(ego, object).1;
+            .enumerate()
+            .map(|(k, &w)| {
+                let z = self.d_warn_m - Self::sample_min_distance(forecast, k);
                 f64::from(w) / (1.0 + (-z).exp())
             })
             .sum()
@@ -114,5 +144,20 @@ mod tests {
         let three = WarningUtility::new(3.0).unwrap();
         assert!(!three.near_collision(&ego, &at(3.0)).unwrap());
         assert!(WarningUtility::new(-1.0).is_err());
+        // A third agent at y = 2 in the last sample only: that sample warns too (0.2 + 0.5),
+        // and its smooth score uses the nearer agent: 0.2 s(0.64) + 0.3 s(-0.36) + 0.5 s(1.64).
+        let far = at(50.0);
+        let f3 = f
+            .clone()
+            .with_others(vec![vec![far.clone(), far.clone(), at(2.0)]])
+            .unwrap();
+        assert!((u.warn_utility(&f3) - f64::from(0.2f32) - f64::from(0.5f32)).abs() < 1e-12);
+        let sig = |z: f64| 1.0 / (1.0 + (-z).exp());
+        let want = f64::from(0.2f32) * sig(0.64)
+            + f64::from(0.3f32) * sig(-0.36)
+            + f64::from(0.5f32) * sig(1.64);
+        assert!((u.smooth_warn_utility(&f3) - want).abs() < 1e-6);
+        assert!(u.near_collision_any(&ego, &[&far, &at(3.0)]).unwrap());
+        assert!(!u.near_collision_any(&ego, &[&far, &at(4.0)]).unwrap());
     }
 }

@@ -1,13 +1,14 @@
 //! Batches: examples stacked into f32 CPU tensors, each built from one host buffer (one copy per
 //! tensor, none per step).
 //!
-//! Shapes (B examples, T_p observed steps, T_f future steps, agents in the order ego, object):
-//! - `observed_xy` [B, 2, T_p, 2] (m, `[0, 0]` where invalid), `observed_valid` [B, 2, T_p]
+//! Shapes (B examples, T_p observed steps, T_f future steps, N agents in the order ego, object,
+//! others; N = 2 for planning):
+//! - `observed_xy` [B, N, T_p, 2] (m, `[0, 0]` where invalid), `observed_valid` [B, N, T_p]
 //!   (1 valid, 0 invalid).
 //! - planning: `plans` and `truths` [B, 3, T_f, 2] (m, class order), `plan_start` and
 //!   `object_start` [B, 2] (m), `optimal` \[B\] (u32 class index).
-//! - warning: `truths` [B, T_f, 2, 2] (m; axis 2 is the agent: 0 ego, 1 object), `ego_start` and
-//!   `object_start` [B, 2] (m), `label` \[B\] (u32: 1 warn, 0 not).
+//! - warning: `truths` [B, T_f, N, 2] (m; axis 2 is the agent: 0 ego, 1 object, then the
+//!   others), `starts` [B, N, 2] (m), `label` \[B\] (u32: 1 warn, 0 not).
 
 use candle_core::{Device, Tensor};
 use planner::Plan;
@@ -16,7 +17,8 @@ use crate::PredictorError;
 use crate::example::{Observed, PlanExample, WarningExample};
 use crate::model::ModelInput;
 
-/// Observed steps of several examples as tensors: ([B, 2, T_p, 2] positions, [B, 2, T_p] mask).
+/// Observed steps of several examples as tensors: ([B, N, T_p, 2] positions, [B, N, T_p]
+/// mask), N the examples' agent count (one for all).
 pub fn observed_tensors(
     observed: &[(&str, &Observed)],
 ) -> Result<(Tensor, Tensor), PredictorError> {
@@ -26,14 +28,18 @@ pub fn observed_tensors(
         });
     };
     let steps = first.steps();
+    let agents = first.agents();
     let b = observed.len();
-    let mut xy = Vec::with_capacity(b * 2 * steps * 2);
-    let mut valid = Vec::with_capacity(b * 2 * steps);
+    let mut xy = Vec::with_capacity(b * agents * steps * 2);
+    let mut valid = Vec::with_capacity(b * agents * steps);
     for (id, o) in observed {
-        for (pos, ok) in [
-            (&o.ego_xy_m, &o.ego_valid),
-            (&o.object_xy_m, &o.object_valid),
-        ] {
+        if o.agents() != agents {
+            return Err(PredictorError::Input {
+                case: (*id).to_owned(),
+                reason: format!("{} agents in a batch of {agents}", o.agents()),
+            });
+        }
+        for (pos, ok) in o.tracks() {
             if pos.len() != steps || ok.len() != steps {
                 return Err(PredictorError::Input {
                     case: (*id).to_owned(),
@@ -53,8 +59,8 @@ pub fn observed_tensors(
     }
     let dev = Device::Cpu;
     Ok((
-        Tensor::from_vec(xy, (b, 2, steps, 2), &dev)?,
-        Tensor::from_vec(valid, (b, 2, steps), &dev)?,
+        Tensor::from_vec(xy, (b, agents, steps, 2), &dev)?,
+        Tensor::from_vec(valid, (b, agents, steps), &dev)?,
     ))
 }
 
@@ -191,37 +197,36 @@ pub fn plan_input(
     })
 }
 
-/// The model input for one case's joint forecast at inference.
+/// The model input for one case's joint forecast at inference (every agent of `observed`).
 pub fn joint_input(case_id: &str, observed: &Observed) -> Result<ModelInput, PredictorError> {
     let (observed_xy, observed_valid) = observed_tensors(&[(case_id, observed)])?;
-    let [e, o] = [observed.ego_current_xy_m(), observed.object_current_xy_m()];
+    let starts = observed.current_xy_m();
+    let n = starts.len();
     Ok(ModelInput {
         observed_xy,
         observed_valid,
         plans: None,
-        start_xy: Tensor::from_vec(vec![e[0], e[1], o[0], o[1]], (1, 2, 2), &Device::Cpu)?,
+        start_xy: Tensor::from_vec(starts.concat(), (1, n, 2), &Device::Cpu)?,
     })
 }
 
 /// A batch of warning examples.
 #[derive(Debug, Clone)]
 pub struct WarningBatch {
-    /// Observed positions [B, 2, T_p, 2], m.
+    /// Observed positions [B, N, T_p, 2], m.
     pub observed_xy: Tensor,
-    /// Observed validity [B, 2, T_p], 1 or 0.
+    /// Observed validity [B, N, T_p], 1 or 0.
     pub observed_valid: Tensor,
-    /// The ego's current position [B, 2], m.
-    pub ego_start: Tensor,
-    /// The object's current position [B, 2], m.
-    pub object_start: Tensor,
-    /// The true futures [B, T_f, 2 (ego, object), 2], m.
+    /// Every agent's current position [B, N, 2], m (agent 0 the ego, 1 the object).
+    pub starts: Tensor,
+    /// The true futures [B, T_f, N, 2], m.
     pub truths: Tensor,
     /// The labels \[B\], u32 (1 warn).
     pub label: Tensor,
 }
 
 impl WarningBatch {
-    /// The examples as one batch. Errors when there are none or they differ in T_p or T_f.
+    /// The examples as one batch. Errors when there are none or they differ in T_p, T_f or N.
     pub fn new(examples: &[&WarningExample]) -> Result<Self, PredictorError> {
         let obs: Vec<(&str, &Observed)> = examples
             .iter()
@@ -229,31 +234,36 @@ impl WarningBatch {
             .collect();
         let (observed_xy, observed_valid) = observed_tensors(&obs)?;
         let steps = examples[0].ego_truth.len();
+        let agents = examples[0].observed.agents();
         let b = examples.len();
-        let mut truths = Vec::with_capacity(b * steps * 4);
+        let mut truths = Vec::with_capacity(b * steps * agents * 2);
+        let mut starts: Vec<f32> = Vec::with_capacity(b * agents * 2);
         for e in examples {
-            if e.ego_truth.len() != steps || e.object_truth.len() != steps {
+            let futures: Vec<&[[f32; 2]]> = e.truths().collect();
+            if futures.len() != agents || futures.iter().any(|f| f.len() != steps) {
                 return Err(PredictorError::Input {
                     case: e.case_id.clone(),
                     reason: format!(
-                        "{} ego and {} object truth points in a batch of {steps} future steps",
-                        e.ego_truth.len(),
-                        e.object_truth.len()
+                        "truths of {} agents with {:?} points in a batch of {agents} agents and {steps} future steps",
+                        futures.len(),
+                        futures.iter().map(|f| f.len()).collect::<Vec<_>>()
                     ),
                 });
             }
-            for (p, q) in e.ego_truth.iter().zip(&e.object_truth) {
-                truths.extend_from_slice(&[p[0], p[1], q[0], q[1]]);
+            for t in 0..steps {
+                for f in &futures {
+                    truths.extend_from_slice(&f[t]);
+                }
             }
+            starts.extend(e.observed.current_xy_m().iter().flatten());
         }
         let dev = Device::Cpu;
         let label: Vec<u32> = examples.iter().map(|e| u32::from(e.label)).collect();
         Ok(Self {
             observed_xy,
             observed_valid,
-            ego_start: points(examples.iter().map(|e| e.observed.ego_current_xy_m()))?,
-            object_start: points(examples.iter().map(|e| e.observed.object_current_xy_m()))?,
-            truths: Tensor::from_vec(truths, (b, steps, 2, 2), &dev)?,
+            starts: Tensor::from_vec(starts, (b, agents, 2), &dev)?,
+            truths: Tensor::from_vec(truths, (b, steps, agents, 2), &dev)?,
             label: Tensor::from_vec(label, b, &dev)?,
         })
     }
@@ -268,13 +278,13 @@ impl WarningBatch {
         self.len() == 0
     }
 
-    /// The model's input: observed steps and both agents' starts for the offsets.
+    /// The model's input: observed steps and every agent's start for the offsets.
     pub fn input(&self) -> Result<ModelInput, PredictorError> {
         Ok(ModelInput {
             observed_xy: self.observed_xy.clone(),
             observed_valid: self.observed_valid.clone(),
             plans: None,
-            start_xy: Tensor::stack(&[&self.ego_start, &self.object_start], 1)?,
+            start_xy: self.starts.clone(),
         })
     }
 }

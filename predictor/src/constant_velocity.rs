@@ -48,11 +48,18 @@ impl Predictor for ConstantVelocity {
         Ok([forecast.clone(), forecast.clone(), forecast])
     }
 
+    /// The ego, the object and every one of `case.others`, each extrapolated.
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {
+        let others = case
+            .others
+            .iter()
+            .map(|a| extrapolate(case, a).map(|xy| vec![xy]))
+            .collect::<Result<_, _>>()?;
         Ok(JointForecast::certain(
             extrapolate(case, &case.ego)?,
             extrapolate(case, &case.object)?,
-        )?)
+        )?
+        .with_others(others)?)
     }
 }
 

@@ -13,7 +13,17 @@ use scenarios::case::{Case, CaseAgent, PlanKind};
 use crate::PredictorError;
 use crate::batch::Batch;
 
-/// The ego's and the object's observed positions, steps `0 ..= current`.
+/// One further agent's observed positions, steps `0 ..= current`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObservedTrack {
+    /// Observed positions (T_p), m; `[0, 0]` where `valid` is false.
+    pub xy_m: Vec<[f32; 2]>,
+    /// Whether each observed step is valid.
+    pub valid: Vec<bool>,
+}
+
+/// The ego's and the object's observed positions, steps `0 ..= current`, and those of any
+/// further agents of a joint (warning) model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Observed {
     /// The ego's observed positions (T_p), m; `[0, 0]` where `ego_valid` is false.
@@ -24,21 +34,75 @@ pub struct Observed {
     pub object_xy_m: Vec<[f32; 2]>,
     /// Whether each of the object's observed steps is valid.
     pub object_valid: Vec<bool>,
+    /// Further agents (the first of `case.others`), for a joint model of more than two.
+    pub others: Vec<ObservedTrack>,
 }
 
 impl Observed {
-    /// The observed steps of `case`. Errors when an agent has fewer steps than `current + 1`,
-    /// is invalid at the current step, or has a valid position that is not finite. Invalid
-    /// positions are stored as `[0, 0]` (the model masks them).
+    /// The observed steps of the ego and the object of `case`. Errors when an agent has fewer
+    /// steps than `current + 1`, is invalid at the current step, or has a valid position that
+    /// is not finite. Invalid positions are stored as `[0, 0]` (the model masks them).
     pub fn from_case(case: &Case) -> Result<Self, PredictorError> {
+        Self::of_agents(case, 2)
+    }
+
+    /// The observed steps of `agents` agents of `case` (at least 2): the ego, the object and
+    /// the first `agents - 2` of `case.others` (the nearest). Errors as
+    /// [`Observed::from_case`], or when the case has fewer others.
+    pub fn of_agents(case: &Case, agents: usize) -> Result<Self, PredictorError> {
         let (ego_xy_m, ego_valid) = observed_of(case, &case.ego, "ego")?;
         let (object_xy_m, object_valid) = observed_of(case, &case.object, "object")?;
+        let wanted = agents.saturating_sub(2);
+        if case.others.len() < wanted {
+            return Err(PredictorError::Input {
+                case: case.id.clone(),
+                reason: format!(
+                    "a joint model of {agents} agents needs {wanted} other agents; the case has {}",
+                    case.others.len()
+                ),
+            });
+        }
+        let others = case.others[..wanted]
+            .iter()
+            .map(|a| {
+                observed_of(case, a, "other agent")
+                    .map(|(xy_m, valid)| ObservedTrack { xy_m, valid })
+            })
+            .collect::<Result<_, _>>()?;
         Ok(Self {
             ego_xy_m,
             ego_valid,
             object_xy_m,
             object_valid,
+            others,
         })
+    }
+
+    /// Number of agents: the ego, the object and the others.
+    pub fn agents(&self) -> usize {
+        2 + self.others.len()
+    }
+
+    /// Every agent's (positions, validity), the ego first, then the object and the others.
+    pub fn tracks(&self) -> impl Iterator<Item = (&[[f32; 2]], &[bool])> {
+        [
+            (self.ego_xy_m.as_slice(), self.ego_valid.as_slice()),
+            (self.object_xy_m.as_slice(), self.object_valid.as_slice()),
+        ]
+        .into_iter()
+        .chain(
+            self.others
+                .iter()
+                .map(|o| (o.xy_m.as_slice(), o.valid.as_slice())),
+        )
+    }
+
+    /// Every agent's position at the current (last observed) step, m, in [`Observed::tracks`]
+    /// order.
+    pub fn current_xy_m(&self) -> Vec<[f32; 2]> {
+        self.tracks()
+            .map(|(xy, _)| xy.last().copied().unwrap_or([0.0; 2]))
+            .collect()
     }
 
     /// Number of observed steps T_p.
@@ -208,44 +272,54 @@ impl PlanExample {
 }
 
 /// One warning example: the observed case, the true joint future and whether to warn (paper,
-/// Sec. IV-B; the label is [`WarningUtility::near_collision`] of the true futures).
+/// Sec. IV-B; the label is [`WarningUtility::near_collision_any`] of the true futures). With
+/// more than two agents (the paper's appendix), the others are the case's nearest.
 #[derive(Debug, Clone, PartialEq)]
 pub struct WarningExample {
     /// Case id.
     pub case_id: String,
-    /// The observed steps.
+    /// The observed steps (every agent of the example).
     pub observed: Observed,
     /// The ego's true future, T_f points, m.
     pub ego_truth: Vec<[f32; 2]>,
     /// The object's true future, T_f points, m.
     pub object_truth: Vec<[f32; 2]>,
-    /// Whether the true futures come closer than d_warn (1 = warn).
+    /// The other agents' true futures (their logs), T_f points each, m.
+    pub others_truth: Vec<Vec<[f32; 2]>>,
+    /// Whether the ego's true future comes closer than d_warn to any other's (1 = warn).
     pub label: bool,
 }
 
 impl WarningExample {
-    /// An example of `case` with the true futures and a given `label`. Errors when a future
-    /// does not have `case.future_steps()` finite points or the observed steps are unusable.
+    /// An example of `case` with the true futures of the ego, the object and the first
+    /// `others_truth.len()` of `case.others`, and a given `label`. Errors when a future does
+    /// not have `case.future_steps()` finite points or the observed steps are unusable.
     pub fn new(
         case: &Case,
         ego_truth: Vec<[f32; 2]>,
         object_truth: Vec<[f32; 2]>,
+        others_truth: Vec<Vec<[f32; 2]>>,
         label: bool,
     ) -> Result<Self, PredictorError> {
-        let observed = Observed::from_case(case)?;
+        let observed = Observed::of_agents(case, 2 + others_truth.len())?;
         let steps = case.future_steps();
         check_future(&case.id, "ego truth", &ego_truth, steps)?;
         check_future(&case.id, "object truth", &object_truth, steps)?;
+        for (i, t) in others_truth.iter().enumerate() {
+            check_future(&case.id, &format!("other agent {i} truth"), t, steps)?;
+        }
         Ok(Self {
             case_id: case.id.clone(),
             observed,
             ego_truth,
             object_truth,
+            others_truth,
             label,
         })
     }
 
-    /// [`WarningExample::new`] labelled by `utility` ([`WarningUtility::near_collision`]).
+    /// [`WarningExample::new`] of the pair alone, labelled by `utility`
+    /// ([`WarningUtility::near_collision`]).
     pub fn labelled(
         case: &Case,
         ego_truth: Vec<[f32; 2]>,
@@ -253,7 +327,7 @@ impl WarningExample {
         utility: &WarningUtility,
     ) -> Result<Self, PredictorError> {
         let label = utility.near_collision(&ego_truth, &object_truth)?;
-        Self::new(case, ego_truth, object_truth, label)
+        Self::new(case, ego_truth, object_truth, Vec::new(), label)
     }
 
     /// The example of the logged futures of `case` (the warning task's truth: the ego drives
@@ -276,6 +350,13 @@ impl WarningExample {
         let object = future(&case.object, "object")?;
         Self::labelled(case, ego, object, utility)
     }
+
+    /// Every agent's true future, in [`Observed::tracks`] order.
+    pub fn truths(&self) -> impl Iterator<Item = &[[f32; 2]]> {
+        [self.ego_truth.as_slice(), self.object_truth.as_slice()]
+            .into_iter()
+            .chain(self.others_truth.iter().map(Vec::as_slice))
+    }
 }
 
 /// An example the trainer can batch: [`PlanExample`] (planning tasks) or [`WarningExample`]
@@ -292,6 +373,11 @@ pub trait TrainExample: Sync {
 
     /// Number of future steps T_f.
     fn future_steps(&self) -> usize;
+
+    /// Number of agents the model encodes (2 for planning; all of a joint example's).
+    fn agents(&self) -> usize {
+        2
+    }
 
     /// The examples as one batch of tensors. Errors when they are empty or differ in T_p or T_f.
     fn batch(examples: &[&Self]) -> Result<Batch, PredictorError>;
@@ -330,6 +416,10 @@ impl TrainExample for WarningExample {
 
     fn future_steps(&self) -> usize {
         self.ego_truth.len()
+    }
+
+    fn agents(&self) -> usize {
+        self.observed.agents()
     }
 
     fn batch(examples: &[&Self]) -> Result<Batch, PredictorError> {

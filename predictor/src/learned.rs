@@ -78,9 +78,11 @@ impl LearnedPredictor {
         self.model.config()
     }
 
+    /// The observed steps of the agents the model encodes: the pair, and for a joint model of
+    /// N agents the N - 2 nearest of `case.others`.
     fn observed(&self, case: &Case) -> Result<Observed, PredictorError> {
-        let observed = Observed::from_case(case)?;
         let cfg = self.model.config();
+        let observed = Observed::of_agents(case, cfg.encoded_agents())?;
         if observed.steps() != cfg.observed_steps || case.future_steps() != cfg.future_steps {
             return Err(PredictorError::Input {
                 case: case.id.clone(),
@@ -162,20 +164,22 @@ impl Predictor for LearnedPredictor {
         let observed = self.observed(case)?;
         let out = self.model.forward(&joint_input(&case.id, &observed)?)?;
         let cfg = self.model.config();
-        let (k, t) = (cfg.k, cfg.future_steps);
-        // [1, 1, K, T, 2 (ego, object), 2].
+        let (k, t, n) = (cfg.k, cfg.future_steps, cfg.agents());
+        // [1, 1, K, T, N (ego, object, others), 2].
         let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
-        let agent = |s: usize, a: usize| -> Vec<[f32; 2]> {
-            (0..t)
-                .map(|step| {
-                    let at = ((s * t + step) * 2 + a) * 2;
-                    [xy[at], xy[at + 1]]
+        let agent = |a: usize| -> Vec<Vec<[f32; 2]>> {
+            (0..k)
+                .map(|s| {
+                    (0..t)
+                        .map(|step| {
+                            let at = ((s * t + step) * n + a) * 2;
+                            [xy[at], xy[at + 1]]
+                        })
+                        .collect()
                 })
                 .collect()
         };
-        let ego = (0..k).map(|s| agent(s, 0)).collect();
-        let object = (0..k).map(|s| agent(s, 1)).collect();
         let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
-        Ok(JointForecast::new(ego, object, w)?)
+        Ok(JointForecast::new(agent(0), agent(1), w)?.with_others((2..n).map(agent).collect())?)
     }
 }

@@ -127,6 +127,9 @@ pub trait Predictor: Send + Sync {
         plans: &[Plan; 3],
     ) -> Result<[Forecast; 3], PredictorError>;
 
-    /// Joint forecast of ego and object from the observed steps alone (warning task).
+    /// Joint forecast of the ego, the object and `case.others` from the observed steps alone
+    /// (warning task; the engine passes exactly the others the task scores, none for the
+    /// pair). A learned model of N agents forecasts the ego, the object and the first N - 2
+    /// others, and errors when the case has fewer.
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError>;
 }

@@ -222,23 +222,25 @@ fn warning_terms(
     batch: &WarningBatch,
     noise: Option<&mut ChaCha8Rng>,
 ) -> Result<(Tensor, Tensor), PredictorError> {
-    // Offsets [B, 1, K, T, 2 (ego, object), 2] from each agent's own start.
+    // Offsets [B, 1, K, T, A (ego, object, others), 2] from each agent's own start.
     let [b, p, k, t, a, _] = dims6(&output.offsets_m)?;
-    if a != 2 || p != 1 {
+    if a < 2 || p != 1 {
         return Err(PredictorError::Config {
-            reason: format!("warning loss needs joint samples of 2 agents, got {p} x {a}"),
+            reason: format!("warning loss needs joint samples of 2 or more agents, got {p} x {a}"),
         });
     }
-    let offsets = output.offsets_m.reshape((b, k, t, 2, 2))?;
-    let starts = Tensor::stack(&[&batch.ego_start, &batch.object_start], 1)?;
-    let truths = batch.truths.broadcast_sub(&starts.reshape((b, 1, 2, 2))?)?;
+    let offsets = output.offsets_m.reshape((b, k, t, a, 2))?;
+    let truths = batch
+        .truths
+        .broadcast_sub(&batch.starts.reshape((b, 1, a, 2))?)?;
     let log_w = output.log_weights()?.squeeze(1)?;
-    let acc = accuracy_loss(&offsets, &log_w, &truths, t * 2)?;
-    // Both agents' offsets are from their own starts: the ego's position relative to the
-    // object's start is its offset plus the gap between the starts.
-    let gap = (&batch.ego_start - &batch.object_start)?;
+    let acc = accuracy_loss(&offsets, &log_w, &truths, t * a)?;
+    // Every agent's offsets are from its own start: the ego's position relative to object j's
+    // start is its offset plus the gap between the starts.
+    let ego_start = batch.starts.narrow(1, 0, 1)?;
+    let gaps = ego_start.broadcast_sub(&batch.starts.narrow(1, 1, a - 1)?)?;
     let w = output.weights()?.squeeze(1)?;
-    let warn = warn_utility(&offsets, &gap, &w, cfg.params.d_warn_m, true)?;
+    let warn = warn_utility(&offsets, &gaps, &w, cfg.params.d_warn_m, true)?;
     let not_warn = (warn.ones_like()? - &warn)?;
     let u = Tensor::stack(&[&not_warn, &warn], 1)?;
     let u = perturb_utilities(&u, cfg.utility_noise, noise)?;

@@ -1,19 +1,19 @@
 //! The TIP/TAP model (paper, Sec. IV "Approach" and Sec. V-A "Model details"): a state encoder,
 //! a task-information encoder (planning tasks only) and a trajectory decoder.
 //!
-//! - State encoder, per agent (ego, object): each observed position goes through
-//!   Linear(2 -> H) + ReLU + dropout, the encodings of invalid steps are set to zero (the
-//!   paper's zero-masking), and an LSTM(H -> H) runs over the T_p steps; the final hidden
-//!   states of ego and object are concatenated (h_S, 2H). One encoder's weights serve both
-//!   agents (the paper's "for each agent i"; the concatenation order keeps who is who), so both
-//!   run as one batch.
+//! - State encoder, per agent (ego, object, and for a joint model of N > 2 agents the N - 2
+//!   nearest others): each observed position goes through Linear(2 -> H) + ReLU + dropout, the
+//!   encodings of invalid steps are set to zero (the paper's zero-masking), and an LSTM(H -> H)
+//!   runs over the T_p steps; the final hidden states are concatenated (h_S, N H). One
+//!   encoder's weights serve every agent (the paper's "for each agent i"; the concatenation
+//!   order keeps who is who), so all run as one batch.
 //! - Task encoder (planning): the plan, T_f x 2 positions flattened, through Linear(2 T_f -> H)
 //!   + ReLU + dropout (h_V).
 //! - Decoder: the paper's "two-layer MLP with 32 neurons": Linear(in -> H) + ReLU, then the
 //!   output layer Linear(H -> K T_f A 2 + K), stored as two blocks (`decoder.traj`, K T_f A 2
 //!   outputs, and `decoder.logits`, K outputs: one linear layer, split so that neither block
-//!   needs slicing), read as K trajectories of A agents (A = 1, the object; A = 2, ego and
-//!   object jointly, for warning) and K logits whose softmax gives the weights.
+//!   needs slicing), read as K trajectories of A agents (A = 1, the object; A = N, every
+//!   agent jointly, for warning) and K logits whose softmax gives the weights.
 //!
 //! Positions are predicted as offsets from each agent's current position: the decoder's output
 //! for step t is `x_t - x_0` (m, case frame); [`ModelOutput::xy_m`] adds `x_0` back, so an
@@ -51,6 +51,14 @@ pub struct ModelConfig {
     pub joint: bool,
     /// Dropout probability after the per-step and plan encodings (paper: 0.1).
     pub dropout: f32,
+    /// Agents N of the joint model: the ego, the object and N - 2 others (paper: 2; its
+    /// appendix: 4). Ignored by the planning model, which encodes the ego and the object.
+    #[serde(default = "two_agents")]
+    pub joint_agents: usize,
+}
+
+fn two_agents() -> usize {
+    2
 }
 
 impl ModelConfig {
@@ -63,17 +71,30 @@ impl ModelConfig {
             future_steps,
             joint: task == Task::Warning,
             dropout: 0.1,
+            joint_agents: 2,
         }
     }
 
-    /// Number of predicted agents A: 2 (ego, object) for the joint model, else 1 (object).
+    /// Number of predicted agents A: N (ego, object, others) for the joint model, else 1
+    /// (object).
     pub fn agents(&self) -> usize {
-        if self.joint { 2 } else { 1 }
+        if self.joint { self.joint_agents } else { 1 }
+    }
+
+    /// Number of agents the state encoder reads: N for the joint model, else 2 (ego, object).
+    pub fn encoded_agents(&self) -> usize {
+        if self.joint { self.joint_agents } else { 2 }
     }
 
     /// Checks that every size is at least 1 and the dropout is in [0, 1).
     pub fn validate(&self) -> Result<(), PredictorError> {
         let bad = |reason: String| Err(PredictorError::Config { reason });
+        if self.joint_agents < 2 {
+            return bad(format!(
+                "a joint model needs at least 2 agents, not {}",
+                self.joint_agents
+            ));
+        }
         if self.k == 0 || self.hidden == 0 || self.observed_steps == 0 || self.future_steps == 0 {
             return bad(format!(
                 "model sizes must be >= 1: k {}, hidden {}, observed_steps {}, future_steps {}",
@@ -90,9 +111,9 @@ impl ModelConfig {
 /// The model's input, as tensors (see [`crate::batch`] for how examples become these).
 #[derive(Debug, Clone)]
 pub struct ModelInput {
-    /// Observed positions [B, 2 (ego, object), T_p, 2], m.
+    /// Observed positions [B, N (ego, object, others), T_p, 2], m (N = 2 for planning).
     pub observed_xy: Tensor,
-    /// Observed validity [B, 2, T_p], 1 or 0 (f32).
+    /// Observed validity [B, N, T_p], 1 or 0 (f32).
     pub observed_valid: Tensor,
     /// Plans [B, P, T_f, 2], m (planning model); `None` for the joint model.
     pub plans: Option<Tensor>,
@@ -164,7 +185,7 @@ impl TipModel {
                 vb.pp("task").pp("embed"),
             )?)
         };
-        let decoder_in = 2 * h + if cfg.joint { 0 } else { h };
+        let decoder_in = cfg.encoded_agents() * h + if cfg.joint { 0 } else { h };
         let traj = cfg.k * cfg.future_steps * cfg.agents() * 2;
         let decoder = vb.pp("decoder");
         Ok(Self {
@@ -207,19 +228,20 @@ impl TipModel {
             cfg.k,
         );
         let mut rng = if train { dropout_rng } else { None };
-        // State encoder: [B, 2, T_p, 2] -> [2B, T_p, H] -> masked -> LSTM -> [B, 2H].
-        let x = input.observed_xy.reshape((2 * b, tp, 2))?;
+        // State encoder: [B, N, T_p, 2] -> [N B, T_p, H] -> masked -> LSTM -> [B, N H].
+        let n = cfg.encoded_agents();
+        let x = input.observed_xy.reshape((n * b, tp, 2))?;
         let e = self.state_embed.forward(&x)?.relu()?;
         let e = dropout(&e, cfg.dropout, rng.as_deref_mut())?;
-        let mask = input.observed_valid.reshape((2 * b, tp, 1))?;
+        let mask = input.observed_valid.reshape((n * b, tp, 1))?;
         let e = e.broadcast_mul(&mask)?;
-        let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, 2 * h))?;
+        let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, n * h))?;
         // Task encoder: [B, P, T_f, 2] -> [B, P, H]; concatenated with h_S for each plan.
         let joint_in = match (&self.task_embed, &input.plans) {
             (Some(embed), Some(plans)) => {
                 let v = embed.forward(&plans.reshape((b, p, 2 * tf))?)?.relu()?;
                 let v = dropout(&v, cfg.dropout, rng)?;
-                Tensor::cat(&[&hs.broadcast_as((b, p, 2 * h))?.contiguous()?, &v], 2)?
+                Tensor::cat(&[&hs.broadcast_as((b, p, n * h))?.contiguous()?, &v], 2)?
             }
             _ => hs,
         };
@@ -242,21 +264,22 @@ impl TipModel {
             reason: format!("model input {what} has shape {dims:?}, expected {expected}"),
         };
         let dims = input.observed_xy.dims();
+        let n = cfg.encoded_agents();
         let b = match dims {
-            [b, 2, t, 2] if *t == cfg.observed_steps && *b > 0 => *b,
+            [b, a, t, 2] if *a == n && *t == cfg.observed_steps && *b > 0 => *b,
             _ => {
                 return Err(bad(
                     "observed_xy",
                     dims,
-                    format!("[B, 2, {}, 2]", cfg.observed_steps),
+                    format!("[B, {n}, {}, 2]", cfg.observed_steps),
                 ));
             }
         };
-        if input.observed_valid.dims() != [b, 2, cfg.observed_steps] {
+        if input.observed_valid.dims() != [b, n, cfg.observed_steps] {
             return Err(bad(
                 "observed_valid",
                 input.observed_valid.dims(),
-                format!("[{b}, 2, {}]", cfg.observed_steps),
+                format!("[{b}, {n}, {}]", cfg.observed_steps),
             ));
         }
         if input.start_xy.dims() != [b, cfg.agents(), 2] {
@@ -398,5 +421,34 @@ mod tests {
         assert_eq!(run(true, 1), run(true, 1));
         assert_ne!(run(true, 1), run(true, 2));
         assert_ne!(run(true, 1), eval);
+    }
+
+    #[test]
+    fn a_joint_model_of_four_agents_encodes_and_predicts_all_four() {
+        let cfg = ModelConfig {
+            joint_agents: 4,
+            ..ModelConfig::paper(Task::Warning, 3, 5, 7)
+        };
+        let (_, model) = build(&cfg);
+        let dev = Device::Cpu;
+        let input = |agents: usize| ModelInput {
+            observed_xy: Tensor::zeros((2, agents, 5, 2), candle_core::DType::F32, &dev).unwrap(),
+            observed_valid: Tensor::ones((2, agents, 5), candle_core::DType::F32, &dev).unwrap(),
+            plans: None,
+            start_xy: Tensor::zeros((2, agents, 2), candle_core::DType::F32, &dev).unwrap(),
+        };
+        let out = model.forward(&input(4)).unwrap();
+        assert_eq!(out.offsets_m.dims(), &[2, 1, 3, 7, 4, 2]);
+        assert!(model.forward(&input(2)).is_err());
+        let one = ModelConfig {
+            joint_agents: 1,
+            ..cfg
+        };
+        assert!(one.validate().is_err());
+        // Sidecars written before the field existed read as the pair.
+        let mut json = serde_json::to_value(ModelConfig::paper(Task::Warning, 6, 11, 80)).unwrap();
+        json.as_object_mut().unwrap().remove("joint_agents");
+        let old: ModelConfig = serde_json::from_value(json).unwrap();
+        assert_eq!(old.joint_agents, 2);
     }
 }

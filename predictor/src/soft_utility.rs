@@ -116,19 +116,39 @@ pub fn plan_utilities(
     efficiency + (safety * params.beta)?
 }
 
-/// u_W(warn), in [0, 1]: joint samples [B, K, T, 2 (ego, object), 2], `ego_gap` [B, 2] added
-/// to the ego's positions (zeros when both agents are in one frame), weights [B, K] -> \[B\].
-/// With `smooth` each sample scores `sigmoid(d_warn - min distance)` (training); without, the
-/// indicator `min distance < d_warn` (the paper's Eq. for r^(k); no gradient).
+/// u_W(warn), in [0, 1]: joint samples [B, K, T, A, 2] (agent 0 the ego, 1..A the objects),
+/// `ego_gaps` [B, A - 1, 2] (or [B, 2] for A = 2) added to the ego's positions when compared
+/// with object j (the ego's frame offset from object j's; zeros when all share one frame),
+/// weights [B, K] -> \[B\]. Each sample's distance is the ego's closest approach to any object
+/// (the paper's appendix). With `smooth` each sample scores `sigmoid(d_warn - min distance)`
+/// (training); without, the indicator `min distance < d_warn` (the paper's Eq. for r^(k); no
+/// gradient).
 pub fn warn_utility(
     joint: &Tensor,
-    ego_gap: &Tensor,
+    ego_gaps: &Tensor,
     weights: &Tensor,
     d_warn_m: f64,
     smooth: bool,
 ) -> Result<Tensor> {
-    let (b, k, t, _, _) = joint.dims5()?;
-    let d = joint_min_distance(joint, ego_gap, [b, k, t])?;
+    let (b, k, t, a, _) = joint.dims5()?;
+    if a < 2 {
+        candle_core::bail!("a joint sample needs the ego and at least one object, got {a} agents");
+    }
+    let gaps = ego_gaps.reshape((b, a - 1, 2))?;
+    // The ego's closest approach to object j, [B, K].
+    let to_object = |j: usize| -> Result<Tensor> {
+        let pair = if a == 2 {
+            joint.clone()
+        } else {
+            Tensor::cat(&[&joint.narrow(3, 0, 1)?, &joint.narrow(3, j, 1)?], 3)?
+        };
+        let gap = gaps.narrow(1, j - 1, 1)?.reshape((b, 2))?;
+        joint_min_distance(&pair, &gap, [b, k, t])
+    };
+    let mut d = to_object(1)?;
+    for j in 2..a {
+        d = d.minimum(&to_object(j)?)?;
+    }
     let r = if smooth {
         candle_nn::ops::sigmoid(&(d.neg()? + d_warn_m)?)?
     } else {
@@ -330,5 +350,73 @@ mod tests {
         };
         assert_eq!(score([3.0, 4.0]), 0.0);
         assert_eq!(score([1.0, 0.0]), 1.0);
+    }
+
+    #[test]
+    fn several_objects_match_the_planner_and_carry_gradients() {
+        // B 2, K 3, T 5, A 4 (ego and 3 objects), all in one frame: candle against planner's
+        // WarningUtility on JointForecast::with_others, smooth and hard.
+        let dev = Device::Cpu;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (b, k, t, a) = (2, 3, 5, 4);
+        // traj[bi][agent][ki] = T points.
+        let traj: Vec<Vec<Vec<Vec<[f32; 2]>>>> = (0..b)
+            .map(|_| {
+                (0..a)
+                    .map(|_| {
+                        (0..k)
+                            .map(|_| {
+                                let s = [rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0)];
+                                walk(&mut rng, s, t, 0.8)
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        let jw: Vec<Vec<f32>> = (0..b).map(|_| weights(&mut rng, k)).collect();
+        // Row-major [B, K, T, A, 2].
+        let mut flat = Vec::new();
+        for scene in &traj {
+            for ki in 0..k {
+                for ti in 0..t {
+                    for agent in scene {
+                        flat.extend_from_slice(&agent[ki][ti]);
+                    }
+                }
+            }
+        }
+        let joint = candle_core::Var::from_vec(flat, (b, k, t, a, 2), &dev).unwrap();
+        let gaps = Tensor::zeros((b, a - 1, 2), candle_core::DType::F32, &dev).unwrap();
+        let w = Tensor::from_vec(jw.concat(), (b, k), &dev).unwrap();
+        let reference = WarningUtility::default();
+        for smooth in [true, false] {
+            let u = warn_utility(&joint, &gaps, &w, D_WARN_M, smooth).unwrap();
+            let got = u.to_vec1::<f32>().unwrap();
+            for bi in 0..b {
+                let f =
+                    JointForecast::new(traj[bi][0].clone(), traj[bi][1].clone(), jw[bi].clone())
+                        .unwrap()
+                        .with_others(traj[bi][2..].to_vec())
+                        .unwrap();
+                let expected = if smooth {
+                    reference.smooth_warn_utility(&f)
+                } else {
+                    reference.warn_utility(&f)
+                };
+                assert!(close(f64::from(got[bi]), expected), "{smooth} {bi}");
+            }
+            if smooth {
+                let g = u.sum_all().unwrap().backward().unwrap();
+                let g = g
+                    .get(&joint)
+                    .unwrap()
+                    .flatten_all()
+                    .unwrap()
+                    .to_vec1::<f32>()
+                    .unwrap();
+                assert!(g.iter().all(|v| v.is_finite()) && g.iter().any(|v| *v != 0.0));
+            }
+        }
     }
 }

@@ -228,19 +228,22 @@ impl Trainer {
         })
     }
 
-    /// A fresh paper-shaped model ([`ModelConfig::paper`]) sized for `examples` (their T_p and
-    /// T_f). Errors when there are no examples or they are of the wrong kind for the task.
+    /// A fresh paper-shaped model ([`ModelConfig::paper`]) sized for `examples` (their T_p,
+    /// T_f and, for a joint model, agent count). Errors when there are no examples or they are of the wrong kind for the task.
     pub fn for_examples<E: TrainExample>(
         config: TrainConfig,
         examples: &[E],
     ) -> Result<Self, PredictorError> {
         let first = check_kind(&config, examples)?;
-        let model = ModelConfig::paper(
-            config.task,
-            config.k,
-            first.observed_steps(),
-            first.future_steps(),
-        );
+        let model = ModelConfig {
+            joint_agents: first.agents(),
+            ..ModelConfig::paper(
+                config.task,
+                config.k,
+                first.observed_steps(),
+                first.future_steps(),
+            )
+        };
         Self::new(config, model)
     }
 

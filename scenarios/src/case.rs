@@ -83,6 +83,10 @@ pub enum SkipReason {
     /// The ego's plans are less than 1 m apart at the end: it is parked.
     #[error("parked ego")]
     ParkedEgo,
+    /// Fewer other agents valid from the current step to the end than a joint model of more
+    /// agents needs (the paper's 4-agent warning).
+    #[error("too few other agents valid throughout")]
+    TooFewAgents,
 }
 
 /// One agent of a case, in the case frame.
@@ -196,6 +200,42 @@ impl Case {
     /// Number of future steps (80 in WOMD).
     pub fn future_steps(&self) -> usize {
         self.ego.xy_m.len() - self.current - 1
+    }
+
+    /// The case with exactly `count` others: the nearest that are valid from the current step
+    /// to the end and at [`MIN_OBSERVED_STEPS`] observed steps (whose futures can be scored).
+    /// [`SkipReason::TooFewAgents`] when there are fewer.
+    pub fn with_others(mut self, count: usize) -> Result<Case, SkipReason> {
+        let current = self.current;
+        let usable = |a: &CaseAgent| {
+            a.valid[current..].iter().all(|&v| v)
+                && a.valid[..=current].iter().filter(|&&v| v).count() >= MIN_OBSERVED_STEPS
+        };
+        let kept: Vec<CaseAgent> = std::mem::take(&mut self.others)
+            .into_iter()
+            .filter(usable)
+            .take(count)
+            .collect();
+        if kept.len() < count {
+            return Err(SkipReason::TooFewAgents);
+        }
+        self.others = kept;
+        Ok(self)
+    }
+
+    /// The logged futures of `others`, steps `current + 1 ..= end`, m; `None` when one is not
+    /// valid at every future step.
+    pub fn others_futures(&self) -> Option<Vec<Vec<[f32; 2]>>> {
+        self.others
+            .iter()
+            .map(|a| {
+                let start = self.current + 1;
+                a.valid[start..]
+                    .iter()
+                    .all(|&v| v)
+                    .then(|| a.xy_m[start..].to_vec())
+            })
+            .collect()
     }
 }
 

@@ -888,6 +888,24 @@ fn cases_are_built_or_skipped_with_a_reason() {
             .iter()
             .all(|a| ![1415, 1847].contains(&a.track_id))
     );
+    // A joint task of 4 agents keeps the 2 nearest others valid from now to the end.
+    let throughout: Vec<i32> = case
+        .others
+        .iter()
+        .filter(|a| a.valid[10..].iter().all(|&v| v))
+        .map(|a| a.track_id)
+        .collect();
+    let four = case.clone().with_others(2).unwrap();
+    assert_eq!(
+        four.others.iter().map(|a| a.track_id).collect::<Vec<_>>(),
+        throughout[..2]
+    );
+    assert_eq!(four.others_futures().unwrap()[0].len(), 80);
+    assert_eq!(
+        case.clone().with_others(throughout.len() + 1),
+        Err(SkipReason::TooFewAgents)
+    );
+    assert!(case.clone().with_others(0).unwrap().others.is_empty());
 
     let skip = |s: &Scenario| build_case(s, &mut rng.clone()).unwrap_err();
     let mut none = s.clone();

@@ -10,11 +10,12 @@ use planner::Task;
 use predictor::TrainConfig;
 use reactors::ReactorKind;
 use serde::Deserialize;
+use sim::engine::dataset::synthetic_case_set_with_background;
 use sim::engine::{
-    DEFAULT_SET_CASES, EvalSettings, PredictorSpec, default_case_set, evaluate, load_case_set,
+    DEFAULT_SET_CASES, DEFAULT_SET_SEED, EvalSettings, PredictorSpec, evaluate, load_case_set,
 };
 
-use super::train::{train_one, training_sets};
+use super::train::{AgentArgs, train_one, training_sets};
 
 /// Arguments of `sim run`.
 #[derive(Debug, clap::Args)]
@@ -46,6 +47,8 @@ pub struct RunArgs {
     /// Cases in the embedded default set [default: 50000].
     #[arg(long)]
     default_cases: Option<u64>,
+    #[command(flatten)]
+    agents: AgentArgs,
 }
 
 /// The experiment file: the same options as the flags.
@@ -80,6 +83,7 @@ const BRIEF_EPOCHS: usize = 8;
 /// saving them beside the results file, so the README's main command shows both side by side.
 fn train_brief(
     settings: &EvalSettings,
+    agents: &AgentArgs,
     out: &Path,
 ) -> anyhow::Result<Vec<predictor::LearnedPredictor>> {
     let (train, validation) = training_sets(
@@ -87,6 +91,8 @@ fn train_brief(
         BRIEF_TRAIN_CASES,
         BRIEF_VALIDATION_CASES,
         settings.seed,
+        settings.task,
+        agents,
     )?;
     let dir = out
         .parent()
@@ -146,16 +152,20 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .clone()
         .or(file.out)
         .unwrap_or_else(|| PathBuf::from("results.json"));
+    args.agents.check(settings.task)?;
     let set = if data.is_empty() {
-        default_case_set(
+        synthetic_case_set_with_background(
+            DEFAULT_SET_SEED,
             args.default_cases
                 .or(file.default_cases)
                 .unwrap_or(DEFAULT_SET_CASES),
             settings.seed,
+            args.agents.background(),
         )?
     } else {
         load_case_set(data, settings.seed)?
     };
+    let set = args.agents.prepare(set, settings.task);
     let mut predictors = Vec::new();
     for spec in named.as_deref().unwrap_or(&PredictorSpec::BUILT_IN) {
         predictors.push(
@@ -164,7 +174,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         );
     }
     if named.is_none() {
-        for model in train_brief(&settings, &out)? {
+        for model in train_brief(&settings, &args.agents, &out)? {
             predictors.push(Box::new(model));
         }
     }

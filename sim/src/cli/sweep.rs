@@ -9,6 +9,7 @@ use reactors::ReactorKind;
 use sim::engine::sweep::{SweepAxis, SweepSpec, run_sweep};
 
 use super::read::progress;
+use super::train::AgentArgs;
 
 /// Arguments of `sim sweep`.
 #[derive(Debug, clap::Args)]
@@ -56,6 +57,8 @@ pub struct SweepArgs {
     /// the checkpoints under models/ (reused when the sweep runs again).
     #[arg(long, default_value = "sweep")]
     out: PathBuf,
+    #[command(flatten)]
+    agents: AgentArgs,
 }
 
 /// Runs `sim sweep`.
@@ -80,7 +83,10 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         train_cases: args.train_cases,
         validation_cases: args.validation_cases,
         eval_cases: args.eval_cases,
+        agents: args.agents.agents,
+        background_agents: args.agents.background(),
     };
+    args.agents.check(args.task)?;
     let total = sim::engine::sweep::jobs(&spec)?.len();
     eprintln!(
         "sweep over {}: {total} models into {}",

@@ -6,15 +6,57 @@ use anyhow::Context;
 use planner::Task;
 use predictor::{EpochMetrics, TrainConfig};
 use reactors::ReactorKind;
+use sim::engine::dataset::synthetic_case_set_with_background;
 use sim::engine::{
     CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, load_case_set,
-    split_for_validation, synthetic_case_set, train_model,
+    split_for_validation, train_model,
 };
 
 use super::read::progress;
 
 /// One validation case in this many, by case-id hash, when training on `--data`.
 const VALIDATION_EVERY: u64 = 10;
+
+/// The agents of the warning task, and the synthetic background traffic that supplies them.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct AgentArgs {
+    /// Agents of the warning task: the ego, the object and the N - 2 nearest others valid
+    /// throughout (paper: 2; its appendix: 4). Cases with fewer are skipped and counted.
+    #[arg(long, default_value_t = 2)]
+    pub agents: usize,
+    /// Background vehicles per synthetic scenario [default: 0; 2 (N - 2) with --agents N > 2].
+    #[arg(long)]
+    pub background_agents: Option<usize>,
+}
+
+impl AgentArgs {
+    /// Background vehicles per synthetic scenario.
+    pub fn background(&self) -> usize {
+        self.background_agents
+            .unwrap_or(2 * self.agents.saturating_sub(2))
+    }
+
+    /// Checks the agent count against the task: at least 2, and more only for warning.
+    pub fn check(&self, task: Task) -> anyhow::Result<()> {
+        if self.agents < 2 || (self.agents > 2 && task != Task::Warning) {
+            anyhow::bail!(
+                "--agents {} needs the warning task and at least 2 (the ego and the object); planning tasks use the pair",
+                self.agents
+            );
+        }
+        Ok(())
+    }
+
+    /// `set` ready for `task`: a warning set keeps N - 2 others per case
+    /// ([`CaseSet::with_agents`]); planning sets are used as they are.
+    pub fn prepare(&self, set: CaseSet, task: Task) -> CaseSet {
+        if task == Task::Warning {
+            set.with_agents(self.agents)
+        } else {
+            set
+        }
+    }
+}
 
 /// Arguments of `sim train`.
 #[derive(Debug, clap::Args)]
@@ -60,26 +102,35 @@ pub struct TrainArgs {
     /// (the paper's robustness study: 0.25).
     #[arg(long, default_value_t = 0.0)]
     utility_noise: f64,
+    #[command(flatten)]
+    agents: AgentArgs,
 }
 
-/// Training and validation sets: from `--data` split by id hash, or the synthetic ones.
+/// Training and validation sets for `task`: from `--data` split by id hash, or the synthetic
+/// ones; prepared for the task's agents ([`AgentArgs::prepare`]).
 pub fn training_sets(
     data: &[PathBuf],
     train_cases: u64,
     validation_cases: u64,
     seed: u64,
+    task: Task,
+    agents: &AgentArgs,
 ) -> anyhow::Result<(CaseSet, CaseSet)> {
-    if data.is_empty() {
-        Ok((
-            synthetic_case_set(DEFAULT_TRAIN_SEED, train_cases, seed)?,
-            synthetic_case_set(DEFAULT_VALIDATION_SEED, validation_cases, seed)?,
-        ))
+    let (train, validation) = if data.is_empty() {
+        let synthetic = |generator, count| {
+            synthetic_case_set_with_background(generator, count, seed, agents.background())
+        };
+        (
+            synthetic(DEFAULT_TRAIN_SEED, train_cases)?,
+            synthetic(DEFAULT_VALIDATION_SEED, validation_cases)?,
+        )
     } else {
-        Ok(split_for_validation(
-            load_case_set(data, seed)?,
-            VALIDATION_EVERY,
-        ))
-    }
+        split_for_validation(load_case_set(data, seed)?, VALIDATION_EVERY)
+    };
+    Ok((
+        agents.prepare(train, task),
+        agents.prepare(validation, task),
+    ))
 }
 
 /// One line per epoch: the training loss terms and the validation metrics.
@@ -134,11 +185,14 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         reactor: args.reactor,
         seed: args.seed,
     };
+    args.agents.check(args.task)?;
     let (train, validation) = training_sets(
         &args.data,
         args.train_cases,
         args.validation_cases,
         args.seed,
+        args.task,
+        &args.agents,
     )?;
     eprintln!(
         "training on {} cases ({}), validating on {} ({})",

@@ -40,6 +40,26 @@ impl CaseSet {
             Err(reason) => *self.skipped.entry(reason).or_default() += 1,
         }
     }
+
+    /// The set for a joint (warning) task of `agents` agents: each case keeps the
+    /// `agents - 2` nearest others that are valid throughout ([`Case::with_others`]; none for
+    /// the pair alone), and cases with fewer are skipped as `too_few_agents`. Warning scores
+    /// every agent a case carries, so warning sets always pass through here.
+    pub fn with_agents(self, agents: usize) -> CaseSet {
+        let mut set = CaseSet {
+            source: if agents > 2 {
+                format!("{} ({agents} agents per case)", self.source)
+            } else {
+                self.source
+            },
+            skipped: self.skipped,
+            cases: Vec::with_capacity(self.cases.len()),
+        };
+        for case in self.cases {
+            set.push(case.with_others(agents.saturating_sub(2)));
+        }
+        set
+    }
 }
 
 fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
@@ -85,10 +105,21 @@ pub fn synthetic_case_set(
     count: u64,
     run_seed: u64,
 ) -> Result<CaseSet, scenarios::synth::SynthError> {
+    synthetic_case_set_with_background(generator_seed, count, run_seed, 0)
+}
+
+/// [`synthetic_case_set`] with `background_agents` extra vehicles per scenario (the other
+/// agents of a multi-agent warning task).
+pub fn synthetic_case_set_with_background(
+    generator_seed: u64,
+    count: u64,
+    run_seed: u64,
+    background_agents: usize,
+) -> Result<CaseSet, scenarios::synth::SynthError> {
     let config = GenerateConfig {
         seed: generator_seed,
         maps: MapSource::Procedural,
-        background_agents: 0,
+        background_agents,
     };
     let generator = Generator::new(config, &[])?;
     let cases: Vec<Result<Case, SkipReason>> = (0..count)
@@ -96,9 +127,13 @@ pub fn synthetic_case_set(
         .map(|i| case_of(&generator.scenario(i), run_seed))
         .collect();
     let mut set = CaseSet {
-        source: format!(
-            "synthetic set ({count} procedural pairs, generator seed {generator_seed})"
-        ),
+        source: if background_agents > 0 {
+            format!(
+                "synthetic set ({count} procedural pairs with {background_agents} background vehicles, generator seed {generator_seed})"
+            )
+        } else {
+            format!("synthetic set ({count} procedural pairs, generator seed {generator_seed})")
+        },
         ..CaseSet::default()
     };
     for case in cases {

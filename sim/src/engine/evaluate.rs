@@ -51,6 +51,15 @@ pub enum EngineError {
         /// The error.
         source: ReactorError,
     },
+    /// A case the task cannot score (warning: another agent's future is not valid throughout;
+    /// [`super::dataset::CaseSet::with_agents`] prepares warning sets).
+    #[error("case {case}: {reason}")]
+    Case {
+        /// Case id.
+        case: String,
+        /// What is wrong.
+        reason: String,
+    },
     /// A predictor failed.
     #[error("predictor {predictor}: {source}")]
     Predictor {
@@ -71,10 +80,12 @@ pub(crate) enum Truth<'u> {
         truths: [Vec<[f32; 2]>; 3],
         optimal: planner::OptimalPlan,
     },
-    /// Warning: the logged ego future, the object's answer to it, and the near-collision label.
+    /// Warning: the logged ego future, the object's answer to it, the other agents' logged
+    /// futures (`case.others`), and the near-collision label (the ego near any of them).
     Warning {
         ego: Vec<[f32; 2]>,
         object: Vec<[f32; 2]>,
+        others: Vec<Vec<[f32; 2]>>,
         label: bool,
     },
 }
@@ -138,10 +149,22 @@ pub(crate) fn case_truth<'u>(
         None => {
             let ego = ego_future(case);
             let object = react(PlanKind::Normal, &ego)?;
+            let others = case.others_futures().ok_or_else(|| EngineError::Case {
+                case: case.id.clone(),
+                reason: "another agent's logged future is not valid at every step".into(),
+            })?;
+            let objects: Vec<&[[f32; 2]]> = std::iter::once(object.as_slice())
+                .chain(others.iter().map(Vec::as_slice))
+                .collect();
             let label = WarningUtility::default()
-                .near_collision(&ego, &object)
+                .near_collision_any(&ego, &objects)
                 .map_err(planner_error(case))?;
-            Ok(Some(Truth::Warning { ego, object, label }))
+            Ok(Some(Truth::Warning {
+                ego,
+                object,
+                others,
+                label,
+            }))
         }
     }
 }
@@ -180,14 +203,23 @@ fn record(case: &Case, truth: &Truth, p: &dyn Predictor) -> Result<CaseRecord, E
                 accuracy: mean_over_plans(&forecasts, truths).map_err(planner_error(case))?,
             }))
         }
-        Truth::Warning { ego, object, label } => {
+        Truth::Warning {
+            ego,
+            object,
+            others,
+            label,
+        } => {
             let forecast = p.forecast_joint(case).map_err(predictor_error(p))?;
             let decision = decide_warning(&WarningUtility::default(), &forecast);
+            let truths: Vec<&[[f32; 2]]> = [ego.as_slice(), object.as_slice()]
+                .into_iter()
+                .chain(others.iter().map(Vec::as_slice))
+                .collect();
             Ok(CaseRecord::Warning(WarningCaseRecord {
                 case_id: case.id.clone(),
                 label: u8::from(*label),
                 score: decision.warn_score,
-                accuracy: joint_accuracy(&forecast, ego, object).map_err(planner_error(case))?,
+                accuracy: joint_accuracy(&forecast, &truths).map_err(planner_error(case))?,
             }))
         }
     }

@@ -81,6 +81,11 @@ impl Predictor for Oracle {
             &ego,
         )
         .map_err(|e| reactor_failed(case, e))?;
-        Ok(JointForecast::certain(ego, object)?)
+        let others = case.others_futures().ok_or_else(|| PredictorError::Input {
+            case: case.id.clone(),
+            reason: "another agent's logged future is not valid at every step".into(),
+        })?;
+        Ok(JointForecast::certain(ego, object)?
+            .with_others(others.into_iter().map(|xy| vec![xy]).collect())?)
     }
 }

@@ -26,7 +26,8 @@ use reactors::ReactorKind;
 use serde::Serialize;
 
 use super::dataset::{
-    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, default_case_set, synthetic_case_set,
+    CaseSet, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
+    synthetic_case_set_with_background,
 };
 use super::evaluate::{EngineError, EvalSettings, evaluate};
 use super::plot::{Panel, Series, line_chart_svg};
@@ -129,6 +130,28 @@ pub struct SweepSpec {
     pub validation_cases: u64,
     /// Cases of the default evaluation set each model is scored on.
     pub eval_cases: u64,
+    /// Agents of the warning models (2, or the paper's appendix: 4); planning uses the pair.
+    pub agents: usize,
+    /// Background vehicles per synthetic scenario (the others of a warning model of more than
+    /// two agents).
+    pub background_agents: usize,
+}
+
+impl SweepSpec {
+    /// A synthetic set of this sweep (background traffic, and the warning family's agents).
+    fn case_set(&self, generator_seed: u64, count: u64, seed: u64) -> Result<CaseSet, SweepError> {
+        let set = synthetic_case_set_with_background(
+            generator_seed,
+            count,
+            seed,
+            self.background_agents,
+        )?;
+        Ok(if self.family == Task::Warning {
+            set.with_agents(self.agents)
+        } else {
+            set
+        })
+    }
 }
 
 /// One model of a sweep.
@@ -147,18 +170,24 @@ pub struct SweepJob {
 }
 
 impl SweepJob {
-    /// Checkpoint file name: reactor, model, alpha, K, seed and the training set's sizes (so
-    /// a sweep on other data never reuses it).
+    /// Checkpoint file name: reactor, model, alpha, K, seed, the training set's sizes and
+    /// agents (so a sweep on other data never reuses it).
     pub fn file_name(&self, spec: &SweepSpec) -> String {
         format!(
-            "{}-{}-alpha{}-k{}-s{}-n{}v{}.safetensors",
+            "{}-{}-alpha{}-k{}-s{}-n{}v{}b{}a{}.safetensors",
             self.reactor,
             self.kind.name(),
             self.config.alpha,
             self.config.k,
             self.config.seed,
             spec.train_cases,
-            spec.validation_cases
+            spec.validation_cases,
+            spec.background_agents,
+            if spec.family == Task::Warning {
+                spec.agents
+            } else {
+                2
+            }
         )
     }
 }
@@ -372,8 +401,8 @@ pub fn run_sweep(
     // The case sets of each seed (the seed drives the ego choice), shared by its models.
     let mut sets: BTreeMap<u64, (CaseSet, CaseSet)> = BTreeMap::new();
     for &seed in &spec.seeds {
-        let train = synthetic_case_set(DEFAULT_TRAIN_SEED, spec.train_cases, seed)?;
-        let validation = synthetic_case_set(DEFAULT_VALIDATION_SEED, spec.validation_cases, seed)?;
+        let train = spec.case_set(DEFAULT_TRAIN_SEED, spec.train_cases, seed)?;
+        let validation = spec.case_set(DEFAULT_VALIDATION_SEED, spec.validation_cases, seed)?;
         sets.insert(seed, (train, validation));
     }
     let trained: Vec<(LearnedPredictor, f64)> = jobs
@@ -389,7 +418,7 @@ pub fn run_sweep(
     drop(sets);
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
     for &seed in &spec.seeds {
-        let eval = default_case_set(spec.eval_cases, seed)?;
+        let eval = spec.case_set(DEFAULT_SET_SEED, spec.eval_cases, seed)?;
         for &reactor in &spec.reactors {
             let mine: Vec<usize> = (0..jobs.len())
                 .filter(|&i| jobs[i].reactor == reactor && jobs[i].config.seed == seed)
@@ -410,9 +439,18 @@ pub fn run_sweep(
             spec.train.epochs,
             spec.train.batch,
             spec.eval_cases,
-            super::dataset::DEFAULT_SET_SEED,
+            DEFAULT_SET_SEED,
             spec.seeds
-        ),
+        ) + &if spec.family == Task::Warning && spec.agents > 2 {
+            format!(
+                "; warning with {} agents (the ego, the object and the {} nearest others; {} background vehicles per scenario)",
+                spec.agents,
+                spec.agents - 2,
+                spec.background_agents
+            )
+        } else {
+            String::new()
+        },
         rows: rows.into_iter().flatten().collect(),
     })
 }
@@ -787,6 +825,8 @@ mod tests {
             train_cases: 10,
             validation_cases: 10,
             eval_cases: 10,
+            agents: 2,
+            background_agents: 0,
         }
     }
 

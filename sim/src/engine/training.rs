@@ -81,9 +81,12 @@ pub fn build_examples(set: &CaseSet, settings: &EvalSettings) -> Result<Examples
     } else {
         let examples = pairs
             .filter_map(|(case, truth)| match truth {
-                Truth::Warning { ego, object, label } => {
-                    Some(WarningExample::new(case, ego, object, label))
-                }
+                Truth::Warning {
+                    ego,
+                    object,
+                    others,
+                    label,
+                } => Some(WarningExample::new(case, ego, object, others, label)),
                 Truth::Plans { .. } => None,
             })
             .collect::<Result<_, _>>()

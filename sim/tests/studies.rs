@@ -1,5 +1,6 @@
-//! End-to-end tests of `sim sweep`: the files it writes, the models it trains, reuse of its
-//! checkpoints, and refusal of checkpoints trained otherwise.
+//! End-to-end tests of the paper's studies: `sim sweep` (the files it writes, the models it
+//! trains, reuse of its checkpoints, refusal of checkpoints trained otherwise) and the warning
+//! task with 4 agents (the paper's appendix).
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -128,4 +129,111 @@ fn alpha_sweep_scores_every_planning_model_on_both_utilities() {
     let bad = sim(&["sweep", "--alpha", "0,1", "--task", "altruistic"]);
     assert!(!bad.status.success());
     assert!(text(&bad.stderr).contains("sweep --task planning"));
+}
+
+/// `sim run --task warning` with `args`, its results.json.
+fn warning_run(dir: &Path, name: &str, args: &[&str]) -> serde_json::Value {
+    let out = dir.join(name);
+    let mut all = vec![
+        "run",
+        "--task",
+        "warning",
+        "--predictor",
+        "log",
+        "--predictor",
+        "cv",
+        "--default-cases",
+        "400",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    all.extend_from_slice(args);
+    let run = sim(&all);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap()
+}
+
+#[test]
+fn warning_with_four_agents_warns_for_any_near_object() {
+    let dir = tempfile::tempdir().unwrap();
+    // The same scenarios (4 background vehicles each), scored with the pair and with 4 agents.
+    let pair = warning_run(dir.path(), "two.json", &["--background-agents", "4"]);
+    let four = warning_run(dir.path(), "four.json", &["--agents", "4"]);
+    assert!(four["data"].as_str().unwrap().contains("4 agents per case"));
+    let skipped = four["skipped"]["too_few_agents"].as_u64().unwrap();
+    assert!(skipped > 0 && four["cases"].as_u64().unwrap() + skipped == 400);
+    let labels = |r: &serde_json::Value| -> std::collections::BTreeMap<String, u64> {
+        r["runs"][0]["cases"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| {
+                (
+                    c["case_id"].as_str().unwrap().to_owned(),
+                    c["label"].as_u64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    let (two, four_labels) = (labels(&pair), labels(&four));
+    // More object agents can only add warnings: a pair warning stays a warning, and some
+    // cases warn only because of another agent.
+    let mut added = 0;
+    for (id, &l4) in &four_labels {
+        assert!(l4 >= two[id], "{id}");
+        added += usize::from(l4 > two[id]);
+    }
+    assert!(added > 0);
+    // The oracle holds every agent's truth.
+    let auc =
+        |r: &serde_json::Value, i: usize| r["runs"][i]["metrics"]["auc_roc"].as_f64().unwrap();
+    assert_eq!(auc(&four, 0), 1.0);
+    assert!(auc(&four, 1) < 1.0);
+    // A joint model of 4 agents trains and is scored on the same cases.
+    let model = dir.path().join("w4.safetensors");
+    let m = model.to_str().unwrap();
+    let train = sim(&[
+        "train",
+        "--task",
+        "warning",
+        "--agents",
+        "4",
+        "--epochs",
+        "1",
+        "--train-cases",
+        "300",
+        "--validation-cases",
+        "100",
+        "--out",
+        m,
+    ]);
+    assert!(train.status.success(), "{}", text(&train.stderr));
+    let sidecar: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("w4.json")).unwrap())
+            .unwrap();
+    assert_eq!(sidecar["model"]["joint_agents"], 4);
+    let tip = format!("tip:{m}");
+    let scored = warning_run(
+        dir.path(),
+        "tip.json",
+        &["--agents", "4", "--predictor", &tip],
+    );
+    let tip_auc = auc(&scored, 2);
+    assert!((0.0..=1.0).contains(&tip_auc), "{tip_auc}");
+    assert_eq!(scored["cases"], four["cases"]);
+    // The pair's cases carry no others: the 4-agent model refuses them by name.
+    let pair_only = sim(&[
+        "run",
+        "--task",
+        "warning",
+        "--predictor",
+        &tip,
+        "--default-cases",
+        "20",
+    ]);
+    assert!(!pair_only.status.success());
+    assert!(text(&pair_only.stderr).contains("needs 2 other agents"));
+    let bad = sim(&["run", "--task", "planning", "--agents", "4"]);
+    assert!(!bad.status.success());
+    assert!(text(&bad.stderr).contains("needs the warning task"));
 }
