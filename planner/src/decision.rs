@@ -124,6 +124,23 @@ pub struct OptimalPlan {
     pub kind: PlanKind,
 }
 
+impl OptimalPlan {
+    /// Whether another plan's true utility equals the best one exactly: the label is then the
+    /// tie rule's choice, not a preference (see [`top_is_tied`]).
+    pub fn is_tied(&self) -> bool {
+        top_is_tied(&self.utilities)
+    }
+}
+
+/// Whether two or more of `utilities` equal their maximum exactly. Such a case has no single
+/// best plan: the argmax labels it with the lowest index, which the one-vs-one AUC would then
+/// score as if it were a preference (under the heuristic reactor and u_Pa, 42% of cases tie,
+/// because the object moves the same under two plans and the safety term is capped).
+pub fn top_is_tied(utilities: &[f64; 3]) -> bool {
+    let best = utilities.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    utilities.iter().filter(|&&u| u == best).count() > 1
+}
+
 /// The ground-truth optimal plan: true utilities with `S = {(1, truths[i])}`, `truths[i]`
 /// being the reactor's object future (T_f points, m) under `plans[i]`, then their argmax (ties:
 /// the lowest class index). Errors as [`plan_utilities`], or when a truth is empty or not
@@ -166,6 +183,14 @@ pub fn decide_warning(utility: &WarningUtility, forecast: &JointForecast) -> War
 mod tests {
     use super::*;
     use crate::planning::PlanningUtility;
+
+    #[test]
+    fn ties_at_the_top_are_told_apart_from_ties_below() {
+        assert!(top_is_tied(&[1.0, 3.0, 3.0]));
+        assert!(!top_is_tied(&[3.0, 1.0, 1.0]));
+        assert!(!top_is_tied(&[1.0, 2.0, 3.0]));
+        assert!(top_is_tied(&[0.0, 0.0, 0.0]));
+    }
 
     #[test]
     fn argmax_breaks_ties_to_the_lowest_index() {

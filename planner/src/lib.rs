@@ -32,7 +32,7 @@ pub use auc::{
 };
 pub use decision::{
     OptimalPlan, PlanDecision, WarningDecision, argmax, decide_plan, decide_warning, optimal_plan,
-    plan_utilities, softmax, softmax_with_temperature,
+    plan_utilities, softmax, softmax_with_temperature, top_is_tied,
 };
 pub use error::{Error, Result};
 pub use forecast::{Forecast, JointForecast, WEIGHT_SUM_TOLERANCE};

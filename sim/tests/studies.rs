@@ -237,3 +237,47 @@ fn warning_with_four_agents_warns_for_any_near_object() {
     assert!(!bad.status.success());
     assert!(text(&bad.stderr).contains("needs the warning task"));
 }
+
+#[test]
+fn tied_truths_are_counted_and_left_out_of_the_auc() {
+    // Under the heuristic the object often moves the same under two plans, so u_Pa ties at
+    // the top (42% of the default set; DESIGN "Pitfalls"): such cases have no best plan.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pa.json");
+    let run = sim(&[
+        "run",
+        "--task",
+        "altruistic",
+        "--reactor",
+        "heuristic",
+        "--predictor",
+        "log",
+        "--default-cases",
+        "1000",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    assert!(text(&run.stdout).contains("tied at the top, left out of the AUC-ROC"));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let tied = r["runs"][0]["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| {
+            let u: Vec<f64> = c["true_utilities"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let best = u.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            u.iter().filter(|&&x| x == best).count() > 1
+        })
+        .count();
+    assert_eq!(r["tied_truths"].as_u64().unwrap() as usize, tied);
+    assert!(tied > 200, "{tied} of 1000");
+    // Without the arbitrary labels the oracle ranks almost perfectly (0.94 with them, issue 4).
+    assert!(r["runs"][0]["metrics"]["auc_roc"].as_f64().unwrap() > 0.98);
+}

@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use planner::{
     Accuracy, AccuracyMean, Forecast, Plan, PlanDecision, Task, TaskUtility, WarningUtility,
     accuracy, binary_auc, decide_warning, is_parked, joint_accuracy, optimal_plan, ovo_macro_auc,
-    plan_candidates, plan_utilities,
+    plan_candidates, plan_utilities, top_is_tied,
 };
 use predictor::{Predictor, PredictorError};
 use rayon::prelude::*;
@@ -242,11 +242,14 @@ fn run_metrics(records: &[CaseRecord]) -> Metrics {
             binary_auc(&labels, &scores)
         }
         _ => {
+            // Cases whose true utilities tie at the top have no best plan: left out.
             let (labels, scores): (Vec<usize>, Vec<[f64; 3]>) = records
                 .iter()
                 .filter_map(|r| match r {
-                    CaseRecord::Plan(p) => Some((p.optimal_plan, p.scores)),
-                    CaseRecord::Warning(_) => None,
+                    CaseRecord::Plan(p) if !top_is_tied(&p.true_utilities) => {
+                        Some((p.optimal_plan, p.scores))
+                    }
+                    _ => None,
                 })
                 .unzip();
             ovo_macro_auc(&labels, &scores)
@@ -285,13 +288,17 @@ pub fn evaluate(
         .map(|_| Vec::with_capacity(per_case.len()))
         .collect();
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
+    let mut tied_truths = 0;
     for item in per_case {
         let Some((truth, records)) = item else {
             *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
             continue;
         };
         match truth {
-            Truth::Plans { optimal, .. } => class_counts[optimal.kind as usize] += 1,
+            Truth::Plans { optimal, .. } => {
+                class_counts[optimal.kind as usize] += 1;
+                tied_truths += usize::from(optimal.is_tied());
+            }
             Truth::Warning { label, .. } => class_counts[usize::from(label)] += 1,
         }
         for (run, r) in runs.iter_mut().zip(records) {
@@ -309,6 +316,7 @@ pub fn evaluate(
         data: set.source.clone(),
         cases: class_counts.iter().sum(),
         class_counts,
+        tied_truths,
         skipped,
         runs: predictors
             .iter()

@@ -71,7 +71,8 @@ pub struct Metrics {
     pub w_ade_m: Option<f64>,
     /// Mean over cases of the weight-averaged final displacement, m.
     pub w_fde_m: Option<f64>,
-    /// One-vs-one macro AUC-ROC (planning) or binary AUC-ROC (warning); null when undefined.
+    /// One-vs-one macro AUC-ROC (planning; over the cases whose true utilities do not tie at
+    /// the top, [`RunResults::tied_truths`]) or binary AUC-ROC (warning); null when undefined.
     pub auc_roc: Option<f64>,
     /// Why the AUC is undefined (a class without cases), when it is.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -123,6 +124,9 @@ pub struct RunResults {
     /// Cases per ground-truth class: optimal plan (conservative, normal, aggressive) for
     /// planning tasks, label (no near collision, near collision) for warning.
     pub class_counts: Vec<usize>,
+    /// Planning tasks: cases whose true utilities tie at the top (labelled by the lowest index,
+    /// counted in `class_counts`, left out of the AUC-ROC: no plan is best). 0 for warning.
+    pub tied_truths: usize,
     /// Scenarios or cases not evaluated, by reason.
     pub skipped: BTreeMap<String, usize>,
     /// One run per predictor.
@@ -173,7 +177,18 @@ impl RunResults {
                     skipped.join(", ")
                 }
             ),
-            format!("ground-truth classes: {}", shares.join(", ")),
+            format!(
+                "ground-truth classes: {}{}",
+                shares.join(", "),
+                if self.tied_truths > 0 {
+                    format!(
+                        "; {} tied at the top, left out of the AUC-ROC",
+                        self.tied_truths
+                    )
+                } else {
+                    String::new()
+                }
+            ),
             format!(
                 "{:<28}{:>9}{:>9}{:>9}{:>9}{:>9}",
                 "predictor", "minADE", "minFDE", "wADE", "wFDE", "AUC-ROC"
