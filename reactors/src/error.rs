@@ -90,4 +90,14 @@ pub enum ReactorError {
         /// The accepted names, comma-separated.
         expected: &'static str,
     },
+    /// The reactor has no step-by-step form for closed-loop rollouts.
+    #[error("the {reactor} reactor cannot drive a closed-loop rollout: {reason} (case {case_id})")]
+    NoStepForm {
+        /// The case.
+        case_id: String,
+        /// The reactor's name.
+        reactor: &'static str,
+        /// Why not, and what to use instead.
+        reason: &'static str,
+    },
 }

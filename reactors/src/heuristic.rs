@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use scenarios::case::{Case, ObjectRelation, PlanKind};
 use scenarios::path::{AccelLimits, Polyline, progress_m, retime};
 
-use crate::{Reactor, ReactorError, check_inputs, logged_future};
+use crate::{ObjectDriver, Reactor, ReactorError, check_inputs, logged_future};
 
 /// Scale of the object's logged progress when it speeds up: the aggressive plan's 1.2.
 pub const SPEED_UP_SCALE: f32 = 1.2;
@@ -114,6 +114,21 @@ impl Reactor for Heuristic {
             AccelLimits::default(),
         );
         Ok(retimed.into_iter().skip(1).collect())
+    }
+
+    /// Refused: the paper's rule answers a named plan (conservative, aggressive) over the
+    /// whole horizon with one coin, and a closed-loop ego drives no single named plan (it
+    /// replans and strings pieces of several together), so the rule has no step-by-step
+    /// answer. Re-deciding it at every replan would flip the coin's meaning mid-rollout; use
+    /// `idm` (reactive) or `log` (non-reactive) for rollouts.
+    fn driver(&self, case: &Case, _case_seed: u64) -> Result<ObjectDriver, ReactorError> {
+        Err(ReactorError::NoStepForm {
+            case_id: case.id.clone(),
+            reactor: "heuristic",
+            reason: "it answers a named plan over the whole horizon; closed-loop rollouts \
+                     need a reactor that answers the ego's actual motion step by step (idm, or \
+                     log for a non-reactive object)",
+        })
     }
 
     fn name(&self) -> &'static str {

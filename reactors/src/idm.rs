@@ -68,12 +68,22 @@
 //! leader stays until the ego's box has passed: the ego's progress along its path beyond the
 //! conflict point by `l_ego / 2 + w_obj / (2 sin) + w_ego / (2 |tan|)` (angle between the
 //! paths; at a right angle: its rear beyond the conflict point plus half the object's width).
-//! The decision is taken once, at the current step. Otherwise, or when the object could not stop
+//! The decision is taken once per intent of the ego: at the current step for
+//! [`Reactor::react`], at every replan in a closed loop ([`IdmDriver::set_intent`], from the
+//! object's state then and the ego's new plan; only the lane ahead of the object counts).
+//! Otherwise, or when the object could not stop
 //! before the ego's footprint even at its hardest braking (`v^2 / (2 |a_min|)`), it goes; the
 //! ego is still its leader wherever it ends up on the object's path ahead.
 //!
 //! An object whose logged future never leaves [`STATIONARY_RADIUS_M`] of its current position
 //! has no path to drive along: it keeps its log (parked or waiting for the whole horizon).
+//!
+//! # One step at a time
+//!
+//! [`IdmDriver`] holds the state (progress, speed, the pending yield) and advances it one step
+//! given the ego as it is now ([`crate::EgoAtStep`]); `react` builds one ([`Idm::driver_of`])
+//! and steps it along the plan ([`crate::drive`]), so the open-loop answer and a closed-loop
+//! rollout that executes the same plan agree exactly.
 //!
 //! # Parameters
 //!
@@ -85,6 +95,7 @@
 
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 use parry2d::math::{Pose, Vector};
 use parry2d::query::intersection_test;
@@ -95,6 +106,7 @@ use scenarios::interaction::MERGE_ANGLE_RAD;
 use scenarios::path::Polyline;
 use serde::{Deserialize, Serialize};
 
+use crate::driver::{EgoAtStep, EgoStart, LogDriver, ObjectDriver, STILL_M, drive};
 use crate::{Reactor, ReactorError, check_inputs, logged_future};
 
 /// Smallest gap the IDM interaction term divides by, m (Waymax's `_MINIMUM_LEAD_DISTANCE`):
@@ -108,8 +120,6 @@ pub const MIN_LOOKAHEAD_M: f32 = 10.0;
 /// drive (it keeps its log), m.
 pub const STATIONARY_RADIUS_M: f32 = 1.0;
 
-/// Plan points closer than this are the ego standing still (its heading is kept), m.
-const STILL_M: f32 = 1e-3;
 /// Segments per bounding box in the search for a crossing.
 const CHUNK: usize = 8;
 
@@ -492,6 +502,7 @@ fn norm(a: [f32; 2]) -> f32 {
 }
 
 /// The object's path with per-segment geometry.
+#[derive(Debug)]
 struct Lane {
     line: Polyline,
     /// Arc length of each point, m.
@@ -564,6 +575,7 @@ struct EgoBox {
 }
 
 /// Sizes of the object that the step needs.
+#[derive(Debug, Clone, Copy)]
 struct ObjectBox {
     half_length_m: f32,
     half_width_m: f32,
@@ -744,6 +756,7 @@ fn arrival_s(progress_m: &[f32], at_m: f32, dt_s: f32) -> f32 {
 }
 
 /// The stopped virtual leader of a crossing the ego reaches first.
+#[derive(Debug, Clone, Copy)]
 struct Yield {
     /// Arc length of its rear on the object's path, m.
     rear_m: f32,
@@ -751,23 +764,102 @@ struct Yield {
     release_progress_m: f32,
 }
 
-/// Inputs of one IDM run that stay fixed over the steps.
-struct Run<'a> {
-    params: &'a IdmParams,
-    lane: Lane,
+/// The IDM object, one step at a time (see the module docs): its explicit state is its
+/// progress along its logged path and its speed, plus the yield it owes the ego's current
+/// intent. [`Idm::driver`] builds it; [`Reactor::react`] is [`crate::drive`] over it.
+#[derive(Debug, Clone)]
+pub struct IdmDriver {
+    params: IdmParams,
+    lane: Arc<Lane>,
     v0_mps: f32,
     dt_s: f32,
-    steps: usize,
     object: ObjectBox,
     ego_half_m: [f32; 2],
+    ego_length_m: f32,
+    /// Progress along the lane, m.
+    s_m: f32,
+    /// Speed, m/s.
+    v_mps: f32,
+    yielding: Option<Yield>,
+    /// The ego's distance travelled since the intent was set, m.
+    ego_travelled_m: f32,
+    /// The ego's centre at the last step, m (`None` right after an intent).
+    last_ego_m: Option<[f32; 2]>,
 }
 
-impl Run<'_> {
-    /// When the object, on the free road from speed `v_mps`, reaches arc length `at_m`, s
-    /// (interpolated between steps; infinite if not within the horizon).
-    fn free_arrival_s(&self, v_mps: f32, at_m: f32) -> f32 {
+impl IdmDriver {
+    /// The object's position now, m.
+    pub fn position_m(&self) -> [f32; 2] {
+        self.lane.line.point_at(self.s_m)
+    }
+
+    /// The object's heading now: its lane's, rad.
+    pub fn heading_rad(&self) -> f32 {
+        self.lane.line.heading_at(self.s_m)
+    }
+
+    /// The object's speed now, m/s.
+    pub fn speed_mps(&self) -> f32 {
+        self.v_mps
+    }
+
+    /// Decides, from the ego's path (its position now, then its plan), whether the object
+    /// yields at the first crossing ahead of it; resets the ego's travelled distance.
+    pub fn set_intent(&mut self, ego_path_m: &[[f32; 2]]) {
+        let mut progress_m = Vec::with_capacity(ego_path_m.len());
+        let mut total_m = 0.0f32;
+        progress_m.push(total_m);
+        for w in ego_path_m.windows(2) {
+            total_m += norm(sub(w[1], w[0]));
+            progress_m.push(total_m);
+        }
+        let steps = ego_path_m.len().saturating_sub(1);
+        self.yielding = self.find_yield(ego_path_m, &progress_m, steps);
+        self.ego_travelled_m = 0.0;
+        self.last_ego_m = None;
+    }
+
+    /// One step with the ego as it is now: IDM against the ego as leader and the virtual
+    /// leader of a yield, then the ballistic update. Returns the new position, m.
+    pub fn step(&mut self, ego: &EgoAtStep) -> [f32; 2] {
+        if let Some(prev) = self.last_ego_m {
+            self.ego_travelled_m += norm(sub(ego.centre_m, prev));
+        }
+        self.last_ego_m = Some(ego.centre_m);
+        let (sin, cos) = ego.heading_rad.sin_cos();
+        let ego_box = EgoBox {
+            centre_m: ego.centre_m,
+            heading_rad: ego.heading_rad,
+            dir: [cos, sin],
+            half_m: self.ego_half_m,
+            radius_m: norm(self.ego_half_m),
+            vel_mps: ego.vel_mps,
+        };
+        let (p, v) = (&self.params, self.v_mps);
+        let mut a_mps2 = p.accel_mps2(v, self.v0_mps, None);
+        let lookahead_m = p.lookahead_m(v, self.ego_length_m);
+        if let Some((gap_m, lead_mps)) =
+            leader(&self.lane, self.s_m, lookahead_m, &self.object, &ego_box)
+        {
+            a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v - lead_mps))));
+        }
+        if let Some(y) = &self.yielding {
+            if self.ego_travelled_m >= y.release_progress_m {
+                self.yielding = None;
+            } else {
+                let gap_m = y.rear_m - (self.s_m + self.object.half_length_m);
+                a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v))));
+            }
+        }
+        integrate(&mut self.s_m, &mut self.v_mps, a_mps2, self.dt_s);
+        self.position_m()
+    }
+
+    /// When the object, on the free road from speed `v_mps`, reaches `at_m` further along its
+    /// lane, s (interpolated between steps; infinite if not within `steps`).
+    fn free_arrival_s(&self, v_mps: f32, at_m: f32, steps: usize) -> f32 {
         let (mut s, mut v) = (0.0f32, v_mps);
-        for k in 0..self.steps {
+        for k in 0..steps {
             let (s_before, a) = (s, self.params.accel_mps2(v, self.v0_mps, None));
             integrate(&mut s, &mut v, a, self.dt_s);
             if s >= at_m {
@@ -782,43 +874,58 @@ impl Run<'_> {
         f32::INFINITY
     }
 
-    /// The yield the object owes the ego at the first crossing of their paths, if any.
-    fn find_yield(
-        &self,
-        ego_points: &[[f32; 2]],
-        ego_progress_m: &[f32],
-        v_mps: f32,
-    ) -> Option<Yield> {
-        // The object's path out to the farthest it could get over the horizon.
-        let reach_m = v_mps.max(self.v0_mps) * self.dt_s * self.steps as f32
+    /// The object's lane ahead of it, out to the farthest it could get in `steps`: points and
+    /// arc lengths from its position now (arc 0).
+    fn lane_ahead(&self, steps: usize) -> (Vec<[f32; 2]>, Vec<f32>) {
+        let lane = &self.lane;
+        let reach_m = self.v_mps.max(self.v0_mps) * self.dt_s * steps as f32
             + 2.0 * self.object.half_length_m;
-        let points = self.lane.line.points_m();
-        let last = self.lane.segments() - 1;
-        let end_m = self.lane.arc_m[last + 1];
-        let mut object_points = points.to_vec();
-        let mut object_arc_m = self.lane.arc_m.clone();
+        let points = lane.line.points_m();
+        let mut object_points = vec![self.position_m()];
+        let mut object_arc_m = vec![0.0];
+        for (p, &a) in points.iter().zip(&lane.arc_m) {
+            if a > self.s_m {
+                object_points.push(*p);
+                object_arc_m.push(a - self.s_m);
+            }
+        }
+        let end_m = object_arc_m.last().copied().unwrap_or(0.0);
         if reach_m > end_m {
-            let (p, d) = (points[last + 1], self.lane.dir[last]);
+            let last = lane.segments() - 1;
+            let d = lane.dir[last];
+            let p = object_points.last().copied().unwrap_or(points[last + 1]);
             let more_m = reach_m - end_m;
             object_points.push([p[0] + d[0] * more_m, p[1] + d[1] * more_m]);
             object_arc_m.push(reach_m);
         }
+        (object_points, object_arc_m)
+    }
+
+    /// The yield the object owes the ego at the first crossing of their paths ahead of it, if
+    /// any (arc lengths of the returned yield are the lane's).
+    fn find_yield(
+        &self,
+        ego_points: &[[f32; 2]],
+        ego_progress_m: &[f32],
+        steps: usize,
+    ) -> Option<Yield> {
+        let (object_points, object_arc_m) = self.lane_ahead(steps);
         let c = first_crossing(&object_points, &object_arc_m, ego_points, ego_progress_m)?;
         let ego_first_s = arrival_s(ego_progress_m, c.ego_arc_m, self.dt_s);
-        let object_first_s = self.free_arrival_s(v_mps, c.object_arc_m);
+        let object_first_s = self.free_arrival_s(self.v_mps, c.object_arc_m, steps);
         if ego_first_s.partial_cmp(&object_first_s) != Some(std::cmp::Ordering::Less) {
             return None;
         }
         let extent_m = self.ego_half_m[0] * c.cos + self.ego_half_m[1] * c.sin;
         let rear_m = c.object_arc_m - extent_m;
-        if self.object.half_length_m + self.params.braking_distance_m(v_mps) > rear_m {
+        if self.object.half_length_m + self.params.braking_distance_m(self.v_mps) > rear_m {
             return None;
         }
         let release_progress_m = c.ego_arc_m
             + self.ego_half_m[0]
             + (self.object.half_width_m + self.ego_half_m[1] * c.cos) / c.sin;
         Some(Yield {
-            rear_m,
+            rear_m: rear_m + self.s_m,
             release_progress_m,
         })
     }
@@ -848,7 +955,57 @@ fn check_box(case: &Case, agent: &CaseAgent, name: &'static str) -> Result<(), R
     }
 }
 
+impl Idm {
+    /// The object of `case` as a closed-loop driver, from its current state: position and
+    /// speed now (the last observed displacement), desired speed from its log. An object whose
+    /// logged future stays within [`STATIONARY_RADIUS_M`] replays its log. Errors when a box
+    /// size is not valid.
+    pub fn driver_of(&self, case: &Case) -> Result<ObjectDriver, ReactorError> {
+        check_box(case, &case.ego, "ego")?;
+        check_box(case, &case.object, "object")?;
+        let (ego, object, current, dt_s) = (&case.ego, &case.object, case.current, case.step_s);
+        let from = object.from_current_m(current);
+        let here = from[0];
+        let log = || Ok(ObjectDriver::Log(LogDriver::new(case)));
+        if from
+            .iter()
+            .all(|&p| norm(sub(p, here)) < STATIONARY_RADIUS_M)
+        {
+            return log();
+        }
+        let Some(lane) = Polyline::new(from.iter().copied()).and_then(Lane::new) else {
+            return log();
+        };
+        let (_, params) = self.config.for_type(object.object_type);
+        let v0_mps = top_logged_speed_mps(object, dt_s)
+            .max(params.min_desired_speed_mps)
+            .min(params.max_desired_speed_mps);
+        let v_mps = Some(object.current_speed_mps(current, dt_s))
+            .filter(|v| v.is_finite())
+            .unwrap_or(0.0);
+        Ok(ObjectDriver::Idm(Box::new(IdmDriver {
+            params: *params,
+            lane: Arc::new(lane),
+            v0_mps,
+            dt_s,
+            object: ObjectBox {
+                half_length_m: 0.5 * object.length_m,
+                half_width_m: 0.5 * object.width_m,
+            },
+            ego_half_m: [0.5 * ego.length_m, 0.5 * ego.width_m],
+            ego_length_m: ego.length_m,
+            s_m: 0.0,
+            v_mps,
+            yielding: None,
+            ego_travelled_m: 0.0,
+            last_ego_m: None,
+        })))
+    }
+}
+
 impl Reactor for Idm {
+    /// [`crate::drive`] of [`Idm::driver`] along the plan: the closed loop's step, over the
+    /// whole planned future.
     fn react(
         &self,
         case: &Case,
@@ -857,114 +1014,17 @@ impl Reactor for Idm {
         _case_seed: u64,
     ) -> Result<Vec<[f32; 2]>, ReactorError> {
         check_inputs(case, plan_xy_m)?;
-        check_box(case, &case.ego, "ego")?;
-        check_box(case, &case.object, "object")?;
-        let (ego, object, current, dt_s) = (&case.ego, &case.object, case.current, case.step_s);
-        let steps = plan_xy_m.len();
-        let from = object.from_current_m(current);
-        let here = from[0];
-        if steps == 0
-            || from
-                .iter()
-                .all(|&p| norm(sub(p, here)) < STATIONARY_RADIUS_M)
-        {
+        let mut driver = self.driver_of(case)?;
+        if plan_xy_m.is_empty() {
             return Ok(logged_future(case));
         }
-        let Some(lane) = Polyline::new(from.iter().copied()).and_then(Lane::new) else {
-            return Ok(logged_future(case));
-        };
-        let (_, params) = self.config.for_type(object.object_type);
-        let v0_mps = top_logged_speed_mps(object, dt_s)
-            .max(params.min_desired_speed_mps)
-            .min(params.max_desired_speed_mps);
-        let ego_half_m = [0.5 * ego.length_m, 0.5 * ego.width_m];
-        let run = Run {
-            params,
-            lane,
-            v0_mps,
-            dt_s,
-            steps,
-            object: ObjectBox {
-                half_length_m: 0.5 * object.length_m,
-                half_width_m: 0.5 * object.width_m,
-            },
-            ego_half_m,
-        };
+        let start = EgoStart::of_case(case, plan_xy_m);
+        Ok(drive(&mut driver, &start, plan_xy_m, case.step_s))
+    }
 
-        // The ego's path: its current position, then the plan; progress along it per step.
-        let ego_now = ego.xy_m[current];
-        let mut ego_points = Vec::with_capacity(steps + 1);
-        ego_points.push(ego_now);
-        ego_points.extend_from_slice(plan_xy_m);
-        let mut ego_progress_m = Vec::with_capacity(steps + 1);
-        let mut total_m = 0.0f32;
-        ego_progress_m.push(total_m);
-        for w in ego_points.windows(2) {
-            total_m += norm(sub(w[1], w[0]));
-            ego_progress_m.push(total_m);
-        }
-
-        let mut v_mps = object.current_speed_mps(current, dt_s);
-        if !v_mps.is_finite() {
-            v_mps = 0.0;
-        }
-        let mut yielding = run.find_yield(&ego_points, &ego_progress_m, v_mps);
-
-        // The ego's velocity at the current step: its last observed displacement, else its
-        // first planned one.
-        let observed_before = (current > 0 && ego.valid[current - 1])
-            .then(|| ego.xy_m[current - 1])
-            .filter(|p| p[0].is_finite() && p[1].is_finite());
-        let mut ego_before = observed_before.unwrap_or_else(|| {
-            let next = ego_points[1];
-            [2.0 * ego_now[0] - next[0], 2.0 * ego_now[1] - next[1]]
-        });
-        let mut ego_heading_rad = ego.heading_rad[current];
-        if !ego_heading_rad.is_finite() {
-            ego_heading_rad = 0.0;
-        }
-        let radius_m = norm(ego_half_m);
-
-        let mut out = Vec::with_capacity(steps);
-        let mut s_m = 0.0f32;
-        for k in 0..steps {
-            let (at, next) = (ego_points[k], ego_points[k + 1]);
-            let ahead = sub(next, at);
-            if norm(ahead) > STILL_M {
-                ego_heading_rad = ahead[1].atan2(ahead[0]);
-            }
-            let back = sub(at, ego_before);
-            ego_before = at;
-            let (sin, cos) = ego_heading_rad.sin_cos();
-            let ego_box = EgoBox {
-                centre_m: at,
-                heading_rad: ego_heading_rad,
-                dir: [cos, sin],
-                half_m: ego_half_m,
-                radius_m,
-                vel_mps: [back[0] / dt_s, back[1] / dt_s],
-            };
-
-            let mut a_mps2 = params.accel_mps2(v_mps, v0_mps, None);
-            let lookahead_m = params.lookahead_m(v_mps, ego.length_m);
-            if let Some((gap_m, lead_mps)) =
-                leader(&run.lane, s_m, lookahead_m, &run.object, &ego_box)
-            {
-                let a = params.accel_mps2(v_mps, v0_mps, Some((gap_m, v_mps - lead_mps)));
-                a_mps2 = a_mps2.min(a);
-            }
-            if let Some(y) = &yielding {
-                if ego_progress_m[k] >= y.release_progress_m {
-                    yielding = None;
-                } else {
-                    let gap_m = y.rear_m - (s_m + run.object.half_length_m);
-                    a_mps2 = a_mps2.min(params.accel_mps2(v_mps, v0_mps, Some((gap_m, v_mps))));
-                }
-            }
-            integrate(&mut s_m, &mut v_mps, a_mps2, dt_s);
-            out.push(run.lane.line.point_at(s_m));
-        }
-        Ok(out)
+    fn driver(&self, case: &Case, _case_seed: u64) -> Result<ObjectDriver, ReactorError> {
+        check_inputs(case, &logged_future(case))?;
+        self.driver_of(case)
     }
 
     fn name(&self) -> &'static str {

@@ -12,9 +12,15 @@
 //!   treating the ego's box as its leader when it lies on that path ahead, and yielding at a
 //!   crossing the ego reaches first.
 //!
+//! Closed-loop rollouts drive the object one step at a time instead ([`Reactor::driver`],
+//! [`ObjectDriver`], module [`driver`]): log replay steps through its log, IDM is the same
+//! model as its `react`, and the heuristic refuses (its rule answers a named plan over the
+//! whole horizon).
+//!
 //! Every output is in the case frame, one position per future step (steps `current + 1` to the
 //! end). Randomness enters only through the `case_seed` argument.
 
+pub mod driver;
 mod error;
 pub mod heuristic;
 pub mod idm;
@@ -28,6 +34,7 @@ use std::str::FromStr;
 use scenarios::case::{Case, PlanKind};
 use serde::{Deserialize, Serialize};
 
+pub use driver::{EgoAtStep, EgoStart, LogDriver, ObjectDriver, drive, ego_along_plan};
 pub use error::ReactorError;
 pub use heuristic::{Heuristic, HeuristicResponse};
 pub use idm::{Idm, IdmConfig, IdmParams, IdmPreset};
@@ -49,6 +56,11 @@ pub trait Reactor: Send + Sync {
         plan_xy_m: &[[f32; 2]],
         case_seed: u64,
     ) -> Result<Vec<[f32; 2]>, ReactorError>;
+
+    /// The object of `case` as a closed-loop driver ([`ObjectDriver`]), from its current step:
+    /// the same behaviour as [`Reactor::react`], one step at a time against the ego's actual
+    /// motion. Errors like `react`, or when the reactor has no step-by-step form.
+    fn driver(&self, case: &Case, case_seed: u64) -> Result<ObjectDriver, ReactorError>;
 
     /// The reactor's name, as [`ReactorKind`] parses it.
     fn name(&self) -> &'static str;

@@ -2,7 +2,7 @@
 
 use scenarios::case::{Case, PlanKind};
 
-use crate::{Reactor, ReactorError, check_inputs, logged_future};
+use crate::{LogDriver, ObjectDriver, Reactor, ReactorError, check_inputs, logged_future};
 
 /// Log replay: the object's logged future for every plan (DESIGN.md, step 3, `log`).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -18,6 +18,11 @@ impl Reactor for LogReplay {
     ) -> Result<Vec<[f32; 2]>, ReactorError> {
         check_inputs(case, plan_xy_m)?;
         Ok(logged_future(case))
+    }
+
+    fn driver(&self, case: &Case, _case_seed: u64) -> Result<ObjectDriver, ReactorError> {
+        check_inputs(case, &logged_future(case))?;
+        Ok(ObjectDriver::Log(LogDriver::new(case)))
     }
 
     fn name(&self) -> &'static str {
