@@ -70,10 +70,11 @@
 //! paths; at a right angle: its rear beyond the conflict point plus half the object's width).
 //! The decision is taken once per intent of the ego: at the current step for
 //! [`Reactor::react`], at every replan in a closed loop ([`IdmDriver::set_intent`], from the
-//! object's state then and the ego's new plan; only the lane ahead of the object counts).
-//! Otherwise, or when the object could not stop
-//! before the ego's footprint even at its hardest braking (`v^2 / (2 |a_min|)`), it goes; the
-//! ego is still its leader wherever it ends up on the object's path ahead.
+//! object's state then and the ego's new plan; only the lane ahead of the object counts; a
+//! yield not yet released stays when the new path finds none, since the ego's centre can be
+//! past the crossing while its body is still on it). Otherwise, or when the object could not
+//! stop before the ego's footprint even at its hardest braking (`v^2 / (2 |a_min|)`), it goes;
+//! the ego is still its leader wherever it ends up on the object's path ahead.
 //!
 //! An object whose logged future never leaves [`STATIONARY_RADIUS_M`] of its current position
 //! has no path to drive along: it keeps its log (parked or waiting for the whole horizon).
@@ -103,7 +104,7 @@ use parry2d::shape::Cuboid;
 use scenarios::ObjectType;
 use scenarios::case::{Case, CaseAgent, PlanKind};
 use scenarios::interaction::MERGE_ANGLE_RAD;
-use scenarios::path::Polyline;
+use scenarios::path::{HeadedPath, Polyline, heading_between_vertices};
 use serde::{Deserialize, Serialize};
 
 use crate::driver::{EgoAtStep, EgoStart, LogDriver, ObjectDriver, STILL_M, drive};
@@ -771,6 +772,8 @@ struct Yield {
 pub struct IdmDriver {
     params: IdmParams,
     lane: Arc<Lane>,
+    /// The logged heading at each vertex of the lane, rad.
+    vertex_heading_rad: Arc<[f32]>,
     v0_mps: f32,
     dt_s: f32,
     object: ObjectBox,
@@ -793,9 +796,10 @@ impl IdmDriver {
         self.lane.line.point_at(self.s_m)
     }
 
-    /// The object's heading now: its lane's, rad.
+    /// The object's heading now: its logged heading interpolated along its lane
+    /// ([`HeadedPath`]: the direction of a noisy logged path is not a heading), rad.
     pub fn heading_rad(&self) -> f32 {
-        self.lane.line.heading_at(self.s_m)
+        heading_between_vertices(&self.lane.line, &self.vertex_heading_rad, self.s_m)
     }
 
     /// The object's speed now, m/s.
@@ -804,7 +808,8 @@ impl IdmDriver {
     }
 
     /// Decides, from the ego's path (its position now, then its plan), whether the object
-    /// yields at the first crossing ahead of it; resets the ego's travelled distance.
+    /// yields at the first crossing ahead of it (a yield not yet released stays when the new
+    /// path finds none); resets the ego's travelled distance.
     pub fn set_intent(&mut self, ego_path_m: &[[f32; 2]]) {
         let mut progress_m = Vec::with_capacity(ego_path_m.len());
         let mut total_m = 0.0f32;
@@ -814,7 +819,13 @@ impl IdmDriver {
             progress_m.push(total_m);
         }
         let steps = ego_path_m.len().saturating_sub(1);
-        self.yielding = self.find_yield(ego_path_m, &progress_m, steps);
+        // A yield still pending stays (its release counted from here) when the new path finds
+        // none: the ego's centre may be past the crossing while its body is still on it.
+        let pending = self.yielding.map(|y| Yield {
+            release_progress_m: y.release_progress_m - self.ego_travelled_m,
+            ..y
+        });
+        self.yielding = self.find_yield(ego_path_m, &progress_m, steps).or(pending);
         self.ego_travelled_m = 0.0;
         self.last_ego_m = None;
     }
@@ -973,7 +984,12 @@ impl Idm {
         {
             return log();
         }
-        let Some(lane) = Polyline::new(from.iter().copied()).and_then(Lane::new) else {
+        let Some((line, vertex_heading_rad)) =
+            HeadedPath::new(from, &object.heading_rad[current..]).map(HeadedPath::into_parts)
+        else {
+            return log();
+        };
+        let Some(lane) = Lane::new(line) else {
             return log();
         };
         let (_, params) = self.config.for_type(object.object_type);
@@ -986,6 +1002,7 @@ impl Idm {
         Ok(ObjectDriver::Idm(Box::new(IdmDriver {
             params: *params,
             lane: Arc::new(lane),
+            vertex_heading_rad: vertex_heading_rad.into(),
             v0_mps,
             dt_s,
             object: ObjectBox {

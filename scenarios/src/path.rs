@@ -134,6 +134,99 @@ impl Polyline {
     }
 }
 
+/// A path with a heading at each vertex: logged positions and their logged headings. Logged
+/// headings are the tracker's box orientation; the direction between consecutive noisy
+/// positions is not (a slow agent's 4 cm of position noise turns it at random), so agents moved
+/// along a logged path take their heading from here.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeadedPath {
+    line: Polyline,
+    /// Heading at each vertex of `line`, rad.
+    heading_rad: Vec<f32>,
+}
+
+impl HeadedPath {
+    /// The path through `points` with `headings` (one per point, rad); points that
+    /// [`Polyline::new`] drops as duplicates drop their heading too. `None` without points or
+    /// when the lengths differ.
+    pub fn new(points: &[[f32; 2]], headings_rad: &[f32]) -> Option<Self> {
+        if points.len() != headings_rad.len() {
+            return None;
+        }
+        let line = Polyline::new(points.iter().copied())?;
+        let mut heading_rad = Vec::with_capacity(line.points_m.len());
+        let bits = |p: &[f32; 2]| p.map(f32::to_bits);
+        let mut j = 0;
+        for v in &line.points_m {
+            // The polyline keeps input points unchanged (bit for bit), in order.
+            while bits(&points[j]) != bits(v) {
+                j += 1;
+                if j == points.len() {
+                    return None;
+                }
+            }
+            heading_rad.push(headings_rad[j]);
+        }
+        Some(Self { line, heading_rad })
+    }
+
+    /// The polyline.
+    pub fn line(&self) -> &Polyline {
+        &self.line
+    }
+
+    /// The polyline and the heading of each vertex, rad.
+    pub fn into_parts(self) -> (Polyline, Vec<f32>) {
+        (self.line, self.heading_rad)
+    }
+
+    /// The heading at arc length `s_m`, rad: interpolated the shorter way round between the
+    /// vertices around it; before the start and past the end, the first and last vertex's.
+    pub fn heading_at(&self, s_m: f32) -> f32 {
+        heading_between_vertices(&self.line, &self.heading_rad, s_m)
+    }
+}
+
+/// The heading at arc length `s_m` of `line` whose vertices have headings `heading_rad` (see
+/// [`HeadedPath::heading_at`]), rad.
+pub fn heading_between_vertices(line: &Polyline, heading_rad: &[f32], s_m: f32) -> f32 {
+    let last = heading_rad.len() - 1;
+    if s_m <= 0.0 || last == 0 {
+        return heading_rad[0];
+    }
+    if s_m >= line.length_m() {
+        return heading_rad[last];
+    }
+    let i = line.segment(s_m);
+    let (a0, a1) = (line.arc_m[i], line.arc_m[i + 1]);
+    let f = ((s_m - a0) / (a1 - a0)).clamp(0.0, 1.0);
+    let (h0, h1) = (heading_rad[i], heading_rad[i + 1]);
+    let tau = std::f32::consts::TAU;
+    let mut d = (h1 - h0).rem_euclid(tau);
+    if d > std::f32::consts::PI {
+        d -= tau;
+    }
+    h0 + f * d
+}
+
+/// Positions averaged over a centred window of `2 * half + 1` points, shrunk symmetrically at
+/// the ends (the first and last points stay where they are), m: takes position noise out of a
+/// logged path while keeping where it starts.
+pub fn smooth_path(points: &[[f32; 2]], half: usize) -> Vec<[f32; 2]> {
+    let n = points.len();
+    (0..n)
+        .map(|i| {
+            let h = half.min(i).min(n - 1 - i);
+            let window = &points[i - h..=i + h];
+            let k = window.len() as f32;
+            let sum = window
+                .iter()
+                .fold([0.0f32; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+            [sum[0] / k, sum[1] / k]
+        })
+        .collect()
+}
+
 /// Distance travelled at each step: 0 at the first point, then cumulative step lengths, m.
 pub fn progress_m(xy_m: &[[f32; 2]]) -> Vec<f32> {
     let mut total = 0.0;
@@ -213,6 +306,39 @@ mod tests {
         let (s, d) = p.project([12.0, 4.0]);
         assert!((s - 14.0).abs() < 1e-5 && (d - 2.0).abs() < 1e-5);
         assert!((p.project([-2.0, 1.0]).0 + 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn headed_paths_interpolate_logged_headings() {
+        // Vertices at arc 0, 10 and 20 m (a duplicate point dropped with its heading) with
+        // headings 0.1, 3.1 and -3.1 rad: halfway along the first segment 1.6; a quarter along
+        // the second, the short way across +-pi: 3.1 + 0.25 * 0.0832 = 3.1208.
+        let p = HeadedPath::new(
+            &[[0.0, 0.0], [10.0, 0.0], [10.0, 0.0], [20.0, 0.0]],
+            &[0.1, 3.1, 9.0, -3.1],
+        )
+        .unwrap();
+        assert_eq!(p.line().points_m().len(), 3);
+        assert!((p.heading_at(5.0) - 1.6).abs() < 1e-5);
+        let short = 2.0 * std::f32::consts::PI - 6.2;
+        assert!((p.heading_at(12.5) - (3.1 + 0.25 * short)).abs() < 1e-4);
+        assert_eq!(p.heading_at(-1.0), 0.1);
+        assert_eq!(p.heading_at(25.0), -3.1);
+        assert!(HeadedPath::new(&[[0.0, 0.0]], &[]).is_none());
+    }
+
+    #[test]
+    fn smoothing_averages_a_centred_window_and_keeps_the_ends() {
+        // Zig-zag y = +0.04 m at even points, -0.04 m at odd ones: a window of 3 averages
+        // (-0.04 + 0.04 - 0.04) / 3 = -0.0133 m around point 2, +0.0133 m around point 1.
+        let zig: Vec<[f32; 2]> = (0..6)
+            .map(|i| [i as f32, if i % 2 == 0 { 0.04 } else { -0.04 }])
+            .collect();
+        let s = smooth_path(&zig, 1);
+        assert_eq!(s[0], zig[0]);
+        assert_eq!(s[5], zig[5]);
+        assert!((s[2][1] + 0.04 / 3.0).abs() < 1e-6 && (s[2][0] - 2.0).abs() < 1e-6);
+        assert!((s[1][1] - 0.04 / 3.0).abs() < 1e-6);
     }
 
     #[test]
