@@ -579,3 +579,91 @@ fn resumed_training_reaches_the_same_weights() {
         "weights differ"
     );
 }
+
+#[test]
+fn closed_loop_results_do_not_depend_on_the_thread_count() {
+    let args = [
+        "--closed-loop",
+        "--default-cases",
+        "300",
+        "--seed",
+        "2",
+        "--predictor",
+        "log",
+        "--predictor",
+        "cv",
+    ];
+    let (one, bytes_one) = run_json(&args, "1");
+    let (_, bytes_two) = run_json(&args, "2");
+    assert!(bytes_one == bytes_two, "thread count changed results.json");
+    assert_eq!(one["mode"], "closed_loop");
+    assert_eq!(one["reactor"], "idm");
+    assert_eq!(one["replan_s"], 1.0);
+    for name in ["log", "cv"] {
+        let run = run_by_name(&one, name);
+        let rollouts = run["rollouts"].as_array().unwrap();
+        assert_eq!(rollouts.len() as u64, one["cases"].as_u64().unwrap());
+        let collisions = rollouts
+            .iter()
+            .filter(|r| !r["collision"].is_null())
+            .count();
+        assert_eq!(run["aggregates"]["collisions"], collisions as u64);
+        // 8 s at 10 Hz, a replan every second: 8 choices per rollout.
+        assert_eq!(rollouts[0]["chosen"].as_array().unwrap().len(), 8);
+    }
+    // The oracle knows what the IDM object will do better than constant velocity does.
+    let dyn_ade = |name| run_by_name(&one, name)["aggregates"]["dynamic"]["min_ade_m"].as_f64();
+    assert!(dyn_ade("log").unwrap() < dyn_ade("cv").unwrap());
+}
+
+#[test]
+fn closed_loop_runs_on_real_pairs_with_their_other_agents() {
+    let dir = womd_dir();
+    let (results, _) = run_json(
+        &[
+            "--closed-loop",
+            "--data",
+            dir.to_str().unwrap(),
+            "--predictor",
+            "cv",
+        ],
+        "2",
+    );
+    // ../shared/womd/README.md: three of the seven scenarios hold a usable
+    // objects_of_interest pair (as the open-loop test counts).
+    assert_eq!(results["cases"], 3);
+    let run = run_by_name(&results, "cv");
+    for r in run["rollouts"].as_array().unwrap() {
+        // Real scenes have other agents: the closest of them is measured.
+        assert!(r["min_distance_other_m"].as_f64().is_some(), "{r}");
+    }
+}
+
+#[test]
+fn closed_loop_refuses_warning_and_the_heuristic() {
+    for (flag, value, says) in [
+        (
+            "--task",
+            "warning",
+            "the warning task chooses no plan for the ego to drive",
+        ),
+        (
+            "--reactor",
+            "heuristic",
+            "the heuristic reactor cannot drive a closed-loop rollout",
+        ),
+    ] {
+        let out = sim(&[
+            "run",
+            "--closed-loop",
+            flag,
+            value,
+            "--predictor",
+            "cv",
+            "--default-cases",
+            "5",
+        ]);
+        assert!(!out.status.success());
+        assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
+    }
+}

@@ -1,5 +1,6 @@
 //! Command-line arguments and dispatch.
 
+mod closed_loop;
 mod generate;
 mod inspect;
 mod mine;

@@ -20,7 +20,7 @@ use super::train::{train_one, training_sets};
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
-    /// `seed`, `out`, `default_cases`).
+    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
@@ -46,6 +46,14 @@ pub struct RunArgs {
     /// Cases in the embedded default set [default: 50000].
     #[arg(long)]
     default_cases: Option<u64>,
+    /// Closed-loop rollouts instead of one-shot scoring: the ego replans with the predictor in
+    /// the loop and the object reacts step by step (reactors idm or log; tasks planning or
+    /// altruistic); `log` is the oracle that runs the reactor forward from the current state.
+    #[arg(long)]
+    closed_loop: bool,
+    /// Time between replans of a closed-loop rollout, s [default: 1].
+    #[arg(long)]
+    replan_s: Option<f32>,
 }
 
 /// The experiment file: the same options as the flags.
@@ -61,6 +69,8 @@ struct ExperimentFile {
     seed: Option<u64>,
     out: Option<PathBuf>,
     default_cases: Option<u64>,
+    closed_loop: Option<bool>,
+    replan_s: Option<f32>,
 }
 
 fn read_experiment(path: &Path) -> anyhow::Result<ExperimentFile> {
@@ -78,7 +88,7 @@ const BRIEF_EPOCHS: usize = 8;
 
 /// Trains TAP (alpha 0) and TIP (the paper's alpha 20) briefly on the default training set,
 /// saving them beside the results file, so the README's main command shows both side by side.
-fn train_brief(
+pub(super) fn train_brief(
     settings: &EvalSettings,
     out: &Path,
 ) -> anyhow::Result<Vec<predictor::LearnedPredictor>> {
@@ -156,6 +166,10 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     } else {
         load_case_set(data, settings.seed)?
     };
+    if args.closed_loop || file.closed_loop.unwrap_or(false) {
+        let replan_s = args.replan_s.or(file.replan_s);
+        return super::closed_loop::run(&set, &settings, named.as_deref(), replan_s, &out);
+    }
     let mut predictors = Vec::new();
     for spec in named.as_deref().unwrap_or(&PredictorSpec::BUILT_IN) {
         predictors.push(

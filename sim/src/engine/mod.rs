@@ -1,10 +1,12 @@
-//! Evaluation of predictors on cases: data sets, seeds, the per-case loop, results.
+//! Evaluation of predictors on cases: data sets, seeds, the per-case loop, results, and
+//! closed-loop rollouts.
 
 pub mod dataset;
 pub mod evaluate;
 pub mod oracle;
 pub mod predictors;
 pub mod results;
+pub mod rollout;
 pub mod seeds;
 pub mod training;
 
@@ -16,4 +18,5 @@ pub use evaluate::{EvalSettings, evaluate};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
 pub use results::RunResults;
+pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
 pub use training::{model_name, train_model};

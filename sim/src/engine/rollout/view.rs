@@ -1,0 +1,108 @@
+//! The predictor's view of a rollout at a replan: a [`Case`] built from the last observed
+//! window of simulated states, so that every predictor (`cv`, `tip:`, `tap:`) runs unchanged.
+
+use planner::{Forecast, Plan};
+use scenarios::case::{Case, CaseAgent};
+
+use super::state::{Observation, SimState, World};
+
+/// Adds `shift_m` to a point.
+fn shifted(p: [f32; 2], shift_m: [f32; 2]) -> [f32; 2] {
+    [p[0] + shift_m[0], p[1] + shift_m[1]]
+}
+
+/// `plan` moved by `shift_m`, m.
+pub fn shift_plan(plan: &Plan, shift_m: [f32; 2]) -> Plan {
+    Plan {
+        kind: plan.kind,
+        start_xy_m: shifted(plan.start_xy_m, shift_m),
+        xy_m: plan.xy_m.iter().map(|&p| shifted(p, shift_m)).collect(),
+    }
+}
+
+/// `forecast` moved by `shift_m`, m (the weights unchanged).
+pub fn shift_forecast(forecast: &Forecast, shift_m: [f32; 2]) -> planner::Result<Forecast> {
+    let samples = forecast
+        .samples()
+        .iter()
+        .map(|s| s.iter().map(|&p| shifted(p, shift_m)).collect())
+        .collect();
+    Forecast::new(samples, forecast.weights().to_vec())
+}
+
+/// The observed part of a view agent: `like`'s identity and box, the window moved by
+/// `shift_m`; room for `steps` steps.
+fn observed_agent(
+    like: &CaseAgent,
+    window: impl Iterator<Item = Observation>,
+    shift_m: [f32; 2],
+    steps: usize,
+) -> CaseAgent {
+    let mut agent = CaseAgent {
+        track_index: like.track_index,
+        track_id: like.track_id,
+        object_type: like.object_type,
+        length_m: like.length_m,
+        width_m: like.width_m,
+        xy_m: Vec::with_capacity(steps),
+        heading_rad: Vec::with_capacity(steps),
+        valid: Vec::with_capacity(steps),
+    };
+    for o in window {
+        let xy_m = if o.valid {
+            shifted(o.xy_m, shift_m)
+        } else {
+            [0.0; 2]
+        };
+        agent.xy_m.push(xy_m);
+        agent.heading_rad.push(o.heading_rad);
+        agent.valid.push(o.valid);
+    }
+    agent
+}
+
+/// The view at `state`, and the shift from the case frame into it (add it to a case-frame
+/// point), m. The view is centred on the pair's current positions (the paper's normalisation,
+/// as every case is); its observed steps are the windows; the ego's future is its reference
+/// along the route (the logged path from its current progress at the coming logged step
+/// lengths); the object's future is masked invalid, and the other agents are left out (the
+/// planning predictors read ego and object only).
+pub fn view_case(world: &World, state: &SimState) -> (Case, [f32; 2]) {
+    let case = world.case;
+    let (e, o) = (state.ego.xy_m, state.object.position_m());
+    let centre = [(e[0] + o[0]) / 2.0, (e[1] + o[1]) / 2.0];
+    let shift_m = [-centre[0], -centre[1]];
+    let steps = case.current + 1 + world.steps;
+    let mut ego = observed_agent(&case.ego, state.ego_window.iter().copied(), shift_m, steps);
+    let mut along_m = state.ego.travelled_m;
+    for k in 0..world.steps {
+        along_m += world.reference_step(state.step + k);
+        ego.xy_m
+            .push(shifted(world.route.line().point_at(along_m), shift_m));
+        ego.heading_rad.push(world.route.heading_at(along_m));
+        ego.valid.push(true);
+    }
+    let mut object = observed_agent(
+        &case.object,
+        state.object_window.iter().copied(),
+        shift_m,
+        steps,
+    );
+    object.xy_m.resize(steps, [0.0; 2]);
+    object.heading_rad.resize(steps, 0.0);
+    object.valid.resize(steps, false);
+    let view = Case {
+        id: case.id.clone(),
+        step_s: case.step_s,
+        current: case.current,
+        ego,
+        object,
+        others: Vec::new(),
+        relation: case.relation,
+        origin_m: [
+            case.origin_m[0] + f64::from(centre[0]),
+            case.origin_m[1] + f64::from(centre[1]),
+        ],
+    };
+    (view, shift_m)
+}
