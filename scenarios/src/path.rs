@@ -33,11 +33,14 @@ impl Default for AccelLimits {
     }
 }
 
-/// A polyline with its cumulative arc length.
+/// A polyline with its cumulative arc length and the unit direction of each segment (cached:
+/// `point_at` runs in every step of a rollout).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Polyline {
     points_m: Vec<[f32; 2]>,
     arc_m: Vec<f32>,
+    /// Unit direction of each segment; one `[1, 0]` (+x) for a one-point polyline.
+    dir: Vec<[f32; 2]>,
 }
 
 fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
@@ -48,16 +51,32 @@ impl Polyline {
     /// A polyline through `points` (consecutive duplicates dropped). `None` without points.
     pub fn new(points: impl IntoIterator<Item = [f32; 2]>) -> Option<Self> {
         let mut points_m: Vec<[f32; 2]> = Vec::new();
-        let mut arc_m = Vec::new();
+        let (mut arc_m, mut dir) = (Vec::new(), Vec::new());
         for p in points {
-            match points_m.last() {
-                None => arc_m.push(0.0),
-                Some(&q) if dist(p, q) < SAME_POINT_M => continue,
-                Some(&q) => arc_m.push(arc_m.last().copied().unwrap_or(0.0) + dist(p, q)),
+            let Some(&q) = points_m.last() else {
+                arc_m.push(0.0);
+                points_m.push(p);
+                continue;
+            };
+            let d = dist(p, q);
+            if d < SAME_POINT_M {
+                continue;
             }
+            arc_m.push(arc_m.last().copied().unwrap_or(0.0) + d);
+            dir.push([(p[0] - q[0]) / d, (p[1] - q[1]) / d]);
             points_m.push(p);
         }
-        (!points_m.is_empty()).then_some(Self { points_m, arc_m })
+        if points_m.is_empty() {
+            return None;
+        }
+        if dir.is_empty() {
+            dir.push([1.0, 0.0]);
+        }
+        Some(Self {
+            points_m,
+            arc_m,
+            dir,
+        })
     }
 
     /// The points.
@@ -70,15 +89,9 @@ impl Polyline {
         self.arc_m.last().copied().unwrap_or(0.0)
     }
 
-    /// Unit direction of segment `i` (the last for a one-point polyline: +x).
+    /// Unit direction of segment `i` (clamped to the last; +x for a one-point polyline).
     fn direction(&self, i: usize) -> [f32; 2] {
-        if self.points_m.len() < 2 {
-            return [1.0, 0.0];
-        }
-        let i = i.min(self.points_m.len() - 2);
-        let (a, b) = (self.points_m[i], self.points_m[i + 1]);
-        let d = dist(a, b);
-        [(b[0] - a[0]) / d, (b[1] - a[1]) / d]
+        self.dir[i.min(self.dir.len() - 1)]
     }
 
     /// Segment index holding arc length `s_m` (clamped to the first and last segment).
