@@ -106,3 +106,71 @@ pub fn view_case(world: &World, state: &SimState) -> (Case, [f32; 2]) {
     };
     (view, shift_m)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::rollout::RolloutSettings;
+    use planner::{PlanningUtility, Task, plan_candidates};
+    use reactors::{LogReplay, Reactor, ReactorKind};
+    use scenarios::ObjectType;
+    use scenarios::case::ObjectRelation;
+
+    /// An agent at `xy_m(step)` for WOMD's 91 steps, heading +x, all valid.
+    fn agent(xy_m: impl Fn(usize) -> [f32; 2]) -> CaseAgent {
+        CaseAgent {
+            track_index: 0,
+            track_id: 1,
+            object_type: ObjectType::Vehicle,
+            length_m: 4.5,
+            width_m: 2.0,
+            xy_m: (0..91).map(xy_m).collect(),
+            heading_rad: vec![0.0; 91],
+            valid: vec![true; 91],
+        }
+    }
+
+    #[test]
+    fn the_first_view_is_the_case_recentred_with_the_object_future_masked() {
+        // The ego at 10 m/s along y = 0, the object parked at (20, 10): the centre of their
+        // current positions is (10, 5).
+        let case = Case {
+            id: "view".into(),
+            step_s: 0.1,
+            current: 10,
+            ego: agent(|i| [i as f32 - 10.0, 0.0]),
+            object: agent(|_| [20.0, 10.0]),
+            others: Vec::new(),
+            relation: ObjectRelation::None,
+            origin_m: [100.0, 200.0],
+        };
+        let settings = RolloutSettings {
+            task: Task::Planning,
+            reactor: ReactorKind::Log,
+            seed: 0,
+            replan_s: 1.0,
+        };
+        let utility = PlanningUtility::default();
+        let world = World::new(&case, &settings, &utility).unwrap();
+        let state = SimState::start(&world, LogReplay.driver(&case, 0).unwrap());
+        let (view, shift_m) = view_case(&world, &state);
+        assert_eq!(shift_m, [-10.0, -5.0]);
+        assert_eq!(view.origin_m, [110.0, 205.0]);
+        for i in 0..=10 {
+            assert_eq!(view.ego.xy_m[i], [i as f32 - 20.0, -5.0]);
+            assert_eq!(view.object.xy_m[i], [10.0, 5.0]);
+        }
+        assert!(view.object.valid[11..].iter().all(|&v| !v));
+        assert_eq!(view.future_steps(), 80);
+        // A straight log at constant speed is its own smoothing: the view's plans are the
+        // case's open-loop plans, moved.
+        let open = plan_candidates(&case).unwrap();
+        let closed = plan_candidates(&view).unwrap();
+        for (a, b) in open.iter().zip(&closed) {
+            for (p, q) in a.xy_m.iter().zip(&b.xy_m) {
+                let d = (p[0] + shift_m[0] - q[0]).hypot(p[1] + shift_m[1] - q[1]);
+                assert!(d < 1e-3, "{:?}: {p:?} vs {q:?}", a.kind);
+            }
+        }
+    }
+}
