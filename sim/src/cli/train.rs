@@ -30,6 +30,14 @@ pub struct AgentArgs {
 }
 
 impl AgentArgs {
+    /// The interactive pair alone, without background traffic.
+    pub fn pair() -> Self {
+        Self {
+            agents: 2,
+            background_agents: None,
+        }
+    }
+
     /// Background vehicles per synthetic scenario.
     pub fn background(&self) -> usize {
         self.background_agents

@@ -1,4 +1,5 @@
-//! Evaluation of predictors on cases: data sets, seeds, the per-case loop, results.
+//! Evaluation of predictors on cases: data sets, seeds, the per-case loop, results, and
+//! closed-loop rollouts.
 
 pub mod dataset;
 pub mod evaluate;
@@ -6,6 +7,7 @@ pub mod oracle;
 pub mod plot;
 pub mod predictors;
 pub mod results;
+pub mod rollout;
 pub mod seeds;
 pub mod sweep;
 pub mod training;
@@ -18,5 +20,6 @@ pub use evaluate::{EvalSettings, evaluate};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
 pub use results::RunResults;
+pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
 pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};
 pub use training::{model_name, train_model};

@@ -215,9 +215,14 @@ impl RunResults {
 
     /// Writes `results.json` atomically (a temporary file renamed into place).
     pub fn write_json(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_vec_pretty(self).map_err(std::io::Error::other)?;
-        write_atomic(path, &text)
+        write_json_atomic(self, path)
     }
+}
+
+/// Writes `value` as pretty JSON to `path` atomically ([`write_atomic`]).
+pub fn write_json_atomic(value: &impl Serialize, path: &Path) -> std::io::Result<()> {
+    let text = serde_json::to_vec_pretty(value).map_err(std::io::Error::other)?;
+    write_atomic(path, &text)
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, renamed into place, so a
