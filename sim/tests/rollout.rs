@@ -188,6 +188,27 @@ fn the_same_seed_gives_identical_rollouts_whatever_the_thread_count() {
 }
 
 #[test]
+fn a_malformed_case_is_an_error_that_names_it() {
+    let mut case = crossing();
+    case.object.heading_rad.pop();
+    let s = settings(ReactorKind::Idm);
+    let utility = s.task.plan_utility().unwrap();
+    let err = rollout_case(
+        &case,
+        &s,
+        utility.as_ref(),
+        ReactorKind::Idm.reactor().as_ref(),
+        &Forecaster::Oracle,
+    )
+    .unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "case crossing: object track 7 has [91, 90, 91] positions, headings and flags, \
+         expected 91 each with the current step 10 inside"
+    );
+}
+
+#[test]
 fn warning_and_the_heuristic_are_refused_with_a_reason() {
     let set = default_case_set(5, 0).unwrap();
     let mut s = settings(ReactorKind::Idm);

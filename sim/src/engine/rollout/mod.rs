@@ -190,6 +190,7 @@ pub fn rollout_case(
     forecaster: &Forecaster,
 ) -> Result<Option<Rollout>, RolloutError> {
     settings.check()?;
+    let world = World::new(case, settings, utility)?;
     let plans = plan_candidates(case).map_err(|source| RolloutError::Planner {
         case: case.id.clone(),
         source,
@@ -197,7 +198,6 @@ pub fn rollout_case(
     if is_parked(&plans) {
         return Ok(None);
     }
-    let world = World::new(case, settings, utility)?;
     let driver = reactor
         .driver(case, case_seed(settings.seed, &case.id, Stream::Reactor))
         .map_err(|source| RolloutError::Reactor {

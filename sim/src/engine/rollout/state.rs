@@ -40,6 +40,29 @@ fn dist(a: [f32; 2], b: [f32; 2]) -> f32 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
+/// Checks that every agent has one position, heading and validity flag per step of the case,
+/// with the current step inside them.
+fn check_layout(case: &Case) -> Result<(), RolloutError> {
+    let steps = case.ego.xy_m.len();
+    let agents = [("ego", &case.ego), ("object", &case.object)]
+        .into_iter()
+        .chain(case.others.iter().map(|a| ("other agent", a)));
+    for (role, a) in agents {
+        let lengths = [a.xy_m.len(), a.heading_rad.len(), a.valid.len()];
+        if lengths.iter().any(|&n| n != steps) || case.current >= steps {
+            return Err(RolloutError::Case {
+                case: case.id.clone(),
+                reason: format!(
+                    "{role} track {} has {lengths:?} positions, headings and flags, expected \
+                     {steps} each with the current step {} inside",
+                    a.track_id, case.current
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Step lengths of `path` averaged over a centred window of `2 * half + 1` steps (clipped to
 /// the steps there are), m.
 fn reference_steps_m(path: &[[f32; 2]], half: usize) -> Vec<f32> {
@@ -65,6 +88,7 @@ impl<'a> World<'a> {
             case: case.id.clone(),
             reason,
         };
+        check_layout(case)?;
         let steps = case.future_steps();
         let ego = &case.ego;
         let logged = ego.from_current_m(case.current);
