@@ -611,7 +611,13 @@ fn leader(
         let half_m = 0.5 * (hi - lo);
         let along_m = lo + half_m - lane.arc_m[seg];
         let centre_m = [p[0] + d[0] * along_m, p[1] + d[1] * along_m];
-        if norm(sub(centre_m, ego.centre_m)) > half_m + object.half_width_m + ego.radius_m {
+        // Squared distances: this prefilter runs for every segment of the corridor at every
+        // step, and hypot is slow.
+        let (apart, reach_m) = (
+            sub(centre_m, ego.centre_m),
+            half_m + object.half_width_m + ego.radius_m,
+        );
+        if dot(apart, apart) > reach_m * reach_m {
             continue;
         }
         let piece = Cuboid::new(Vector::new(half_m, object.half_width_m));

@@ -112,6 +112,29 @@ impl Polyline {
         [a[0] + d[0] * along, a[1] + d[1] * along]
     }
 
+    /// [`Polyline::point_at`] of each arc length, walking the segments forward while the arc
+    /// lengths do not decrease (a search where one does): the same points, without a search per
+    /// point (plans and rollouts place dozens of points per step).
+    pub fn points_along(&self, s_m: &[f32]) -> Vec<[f32; 2]> {
+        let last = self.points_m.len().saturating_sub(2);
+        let (mut i, mut previous) = (0, f32::NEG_INFINITY);
+        s_m.iter()
+            .map(|&s| {
+                if s >= previous {
+                    while i < last && self.arc_m[i + 1] <= s {
+                        i += 1;
+                    }
+                } else {
+                    i = self.segment(s);
+                }
+                previous = s;
+                let (a, d) = (self.points_m[i], self.direction(i));
+                let along = s - self.arc_m[i];
+                [a[0] + d[0] * along, a[1] + d[1] * along]
+            })
+            .collect()
+    }
+
     /// Heading at arc length `s_m`, rad.
     pub fn heading_at(&self, s_m: f32) -> f32 {
         let d = self.direction(self.segment(s_m));
@@ -291,10 +314,9 @@ pub fn retime(
     speed0_mps: f32,
     limits: AccelLimits,
 ) -> Vec<[f32; 2]> {
-    retimed_progress_m(progress_m, scale, step_s, speed0_mps, limits)
-        .into_iter()
-        .map(|s| path.point_at(s))
-        .collect()
+    path.points_along(&retimed_progress_m(
+        progress_m, scale, step_s, speed0_mps, limits,
+    ))
 }
 
 #[cfg(test)]
@@ -319,6 +341,35 @@ mod tests {
         let (s, d) = p.project([12.0, 4.0]);
         assert!((s - 14.0).abs() < 1e-5 && (d - 2.0).abs() < 1e-5);
         assert!((p.project([-2.0, 1.0]).0 + 2.0).abs() < 1e-5);
+    }
+
+    #[test]
+    fn points_along_are_point_at_whatever_the_order() {
+        let p = Polyline::new([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [3.0, 12.0]]).unwrap();
+        let s = [
+            -2.0,
+            0.0,
+            4.0,
+            10.0,
+            10.0,
+            13.5,
+            25.0,
+            7.0,
+            31.0,
+            f32::NAN,
+            1.0,
+            40.0,
+        ];
+        let along = p.points_along(&s);
+        for (&s, q) in s.iter().zip(&along) {
+            let r = p.point_at(s);
+            assert!(
+                r.map(f32::to_bits) == q.map(f32::to_bits),
+                "{s}: {r:?} vs {q:?}"
+            );
+        }
+        let one = Polyline::new([[1.0, 2.0]]).unwrap();
+        assert_eq!(one.points_along(&[0.5, -1.0]), vec![[1.5, 2.0], [0.0, 2.0]]);
     }
 
     #[test]

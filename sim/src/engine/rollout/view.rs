@@ -75,11 +75,20 @@ pub fn view_case(world: &World, state: &SimState) -> (Case, [f32; 2]) {
     let steps = case.current + 1 + world.steps;
     let mut ego = observed_agent(&case.ego, state.ego_window.iter().copied(), shift_m, steps);
     let mut along_m = state.ego.travelled_m;
-    for k in 0..world.steps {
-        along_m += world.reference_step(state.step + k);
-        ego.xy_m
-            .push(shifted(world.route.line().point_at(along_m), shift_m));
-        ego.heading_rad.push(world.route.heading_at(along_m));
+    let reference_m: Vec<f32> = (0..world.steps)
+        .map(|k| {
+            along_m += world.reference_step(state.step + k);
+            along_m
+        })
+        .collect();
+    let line = world.route.line();
+    for (p, &s) in line
+        .points_along(&reference_m)
+        .into_iter()
+        .zip(&reference_m)
+    {
+        ego.xy_m.push(shifted(p, shift_m));
+        ego.heading_rad.push(world.route.heading_at(s));
         ego.valid.push(true);
     }
     let mut object = observed_agent(
