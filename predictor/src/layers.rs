@@ -1,10 +1,13 @@
 //! The model's small layers: a fully connected layer with PyTorch's default initialisation, and
 //! dropout whose masks come from a seeded generator.
 
-use candle_core::{Result, Tensor};
+use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use candle_nn::{Init, VarBuilder};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+
+use crate::host::{cpu_slice, with_host};
+use crate::matmul::{Mat, matmul};
 
 /// PyTorch's default bound for a layer with `fan_in` inputs: `1 / sqrt(fan_in)`
 /// (`torch.nn.Linear.reset_parameters`: kaiming_uniform with a = sqrt(5) for the weight and the
@@ -54,16 +57,111 @@ impl Linear {
     }
 }
 
-/// `x W^T + b` for `x` [rows, in], `weight` [out, in], `bias` \[out\], as one matrix product of
-/// `[x, 1]` with `[W, b]^T`. The result is the same sum (the bias is one more term of each dot
-/// product), but its gradient needs no broadcast node of the output's size, whose backward in
-/// candle is a slow strided reduction over the rows.
+/// `x W^T + b` for `x` [rows, in], `weight` [out, in], `bias` \[out\], as one graph node
+/// ([`Affine`]) with a hand-written backward pass. In candle's own operations the product, the
+/// bias broadcast and their gradients are five nodes, each allocating a result and a zeroed
+/// gradient, and its matmul splits these small products over threads at a cost larger than
+/// the product ([`crate::matmul`]).
 pub fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
-    let rows = x.dim(0)?;
-    let ones = Tensor::ones((rows, 1), x.dtype(), x.device())?;
-    let x_aug = Tensor::cat(&[x, &ones], 1)?;
-    let w_aug = Tensor::cat(&[weight, &bias.unsqueeze(1)?], 1)?;
-    x_aug.matmul(&w_aug.t()?)
+    x.contiguous()?
+        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, Affine)
+}
+
+/// [`affine`] in candle's own operations: the reference the fused operation is tested against.
+pub fn affine_unfused(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
+    x.matmul(&weight.t()?)?.broadcast_add(bias)
+}
+
+/// The fused `x W^T + b`: inputs x [R, I], W [O, I], b \[O\]; output [R, O]. Backward:
+/// `dx = dy W`, `dW = dy^T x`, `db = sum_rows dy` (each only for an input that needs it).
+struct Affine;
+
+impl Affine {
+    fn dims(x: &Layout, w: &Layout) -> Result<(usize, usize, usize)> {
+        let (rows, input) = x.shape().dims2()?;
+        let (out, w_in) = w.shape().dims2()?;
+        if w_in != input {
+            candle_core::bail!("affine: input [{rows}, {input}] for weight [{out}, {w_in}]");
+        }
+        Ok((rows, input, out))
+    }
+}
+
+impl CustomOp3 for Affine {
+    fn name(&self) -> &'static str {
+        "tip-affine"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (rows, input, out) = Self::dims(l1, l2)?;
+        let (x, w, b) = (cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, cpu_slice(s3, l3)?);
+        if b.len() != out {
+            candle_core::bail!("affine: bias of {} for {out} outputs", b.len());
+        }
+        let mut y = Vec::with_capacity(rows * out);
+        for _ in 0..rows {
+            y.extend_from_slice(b);
+        }
+        matmul(
+            &mut y,
+            Mat::new(x, rows, input),
+            Mat::new(w, out, input).t(),
+            true,
+        )?;
+        Ok((CpuStorage::F32(y), Shape::from((rows, out))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        b: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (rows, input) = x.dims2()?;
+        let out = w.dim(0)?;
+        with_host(grad, |g| {
+            let gx = if x.track_op() {
+                let mut gx = vec![0f32; rows * input];
+                with_host(w, |w| {
+                    matmul(&mut gx, Mat::new(g, rows, out), Mat::new(w, out, input), false)
+                })?;
+                Some(Tensor::from_vec(gx, (rows, input), x.device())?)
+            } else {
+                None
+            };
+            let gw = if w.track_op() {
+                let mut gw = vec![0f32; out * input];
+                with_host(x, |x| {
+                    matmul(&mut gw, Mat::new(g, rows, out).t(), Mat::new(x, rows, input), false)
+                })?;
+                Some(Tensor::from_vec(gw, (out, input), w.device())?)
+            } else {
+                None
+            };
+            let gb = if b.track_op() {
+                let mut gb = vec![0f32; out];
+                for row in g.chunks_exact(out) {
+                    for (s, v) in gb.iter_mut().zip(row) {
+                        *s += v;
+                    }
+                }
+                Some(Tensor::from_vec(gb, out, b.device())?)
+            } else {
+                None
+            };
+            Ok((gx, gw, gb))
+        })
+    }
 }
 
 /// Inverted dropout with probability `p` (PyTorch's `nn.Dropout`): at training time each
@@ -111,6 +209,37 @@ mod tests {
             y.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
             [5.5, -2.0, 3.0]
         );
+    }
+
+    #[test]
+    fn fused_affine_matches_candle_values_and_gradients() {
+        use candle_core::Var;
+        let dev = Device::Cpu;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut var = |dims: &[usize]| {
+            let n = dims.iter().product();
+            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
+        };
+        let (x, w, b) = (var(&[7, 5]), var(&[9, 5]), var(&[9]));
+        // A loss that weighs every output differently, so every gradient element differs.
+        let weights = Tensor::arange(0f32, 63.0, &dev)
+            .unwrap()
+            .reshape((7, 9))
+            .unwrap();
+        let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
+            let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
+            let grads = (&y * &weights).unwrap().sum_all().unwrap().backward().unwrap();
+            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
+            [host(&y), g(&x), g(&w), g(&b)]
+        };
+        for (fused, plain) in run(affine).iter().zip(run(affine_unfused).iter()) {
+            assert_eq!(fused.len(), plain.len());
+            for (p, q) in fused.iter().zip(plain) {
+                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+            }
+        }
     }
 
     #[test]

@@ -14,9 +14,10 @@
 //! - [`train`]: [`Trainer`] (Adam, seeded shuffling and dropout, a per-epoch hook, checkpoints
 //!   after every epoch, [`Trainer::resume`]); [`checkpoint`] holds the file format.
 //! - [`learned`]: [`LearnedPredictor`], a checkpoint behind the [`Predictor`] interface.
-//! - Building blocks: [`layers`] (linear layers, seeded dropout), [`lstm`] and [`distance_ops`]
-//!   (fused operations with hand-written gradients, which keep a training step at a few ms),
-//!   [`adam`], [`init`] and [`seed`] (seeded initialisation and random streams), [`host`].
+//! - Building blocks: [`layers`] (fused linear layers, seeded dropout), [`lstm`] and
+//!   [`distance_ops`] (fused operations with hand-written gradients, which keep a training step
+//!   at a few ms), [`matmul`] (single-threaded products into caller-owned buffers), [`adam`],
+//!   [`init`] and [`seed`] (seeded initialisation and random streams), [`host`].
 //! - [`toy`]: toy crossing examples for tests and benchmarks.
 //!
 //! Everything is f32 on the CPU. Every random choice (weight initialisation, shuffling, dropout
@@ -35,6 +36,7 @@ pub mod layers;
 pub mod learned;
 pub mod loss;
 pub mod lstm;
+pub mod matmul;
 pub mod model;
 pub mod seed;
 pub mod soft_utility;

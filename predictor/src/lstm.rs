@@ -13,11 +13,12 @@
 
 use std::sync::Mutex;
 
-use candle_core::{CpuStorage, CustomOp2, Device, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
 use crate::host::{cpu_slice, with_host};
 use crate::layers::{affine, pytorch_init};
+use crate::matmul::{Mat, matmul};
 
 /// LSTM parameters for input size I and hidden size H.
 #[derive(Debug, Clone)]
@@ -99,16 +100,39 @@ impl Lstm {
     }
 }
 
-/// `1 / (1 + e^-x)`.
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+/// `e^x` without libm, in a form the compiler vectorises (libm's `expf` is a call per element
+/// and was the largest item of the recurrence): Cody and Waite's range reduction `x = n ln 2 +
+/// r`, |r| <= ln 2 / 2, then the Taylor polynomial of degree 7 in r, whose remainder
+/// `r^8 / 8!` is below 1e-8 relative; `2^n` is built in the exponent bits. Inputs are clamped
+/// to [-87, 88], where `e^x` is a normal f32, which is all a sigmoid needs.
+fn exp(x: f32) -> f32 {
+    // ln 2 split into a part with 9 significant bits (n ln2_hi is exact for |n| < 2^15) and
+    // the rest (Cephes' constants).
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 * 2^23: adding and subtracting it rounds an f32 of magnitude < 2^22 to an integer.
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
 }
 
-/// `tanh x = 1 - 2 / (e^{2x} + 1)`: one `exp` (libm's `tanhf` costs several times more and
-/// was the largest item of a training step); absolute error below 1e-7, which is all the
-/// recurrence needs (exact at ±inf: 1 and -1).
+/// `1 / (1 + e^-x)`.
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + exp(-x))
+}
+
+/// `tanh x = 1 - 2 / (e^{2x} + 1)`: one `exp`; absolute error below 2e-7, which is all the
+/// recurrence needs (1 and -1 at the clamp).
 fn tanh(x: f32) -> f32 {
-    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
 }
 
 /// What the forward pass keeps for the backward pass, all [T, N, ...] row-major.
@@ -126,9 +150,10 @@ struct Trace {
 }
 
 /// The LSTM recurrence over all steps as one graph node: inputs the input projections
-/// [T, N, 4H] and `W_hh` [4H, H], output h_T [N, H]. The matrix products go through candle's
-/// (SIMD) matmul; the gates are plain loops. The forward pass keeps its activations for the
-/// backward pass (recomputed if absent).
+/// [T, N, 4H] and `W_hh` [4H, H], output h_T [N, H]. The recurrent products go straight into
+/// the trace's buffers ([`crate::matmul`]); the gates are loops over contiguous blocks of H
+/// that the compiler vectorises. The forward pass keeps its activations for the backward
+/// pass (recomputed if absent).
 pub struct LstmSequence {
     hidden: usize,
     trace: Mutex<Option<Trace>>,
@@ -153,7 +178,7 @@ impl LstmSequence {
                 w_hh.len()
             );
         }
-        let w_t = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?.t()?;
+        let w_t = Mat::new(w_hh, h4, h).t();
         let mut trace = Trace {
             steps,
             n,
@@ -162,33 +187,28 @@ impl LstmSequence {
             tanh_c: vec![0.0; steps * n * h],
             h: vec![0.0; steps * n * h],
         };
+        let nh = n * h;
         for t in 0..steps {
-            let (gs, hs) = (t * n * h4, t * n * h);
+            let (gs, hs) = (t * n * h4, t * nh);
+            let gates = &mut trace.gates[gs..gs + n * h4];
             if t > 0 {
-                let prev = Tensor::from_slice(&trace.h[hs - n * h..hs], (n, h), &Device::Cpu)?;
-                let rec = prev.matmul(&w_t)?.flatten_all()?.to_vec1::<f32>()?;
-                for (g, r) in trace.gates[gs..gs + n * h4].iter_mut().zip(rec) {
-                    *g += r;
-                }
+                matmul(gates, Mat::new(&trace.h[hs - nh..hs], n, h), w_t, true)?;
             }
             for row in 0..n {
+                let g = &mut gates[row * h4..(row + 1) * h4];
+                let (ifg, o) = g.split_at_mut(3 * h);
+                let (i_f, gg) = ifg.split_at_mut(2 * h);
+                i_f.iter_mut().chain(o.iter_mut()).for_each(|v| *v = sigmoid(*v));
+                gg.iter_mut().for_each(|v| *v = tanh(*v));
+                let k = hs + row * h;
+                let (i, f, gg, o) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..]);
                 for j in 0..h {
-                    let at = gs + row * h4 + j;
-                    let i = sigmoid(trace.gates[at]);
-                    let f = sigmoid(trace.gates[at + h]);
-                    let g = tanh(trace.gates[at + 2 * h]);
-                    let o = sigmoid(trace.gates[at + 3 * h]);
-                    trace.gates[at] = i;
-                    trace.gates[at + h] = f;
-                    trace.gates[at + 2 * h] = g;
-                    trace.gates[at + 3 * h] = o;
-                    let k = hs + row * h + j;
-                    let c_prev = if t > 0 { trace.c[k - n * h] } else { 0.0 };
-                    let c = f * c_prev + i * g;
+                    let c_prev = if t > 0 { trace.c[k + j - nh] } else { 0.0 };
+                    let c = f[j] * c_prev + i[j] * gg[j];
                     let tc = tanh(c);
-                    trace.c[k] = c;
-                    trace.tanh_c[k] = tc;
-                    trace.h[k] = o * tc;
+                    trace.c[k + j] = c;
+                    trace.tanh_c[k + j] = tc;
+                    trace.h[k + j] = o[j] * tc;
                 }
             }
         }
@@ -204,51 +224,46 @@ impl LstmSequence {
         grad_h: &[f32],
     ) -> Result<(Vec<f32>, Vec<f32>)> {
         let (steps, n, h) = (trace.steps, trace.n, self.hidden);
-        let h4 = 4 * h;
-        let w = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?;
+        let (h4, nh) = (4 * h, n * h);
+        let w = Mat::new(w_hh, h4, h);
         let mut dgates = vec![0f32; steps * n * h4];
         let mut dh = grad_h.to_vec();
-        let mut dc = vec![0f32; n * h];
+        let mut dc = vec![0f32; nh];
         for t in (0..steps).rev() {
-            let (gs, hs) = (t * n * h4, t * n * h);
+            let (gs, hs) = (t * n * h4, t * nh);
             for row in 0..n {
+                let at = gs + row * h4;
+                let g = &trace.gates[at..at + h4];
+                let d = &mut dgates[at..at + h4];
+                let k = row * h;
                 for j in 0..h {
-                    let at = gs + row * h4 + j;
-                    let (i, f, g, o) = (
-                        trace.gates[at],
-                        trace.gates[at + h],
-                        trace.gates[at + 2 * h],
-                        trace.gates[at + 3 * h],
-                    );
-                    let k = row * h + j;
-                    let tc = trace.tanh_c[hs + k];
-                    let c_prev = if t > 0 { trace.c[hs + k - n * h] } else { 0.0 };
-                    let dhk = dh[k];
-                    let dct = dc[k] + dhk * o * (1.0 - tc * tc);
-                    dgates[at] = dct * g * i * (1.0 - i);
-                    dgates[at + h] = dct * c_prev * f * (1.0 - f);
-                    dgates[at + 2 * h] = dct * i * (1.0 - g * g);
-                    dgates[at + 3 * h] = dhk * tc * o * (1.0 - o);
-                    dc[k] = dct * f;
+                    let (i, f, gg, o) = (g[j], g[h + j], g[2 * h + j], g[3 * h + j]);
+                    let tc = trace.tanh_c[hs + k + j];
+                    let c_prev = if t > 0 { trace.c[hs + k + j - nh] } else { 0.0 };
+                    let dhk = dh[k + j];
+                    let dct = dc[k + j] + dhk * o * (1.0 - tc * tc);
+                    d[j] = dct * gg * i * (1.0 - i);
+                    d[h + j] = dct * c_prev * f * (1.0 - f);
+                    d[2 * h + j] = dct * i * (1.0 - gg * gg);
+                    d[3 * h + j] = dhk * tc * o * (1.0 - o);
+                    dc[k + j] = dct * f;
                 }
             }
             if t > 0 {
-                let dg = Tensor::from_slice(&dgates[gs..gs + n * h4], (n, h4), &Device::Cpu)?;
-                dh = dg.matmul(&w)?.flatten_all()?.to_vec1::<f32>()?;
+                matmul(&mut dh, Mat::new(&dgates[gs..gs + n * h4], n, h4), w, false)?;
             }
         }
         // dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}: one product over all steps.
-        let grad_w = if steps > 1 {
-            let dg = Tensor::from_slice(&dgates[n * h4..], ((steps - 1) * n, h4), &Device::Cpu)?;
-            let hp = Tensor::from_slice(
-                &trace.h[..(steps - 1) * n * h],
-                ((steps - 1) * n, h),
-                &Device::Cpu,
+        let mut grad_w = vec![0f32; h4 * h];
+        if steps > 1 {
+            let rows = (steps - 1) * n;
+            matmul(
+                &mut grad_w,
+                Mat::new(&dgates[n * h4..], rows, h4).t(),
+                Mat::new(&trace.h[..rows * h], rows, h),
+                false,
             )?;
-            dg.t()?.matmul(&hp)?.flatten_all()?.to_vec1::<f32>()?
-        } else {
-            vec![0.0; h4 * h]
-        };
+        }
         Ok((dgates, grad_w))
     }
 }
@@ -310,6 +325,25 @@ mod tests {
     use super::*;
     use candle_core::{DType, Device};
     use std::collections::HashMap;
+
+    #[test]
+    fn fast_exp_sigmoid_and_tanh_match_f64() {
+        // Every 1/1000 over [-80, 80]: e^x within 3e-7 relative of f64's exp (a few f32 ulps;
+        // the polynomial's own error is below 1e-8), sigmoid and tanh within 2e-7 absolute (near
+        // tanh = -1, `e^{2x} + 1` rounds to 1 once e^{2x} is below half an f32 ulp, 6e-8).
+        for i in -80_000..=80_000 {
+            let x = i as f32 / 1000.0;
+            let xd = f64::from(x);
+            let e = xd.exp();
+            assert!(((f64::from(exp(x)) - e) / e).abs() < 3e-7, "exp {x}");
+            let s = 1.0 / (1.0 + (-xd).exp());
+            assert!((f64::from(sigmoid(x)) - s).abs() < 2e-7, "sigmoid {x}");
+            assert!((f64::from(tanh(x)) - xd.tanh()).abs() < 2e-7, "tanh {x}");
+        }
+        // Far outside the clamp: e^-87 = 1.6e-38, so sigmoid(-inf) comes out as that, not 0.
+        assert!(sigmoid(-1e30) < 2e-38 && sigmoid(1e30) == 1.0);
+        assert_eq!((tanh(-1e30), tanh(1e30)), (-1.0, 1.0));
+    }
 
     #[test]
     fn one_unit_matches_a_hand_calculation() {
