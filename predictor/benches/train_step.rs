@@ -1,26 +1,49 @@
-//! Time of one training step (forward, loss, backward, Adam) at the paper's batch of 32, K = 6:
-//! planning (three plans per example) and warning (joint), on toy crossings.
+//! Time of one training step (forward, loss, backward, Adam) at K = 6 on toy crossings:
+//! planning (three plans per example) at the paper's batch of 32 on one thread, and at batch
+//! 96 in two shards of 48 on one and on two threads (the PyTorch comparison in
+//! `benches/results/speed.md`); warning (joint) at batch 32. Throughput is in examples.
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use planner::{PlanningUtility, Task, WarningUtility};
-use predictor::{TrainConfig, Trainer, toy};
+use predictor::{PlanExample, TrainConfig, Trainer, toy};
+
+fn planning(c: &mut Criterion, name: &str, plans: &[PlanExample], config: TrainConfig) {
+    let mut trainer = Trainer::for_examples(config, plans).expect("trainer");
+    let mut group = c.benchmark_group("train_step");
+    group.throughput(Throughput::Elements(plans.len() as u64));
+    group.bench_function(name, |b| {
+        b.iter(|| trainer.train_epoch(plans).expect("step"))
+    });
+    group.finish();
+}
 
 fn train_step(c: &mut Criterion) {
-    let plans = toy::plan_examples(32, 1, &PlanningUtility::default()).expect("toy examples");
-    let config = TrainConfig::default();
-    let mut trainer = Trainer::for_examples(config.clone(), &plans).expect("trainer");
-    c.bench_function("train_step/planning_b32_k6", |b| {
-        b.iter(|| trainer.train_epoch(&plans).expect("step"))
-    });
+    let utility = PlanningUtility::default();
+    let plans32 = toy::plan_examples(32, 1, &utility).expect("toy examples");
+    planning(c, "planning_b32_k6", &plans32, TrainConfig::default());
+    let plans96 = toy::plan_examples(96, 1, &utility).expect("toy examples");
+    for threads in [1, 2] {
+        let config = TrainConfig {
+            batch: 96,
+            shard: 48,
+            threads,
+            ..TrainConfig::default()
+        };
+        let name = format!("planning_b96_k6_shard48_threads{threads}");
+        planning(c, &name, &plans96, config);
+    }
     let warnings = toy::warning_examples(32, 2, &WarningUtility::default()).expect("toy examples");
     let config = TrainConfig {
         task: Task::Warning,
-        ..config
+        ..TrainConfig::default()
     };
     let mut trainer = Trainer::for_examples(config, &warnings).expect("trainer");
-    c.bench_function("train_step/warning_b32_k6", |b| {
+    let mut group = c.benchmark_group("train_step");
+    group.throughput(Throughput::Elements(32));
+    group.bench_function("warning_b32_k6", |b| {
         b.iter(|| trainer.train_epoch(&warnings).expect("step"))
     });
+    group.finish();
 }
 
 criterion_group!(benches, train_step);

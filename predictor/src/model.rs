@@ -377,7 +377,14 @@ mod tests {
             start_xy: Tensor::zeros((2, 2, 2), candle_core::DType::F32, &dev).unwrap(),
         };
         let run = |train, seed| {
-            let mut r = rng(seed, Stream::Dropout { epoch: 0, batch: 0 });
+            let mut r = rng(
+                seed,
+                Stream::Dropout {
+                    epoch: 0,
+                    batch: 0,
+                    shard: 0,
+                },
+            );
             let out = model.forward_t(&input, train, Some(&mut r)).unwrap();
             assert_eq!(out.offsets_m.dims(), &[2, 1, 3, 7, 2, 2]);
             out.offsets_m

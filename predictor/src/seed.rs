@@ -16,12 +16,16 @@ pub enum Stream {
         /// Epoch index (0-based).
         epoch: u64,
     },
-    /// The dropout masks of one training batch.
+    /// The dropout masks of one shard of a training batch.
     Dropout {
         /// Epoch index (0-based).
         epoch: u64,
         /// Batch index within the epoch (0-based).
         batch: u64,
+        /// Shard index within the batch (0-based; [`crate::TrainConfig::shard`]). Shard 0's
+        /// seed does not mix in this coordinate, so a batch of one shard draws from the
+        /// batch's own stream.
+        shard: u64,
     },
 }
 
@@ -35,14 +39,18 @@ fn splitmix64(mut z: u64) -> u64 {
 
 /// The 64-bit seed of `stream` in the run seeded with `seed`.
 pub fn derive(seed: u64, stream: Stream) -> u64 {
-    let (tag, a, b) = match stream {
-        Stream::Init => (1, 0, 0),
-        Stream::Shuffle { epoch } => (2, epoch, 0),
-        Stream::Dropout { epoch, batch } => (3, epoch, batch),
+    let (tag, a, b, shard) = match stream {
+        Stream::Init => (1, 0, 0, 0),
+        Stream::Shuffle { epoch } => (2, epoch, 0, 0),
+        Stream::Dropout {
+            epoch,
+            batch,
+            shard,
+        } => (3, epoch, batch, shard),
     };
-    [tag, a, b]
-        .into_iter()
-        .fold(splitmix64(seed), |h, x| splitmix64(h ^ splitmix64(x)))
+    let mix = |h: u64, x: u64| splitmix64(h ^ splitmix64(x));
+    let h = [tag, a, b].into_iter().fold(splitmix64(seed), mix);
+    if shard == 0 { h } else { mix(h, shard) }
 }
 
 /// A `ChaCha8Rng` for `stream` in the run seeded with `seed`.
@@ -56,10 +64,17 @@ mod tests {
 
     #[test]
     fn streams_differ_and_repeat() {
-        let a = derive(7, Stream::Dropout { epoch: 1, batch: 2 });
-        assert_eq!(a, derive(7, Stream::Dropout { epoch: 1, batch: 2 }));
-        assert_ne!(a, derive(7, Stream::Dropout { epoch: 2, batch: 1 }));
-        assert_ne!(a, derive(8, Stream::Dropout { epoch: 1, batch: 2 }));
+        let dropout = |epoch, batch, shard| Stream::Dropout {
+            epoch,
+            batch,
+            shard,
+        };
+        let a = derive(7, dropout(1, 2, 0));
+        assert_eq!(a, derive(7, dropout(1, 2, 0)));
+        assert_ne!(a, derive(7, dropout(2, 1, 0)));
+        assert_ne!(a, derive(8, dropout(1, 2, 0)));
+        assert_ne!(a, derive(7, dropout(1, 2, 1)));
+        assert_ne!(derive(7, dropout(1, 2, 1)), derive(7, dropout(1, 2, 2)));
         assert_ne!(
             derive(7, Stream::Init),
             derive(7, Stream::Shuffle { epoch: 0 })

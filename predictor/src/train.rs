@@ -9,8 +9,11 @@
 //!
 //! Threads: candle's operations on these small tensors are fastest on one thread (its own
 //! thread pools only add contention on a busy machine, measured about 1.8x slower on 2 cores),
-//! so every trainer runs its steps on a private single-thread rayon pool; run several trainers
-//! (seeds, alphas) side by side for parallelism. The hook runs on the caller's thread.
+//! so every trainer runs its steps on a private rayon pool of [`TrainConfig::threads`] threads
+//! (default 1) and parallelises over the shards of a batch ([`TrainConfig::shard`]): each
+//! shard is its own graph on one thread, and the shards' gradients are summed in shard order,
+//! so the thread count never changes the result. Run several trainers (seeds, alphas) side by
+//! side for more parallelism. The hook runs on the caller's thread.
 //!
 //! The per-epoch [`Hook`] runs after each epoch's training and before its checkpoint: the caller
 //! validates there (with [`Trainer::evaluate_loss`], or with [`Trainer::predictor`] and the
@@ -21,9 +24,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use candle_core::Tensor;
+use candle_core::backprop::GradStore;
 use candle_nn::{VarBuilder, VarMap};
 use planner::Task;
 use rand::seq::SliceRandom;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::PredictorError;
@@ -37,6 +42,9 @@ use crate::loss::{LossConfig, LossValues, loss};
 use crate::model::{ModelConfig, TipModel};
 use crate::seed::{self, Stream};
 use crate::soft_utility::UtilityParams;
+
+/// The most threads a trainer takes ([`TrainConfig::threads`]).
+pub const MAX_THREADS: usize = 256;
 
 /// Training settings; the [`Default`] is the paper's (planning task).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,6 +66,15 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Softmax temperature of L_task (paper: 1; an extension, [`crate::loss`]).
     pub temperature: f64,
+    /// Examples per gradient shard (default 32): each batch is split into shards of this size,
+    /// whose gradients are computed separately (in parallel over `threads`) and summed in shard
+    /// order before the Adam step. The result depends on the shard size (float sums in another
+    /// order) but never on the thread count; a shard at least as large as the batch trains
+    /// the batch as one graph.
+    pub shard: usize,
+    /// Threads the shards of a batch run on (default 1; candle is fastest single-threaded on
+    /// each of these small graphs, so parallelism comes from shards). Does not change results.
+    pub threads: usize,
 }
 
 impl Default for TrainConfig {
@@ -71,6 +88,8 @@ impl Default for TrainConfig {
             lr: 1e-3,
             seed: 0,
             temperature: 1.0,
+            shard: 32,
+            threads: 1,
         }
     }
 }
@@ -83,10 +102,16 @@ impl TrainConfig {
         if !(self.alpha.is_finite() && self.alpha >= 0.0) {
             return bad(format!("alpha {} is not finite and >= 0", self.alpha));
         }
-        if self.k == 0 || self.epochs == 0 || self.batch == 0 {
+        if self.k == 0 || self.epochs == 0 || self.batch == 0 || self.shard == 0 {
             return bad(format!(
-                "k {}, epochs {} and batch {} must be >= 1",
-                self.k, self.epochs, self.batch
+                "k {}, epochs {}, batch {} and shard {} must be >= 1",
+                self.k, self.epochs, self.batch, self.shard
+            ));
+        }
+        if !(1..=MAX_THREADS).contains(&self.threads) {
+            return bad(format!(
+                "threads {} is not in 1..={MAX_THREADS}",
+                self.threads
             ));
         }
         if !(self.lr.is_finite() && self.lr > 0.0) {
@@ -201,7 +226,7 @@ impl Trainer {
             },
         )?;
         let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(1)
+            .num_threads(config.threads)
             .thread_name(|_| "tip-train".into())
             .build()?;
         Ok(Self {
@@ -363,27 +388,24 @@ impl Trainer {
         let mut sum = LossValues::default();
         let mut batches = 0;
         for (i, chunk) in order.chunks(self.config.batch).enumerate() {
-            let refs: Vec<&E> = chunk.iter().map(|&j| &examples[j]).collect();
-            let batch = E::batch(&refs)?;
-            let mut rng = seed::rng(
-                self.config.seed,
-                Stream::Dropout {
-                    epoch,
-                    batch: i as u64,
-                },
-            );
-            let input = batch.input()?;
-            let out = self.model.forward_t(&input, true, Some(&mut rng))?;
-            let terms = loss(&loss_cfg, &out, &batch)?;
-            let values = terms.values()?;
-            if !values.total.is_finite() {
-                return Err(PredictorError::Diverged {
-                    epoch: self.epochs_done + 1,
-                    batch: i,
+            let shards = self.shard_gradients(examples, chunk, &loss_cfg, epoch, i as u64)?;
+            let mut grads: Option<GradStore> = None;
+            for (values, shard_grads, len) in shards {
+                if !values.total.is_finite() {
+                    return Err(PredictorError::Diverged {
+                        epoch: self.epochs_done + 1,
+                        batch: i,
+                    });
+                }
+                accumulate(&mut sum, &values, len);
+                grads = Some(match grads {
+                    None => shard_grads,
+                    Some(total) => add_gradients(total, &shard_grads, &self.varmap)?,
                 });
             }
-            self.adam.step(&terms.total.backward()?)?;
-            accumulate(&mut sum, &values, refs.len());
+            if let Some(grads) = grads {
+                self.adam.step(&grads)?;
+            }
             batches += 1;
         }
         self.epochs_done += 1;
@@ -396,6 +418,47 @@ impl Trainer {
         };
         self.history.push(metrics.clone());
         Ok(metrics)
+    }
+
+    /// Each shard's loss values (its means), gradients and size for the batch of examples
+    /// `chunk` (indices into `examples`), batch `batch` of epoch `epoch`, in shard order. A
+    /// shard's loss is scaled by its share of the batch, so the gradients sum to those of the
+    /// batch mean. Shards run in parallel on the trainer's pool when it has several threads.
+    fn shard_gradients<E: TrainExample>(
+        &self,
+        examples: &[E],
+        chunk: &[usize],
+        loss_cfg: &LossConfig,
+        epoch: u64,
+        batch: u64,
+    ) -> Result<Vec<(LossValues, GradStore, usize)>, PredictorError> {
+        let shards: Vec<&[usize]> = chunk.chunks(self.config.shard).collect();
+        let share = |len: usize| (shards.len() > 1).then(|| len as f64 / chunk.len() as f64);
+        let run = |(s, indices): (usize, &&[usize])| {
+            let refs: Vec<&E> = indices.iter().map(|&j| &examples[j]).collect();
+            let stream = Stream::Dropout {
+                epoch,
+                batch,
+                shard: s as u64,
+            };
+            let mut rng = seed::rng(self.config.seed, stream);
+            let batch = E::batch(&refs)?;
+            let out = self
+                .model
+                .forward_t(&batch.input()?, true, Some(&mut rng))?;
+            let terms = loss(loss_cfg, &out, &batch)?;
+            let values = terms.values()?;
+            let total = match share(refs.len()) {
+                Some(share) => (terms.total * share)?,
+                None => terms.total,
+            };
+            Ok((values, total.backward()?, refs.len()))
+        };
+        if self.config.threads > 1 && shards.len() > 1 {
+            shards.par_iter().enumerate().map(run).collect()
+        } else {
+            shards.iter().enumerate().map(run).collect()
+        }
     }
 
     /// The loss terms on `examples` without dropout and without training, the mean over
@@ -526,4 +589,23 @@ fn mean(sum: &LossValues, n: usize) -> LossValues {
         acc: sum.acc / n,
         task: sum.task / n,
     }
+}
+
+/// `total` plus the gradients of `more`, variable by variable (the variables of `varmap`).
+fn add_gradients(
+    mut total: GradStore,
+    more: &GradStore,
+    varmap: &VarMap,
+) -> Result<GradStore, PredictorError> {
+    for (_, var) in sorted_vars(varmap)? {
+        let Some(g) = more.get(var.as_tensor()) else {
+            continue;
+        };
+        let sum = match total.get(var.as_tensor()) {
+            Some(t) => (t + g)?,
+            None => g.clone(),
+        };
+        total.insert(var.as_tensor(), sum);
+    }
+    Ok(total)
 }

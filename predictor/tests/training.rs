@@ -126,6 +126,68 @@ fn one_seed_one_model_and_training_lowers_the_loss() {
 }
 
 #[test]
+fn the_thread_count_never_changes_the_model() {
+    // Batches of 12 in shards of 5 (5 + 5 + 2, so the shards differ in size): 1, 2 and 3
+    // threads give bitwise the same weights and losses.
+    let examples = toy::plan_examples(36, 8, &PlanningUtility::default()).unwrap();
+    let train = |threads| {
+        let config = TrainConfig {
+            batch: 12,
+            shard: 5,
+            threads,
+            ..small(Task::Planning, 2)
+        };
+        let mut t = Trainer::for_examples(config, &examples).unwrap();
+        t.fit(&examples, &mut no_hook).unwrap();
+        (weights(&t), t.history().to_vec())
+    };
+    let one = train(1);
+    assert_eq!(train(2), one);
+    assert_eq!(train(3), one);
+}
+
+#[test]
+fn shards_sum_to_the_batch_loss() {
+    // Without dropout (so that no mask depends on the split), the first epoch's training loss
+    // is that of the initial weights: the shard means weighted by shard size give the batch
+    // mean, whatever the split (float rounding aside).
+    let examples = toy::plan_examples(24, 9, &PlanningUtility::default()).unwrap();
+    let first_loss = |shard| {
+        let config = TrainConfig {
+            batch: 24,
+            shard,
+            ..small(Task::Planning, 1)
+        };
+        let model = predictor::ModelConfig {
+            dropout: 0.0,
+            ..predictor::ModelConfig::paper(Task::Planning, config.k, 11, 80)
+        };
+        let mut t = Trainer::new(config, model).unwrap();
+        t.fit(&examples, &mut no_hook).unwrap();
+        t.history()[0].train
+    };
+    let whole = first_loss(24);
+    for shard in [5, 8, 12] {
+        let split = first_loss(shard);
+        for (a, b) in [
+            (split.total, whole.total),
+            (split.acc, whole.acc),
+            (split.task, whole.task),
+        ] {
+            assert!((a - b).abs() < 1e-5 * b.abs().max(1.0), "shard {shard}: {a} vs {b}");
+        }
+    }
+    let zero = TrainConfig {
+        shard: 0,
+        ..TrainConfig::default()
+    };
+    assert!(matches!(
+        Trainer::for_examples(zero, &examples),
+        Err(PredictorError::Config { .. })
+    ));
+}
+
+#[test]
 fn a_checkpoint_loads_into_the_same_forecasts() {
     let examples = toy::plan_examples(16, 5, &PlanningUtility::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
