@@ -77,13 +77,11 @@ enum DistanceTrace {
 }
 
 impl Distance {
-    fn a_at(&self, ni: usize, ki: usize, ti: usize) -> usize {
-        ((ni * self.k + ki) * self.t + ti) * 2
-    }
-
-    fn b_at(&self, ni: usize, ki: usize, ti: usize) -> usize {
-        let r = if self.refs == 1 { 0 } else { ki };
-        ((ni * self.refs + r) * self.t + ti) * 2
+    /// The T points of sample (n, k) and of its reference, as flat [T, 2] slices.
+    fn rows<'a>(&self, a: &'a [f32], b: &'a [f32], s: usize) -> (&'a [f32], &'a [f32]) {
+        let r = if self.refs == 1 { s / self.k } else { s };
+        let span = self.t * 2;
+        (&a[s * span..(s + 1) * span], &b[r * span..(r + 1) * span])
     }
 
     fn forward(&self, a: &[f32], b: &[f32]) -> Result<(Vec<f32>, DistanceTrace)> {
@@ -93,76 +91,86 @@ impl Distance {
             b.len(),
             self.n * self.refs * self.t * 2,
         )?;
-        let mut out = Vec::with_capacity(self.n * self.k);
-        let mut inv = Vec::new();
-        let mut closest = Vec::new();
-        for ni in 0..self.n {
-            for ki in 0..self.k {
-                let pair = |ti: usize| {
-                    let (i, j) = (self.a_at(ni, ki, ti), self.b_at(ni, ki, ti));
-                    diff(&a[i..i + 2], &b[j..j + 2])
-                };
-                let v = match self.reduce {
-                    Reduce::Mean => {
-                        let mut sum = 0.0;
-                        for ti in 0..self.t {
-                            let d = pair(ti).2;
-                            inv.push((1.0 / d) as f32);
-                            sum += d;
-                        }
-                        sum / self.t as f64
-                    }
-                    Reduce::Min => {
-                        let (ti, d2) = argmin_sq(self.t, |ti| {
-                            let (dx, dy, _) = pair(ti);
-                            dx * dx + dy * dy
-                        });
-                        let d = (d2 + EPS_M2).sqrt();
-                        closest.push((ti, (1.0 / d) as f32));
-                        d
-                    }
-                };
-                out.push(v as f32);
-            }
-        }
+        let samples = self.n * self.k;
+        let mut out = Vec::with_capacity(samples);
         let trace = match self.reduce {
-            Reduce::Mean => DistanceTrace::Mean(inv),
-            Reduce::Min => DistanceTrace::Min(closest),
+            Reduce::Mean => {
+                let mut inv = Vec::with_capacity(samples * self.t);
+                for s in 0..samples {
+                    let (pa, pb) = self.rows(a, b, s);
+                    let mut sum = 0.0;
+                    for (p, q) in pa.chunks_exact(2).zip(pb.chunks_exact(2)) {
+                        let d = diff(p, q).2;
+                        inv.push((1.0 / d) as f32);
+                        sum += d;
+                    }
+                    out.push((sum / self.t as f64) as f32);
+                }
+                DistanceTrace::Mean(inv)
+            }
+            Reduce::Min => {
+                let mut closest = Vec::with_capacity(samples);
+                for s in 0..samples {
+                    let (pa, pb) = self.rows(a, b, s);
+                    let (ti, d2) = argmin_sq(self.t, |ti| {
+                        let (dx, dy, _) = diff(&pa[2 * ti..2 * ti + 2], &pb[2 * ti..2 * ti + 2]);
+                        dx * dx + dy * dy
+                    });
+                    let d = (d2 + EPS_M2).sqrt();
+                    closest.push((ti, (1.0 / d) as f32));
+                    out.push(d as f32);
+                }
+                DistanceTrace::Min(closest)
+            }
         };
         Ok((out, trace))
     }
 
+    /// Gradients of the samples and (when `with_b`) of the references from the output
+    /// gradient `g` [N, K].
     fn backward(
         &self,
         a: &[f32],
         b: &[f32],
         g: &[f32],
         trace: &DistanceTrace,
-    ) -> (Vec<f32>, Vec<f32>) {
+        with_b: bool,
+    ) -> (Vec<f32>, Option<Vec<f32>>) {
         let mut ga = vec![0f32; a.len()];
-        let mut gb = vec![0f32; b.len()];
-        let mut push = |ni: usize, ki: usize, ti: usize, w: f32| {
-            let (i, j) = (self.a_at(ni, ki, ti), self.b_at(ni, ki, ti));
-            let (ux, uy) = (w * (a[i] - b[j]), w * (a[i + 1] - b[j + 1]));
-            ga[i] += ux;
-            ga[i + 1] += uy;
-            gb[j] -= ux;
-            gb[j + 1] -= uy;
-        };
-        for ni in 0..self.n {
-            for ki in 0..self.k {
-                let s = ni * self.k + ki;
-                match trace {
-                    DistanceTrace::Mean(inv) => {
-                        let scale = g[s] / self.t as f32;
-                        for ti in 0..self.t {
-                            push(ni, ki, ti, scale * inv[s * self.t + ti]);
-                        }
+        let mut gb = with_b.then(|| vec![0f32; b.len()]);
+        let span = self.t * 2;
+        for (s, &gs) in g.iter().enumerate() {
+            let (pa, pb) = self.rows(a, b, s);
+            let r = if self.refs == 1 { s / self.k } else { s };
+            let out_a = &mut ga[s * span..(s + 1) * span];
+            // ux = w (a - b) per point: the gradient of ||a - b|| scaled by w = g / d.
+            match trace {
+                DistanceTrace::Mean(inv) => {
+                    let scale = gs / self.t as f32;
+                    let inv = &inv[s * self.t..(s + 1) * self.t];
+                    for (((o, p), q), w) in out_a
+                        .chunks_exact_mut(2)
+                        .zip(pa.chunks_exact(2))
+                        .zip(pb.chunks_exact(2))
+                        .zip(inv)
+                    {
+                        let w = scale * w;
+                        o[0] = w * (p[0] - q[0]);
+                        o[1] = w * (p[1] - q[1]);
                     }
-                    DistanceTrace::Min(closest) => {
-                        let (ti, inv) = closest[s];
-                        push(ni, ki, ti, g[s] * inv);
-                    }
+                }
+                DistanceTrace::Min(closest) => {
+                    let (ti, inv) = closest[s];
+                    let w = gs * inv;
+                    let i = 2 * ti;
+                    out_a[i] = w * (pa[i] - pb[i]);
+                    out_a[i + 1] = w * (pa[i + 1] - pb[i + 1]);
+                }
+            }
+            if let Some(gb) = gb.as_mut() {
+                let out_b = &mut gb[r * span..(r + 1) * span];
+                for (o, v) in out_b.iter_mut().zip(out_a.iter()) {
+                    *o -= v;
                 }
             }
         }
@@ -196,6 +204,7 @@ impl CustomOp2 for Distance {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let with_b = b.track_op();
         let (ga, gb) = with_host(a, |a| {
             with_host(b, |b| {
                 with_host(grad, |g| {
@@ -203,16 +212,17 @@ impl CustomOp2 for Distance {
                         candle_core::Error::Msg("distance trace lock poisoned".into())
                     })?;
                     match slot.as_ref() {
-                        Some(trace) => Ok(self.backward(a, b, g, trace)),
-                        None => Ok(self.backward(a, b, g, &self.forward(a, b)?.1)),
+                        Some(trace) => Ok(self.backward(a, b, g, trace, with_b)),
+                        None => Ok(self.backward(a, b, g, &self.forward(a, b)?.1, with_b)),
                     }
                 })
             })
         })?;
-        Ok((
-            Some(Tensor::from_vec(ga, a.shape(), a.device())?),
-            Some(Tensor::from_vec(gb, b.shape(), b.device())?),
-        ))
+        let gb = match gb {
+            Some(gb) => Some(Tensor::from_vec(gb, b.shape(), b.device())?),
+            None => None,
+        };
+        Ok((Some(Tensor::from_vec(ga, a.shape(), a.device())?), gb))
     }
 }
 

@@ -46,14 +46,18 @@ impl Linear {
     /// The layer applied to `x` of shape [..., in]: [..., out]. Leading dimensions are
     /// flattened into one matrix product ([`affine`]).
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let dims = x.dims().to_vec();
-        let (lead, in_dim) = dims.split_at(dims.len().saturating_sub(1));
-        let rows: usize = lead.iter().product();
-        let x2 = x.reshape((rows, in_dim.first().copied().unwrap_or(1)))?;
-        let y = affine(&x2, &self.weight, &self.bias)?;
-        let mut out = lead.to_vec();
+        let mut out = x.dims().to_vec();
+        out.pop();
         out.push(self.weight.dim(0)?);
-        y.reshape(out)
+        self.forward_as(x, out)
+    }
+
+    /// [`Linear::forward`] with the result read as `shape` (as many elements as [..., out]),
+    /// without a reshape node in the graph (whose backward would copy the gradient).
+    pub fn forward_as(&self, x: &Tensor, shape: impl Into<Shape>) -> Result<Tensor> {
+        let in_dim = self.weight.dim(1)?;
+        let x2 = x.reshape((x.elem_count() / in_dim.max(1), in_dim))?;
+        affine_as(&x2, &self.weight, &self.bias, shape.into())
     }
 }
 
@@ -63,8 +67,17 @@ impl Linear {
 /// gradient, and its matmul splits these small products over threads at a cost larger than
 /// the product ([`crate::matmul`]).
 pub fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
-    x.contiguous()?
-        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, Affine)
+    let shape = Shape::from((x.dim(0)?, weight.dim(0)?));
+    affine_as(x, weight, bias, shape)
+}
+
+/// [`affine`] with the [rows, out] result read as `shape` (the same number of elements).
+pub fn affine_as(x: &Tensor, weight: &Tensor, bias: &Tensor, shape: Shape) -> Result<Tensor> {
+    x.contiguous()?.apply_op3(
+        &weight.contiguous()?,
+        &bias.contiguous()?,
+        Affine { shape },
+    )
 }
 
 /// [`affine`] in candle's own operations: the reference the fused operation is tested against.
@@ -72,9 +85,12 @@ pub fn affine_unfused(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tens
     x.matmul(&weight.t()?)?.broadcast_add(bias)
 }
 
-/// The fused `x W^T + b`: inputs x [R, I], W [O, I], b \[O\]; output [R, O]. Backward:
-/// `dx = dy W`, `dW = dy^T x`, `db = sum_rows dy` (each only for an input that needs it).
-struct Affine;
+/// The fused `x W^T + b`: inputs x [R, I], W [O, I], b \[O\]; output [R, O] read as `shape`.
+/// Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows dy` (each only for an input that
+/// needs it).
+struct Affine {
+    shape: Shape,
+}
 
 impl Affine {
     fn dims(x: &Layout, w: &Layout) -> Result<(usize, usize, usize)> {
@@ -103,8 +119,12 @@ impl CustomOp3 for Affine {
     ) -> Result<(CpuStorage, Shape)> {
         let (rows, input, out) = Self::dims(l1, l2)?;
         let (x, w, b) = (cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, cpu_slice(s3, l3)?);
-        if b.len() != out {
-            candle_core::bail!("affine: bias of {} for {out} outputs", b.len());
+        if b.len() != out || self.shape.elem_count() != rows * out {
+            candle_core::bail!(
+                "affine: bias of {} for {out} outputs, result {:?} for [{rows}, {out}]",
+                b.len(),
+                self.shape
+            );
         }
         let mut y = Vec::with_capacity(rows * out);
         for _ in 0..rows {
@@ -116,7 +136,7 @@ impl CustomOp3 for Affine {
             Mat::new(w, out, input).t(),
             true,
         )?;
-        Ok((CpuStorage::F32(y), Shape::from((rows, out))))
+        Ok((CpuStorage::F32(y), self.shape.clone()))
     }
 
     fn bwd(

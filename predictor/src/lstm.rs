@@ -17,7 +17,7 @@ use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
 use crate::host::{cpu_slice, with_host};
-use crate::layers::{affine, pytorch_init};
+use crate::layers::{affine_as, pytorch_init};
 use crate::matmul::{Mat, matmul};
 
 /// LSTM parameters for input size I and hidden size H.
@@ -47,16 +47,14 @@ impl Lstm {
         })
     }
 
-    /// The input projection of every step, `W_ih x_t + b_ih + b_hh`, laid out [T, N, 4H] (one
-    /// matrix product for all steps; each step's slice is contiguous). The biases are summed
-    /// here, on every call, so that the sum follows the variables as training updates them.
+    /// The input projection of every step, `W_ih x_t + b_ih + b_hh`, laid out [N, T, 4H] (one
+    /// matrix product for all steps). The biases are summed here, on every call, so that the
+    /// sum follows the variables as training updates them.
     fn input_projection(&self, x: &Tensor) -> Result<Tensor> {
         let (n, steps, input) = x.dims3()?;
         let bias = (&self.bias_ih + &self.bias_hh)?;
-        affine(&x.reshape((n * steps, input))?, &self.weight_ih, &bias)?
-            .reshape((n, steps, 4 * self.hidden))?
-            .transpose(0, 1)?
-            .contiguous()
+        let shape = Shape::from((n, steps, 4 * self.hidden));
+        affine_as(&x.reshape((n * steps, input))?, &self.weight_ih, &bias, shape)
     }
 
     /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1). The
@@ -77,8 +75,8 @@ impl Lstm {
         let w_hh_t = self.weight_hh.t()?;
         let hd = self.hidden;
         let mut state: Option<(Tensor, Tensor)> = None;
-        for t in 0..xproj.dim(0)? {
-            let mut gates = xproj.get(t)?;
+        for t in 0..xproj.dim(1)? {
+            let mut gates = xproj.narrow(1, t, 1)?.squeeze(1)?;
             if let Some((h, _)) = &state {
                 gates = (gates + h.matmul(&w_hh_t)?)?;
             }
@@ -112,7 +110,7 @@ fn exp(x: f32) -> f32 {
     const LN2_LO: f32 = -2.121_944_4e-4;
     // 1.5 * 2^23: adding and subtracting it rounds an f32 of magnitude < 2^22 to an integer.
     const ROUND: f32 = 12_582_912.0;
-    let x = x.clamp(-87.0, 88.0);
+    let x = x.max(-87.0).min(88.0);
     let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
     let r = x - n * LN2_HI - n * LN2_LO;
     let p = 1.0
@@ -121,7 +119,11 @@ fn exp(x: f32) -> f32 {
                 + r * (1.0 / 6.0
                     + r * (1.0 / 24.0
                         + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
-    p * f32::from_bits(((n as i32 + 127) as u32) << 23)
+    // 2^n from the bits of n + 127 + ROUND, whose low mantissa bits hold the integer n + 127
+    // (in 1..=254): integer operations only, which vectorise where a float-to-int cast does
+    // not.
+    let biased = (n + 127.0 + ROUND).to_bits().wrapping_sub(ROUND.to_bits());
+    p * f32::from_bits(biased << 23)
 }
 
 /// `1 / (1 + e^-x)`.
@@ -150,7 +152,8 @@ struct Trace {
 }
 
 /// The LSTM recurrence over all steps as one graph node: inputs the input projections
-/// [T, N, 4H] and `W_hh` [4H, H], output h_T [N, H]. The recurrent products go straight into
+/// [N, T, 4H] and `W_hh` [4H, H], output h_T [N, H]. The trace holds the steps time-major
+/// ([T, N, ...]), so that each step's rows are one contiguous block for its product. The recurrent products go straight into
 /// the trace's buffers ([`crate::matmul`]); the gates are loops over contiguous blocks of H
 /// that the compiler vectorises. The forward pass keeps its activations for the backward
 /// pass (recomputed if absent).
@@ -179,10 +182,18 @@ impl LstmSequence {
             );
         }
         let w_t = Mat::new(w_hh, h4, h).t();
+        // [N, T, 4H] -> [T, N, 4H].
+        let mut gates = Vec::with_capacity(xproj.len());
+        for t in 0..steps {
+            for row in 0..n {
+                let at = (row * steps + t) * h4;
+                gates.extend_from_slice(&xproj[at..at + h4]);
+            }
+        }
         let mut trace = Trace {
             steps,
             n,
-            gates: xproj.to_vec(),
+            gates,
             c: vec![0.0; steps * n * h],
             tanh_c: vec![0.0; steps * n * h],
             h: vec![0.0; steps * n * h],
@@ -198,7 +209,8 @@ impl LstmSequence {
                 let g = &mut gates[row * h4..(row + 1) * h4];
                 let (ifg, o) = g.split_at_mut(3 * h);
                 let (i_f, gg) = ifg.split_at_mut(2 * h);
-                i_f.iter_mut().chain(o.iter_mut()).for_each(|v| *v = sigmoid(*v));
+                i_f.iter_mut().for_each(|v| *v = sigmoid(*v));
+                o.iter_mut().for_each(|v| *v = sigmoid(*v));
                 gg.iter_mut().for_each(|v| *v = tanh(*v));
                 let k = hs + row * h;
                 let (i, f, gg, o) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..]);
@@ -215,7 +227,7 @@ impl LstmSequence {
         Ok(trace)
     }
 
-    /// Backward pass through time: gradients of the projected inputs [T, N, 4H] and of `W_hh`
+    /// Backward pass through time: gradients of the projected inputs [N, T, 4H] and of `W_hh`
     /// [4H, H] from the gradient of h_T.
     fn backward(
         &self,
@@ -264,7 +276,15 @@ impl LstmSequence {
                 false,
             )?;
         }
-        Ok((dgates, grad_w))
+        // [T, N, 4H] -> [N, T, 4H], the input's layout.
+        let mut grad_x = Vec::with_capacity(dgates.len());
+        for row in 0..n {
+            for t in 0..steps {
+                let at = (t * n + row) * h4;
+                grad_x.extend_from_slice(&dgates[at..at + h4]);
+            }
+        }
+        Ok((grad_x, grad_w))
     }
 }
 
@@ -280,7 +300,7 @@ impl CustomOp2 for LstmSequence {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (steps, n, _) = l1.shape().dims3()?;
+        let (n, steps, _) = l1.shape().dims3()?;
         let trace = self.run(cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, steps, n)?;
         let h = self.hidden;
         let last = trace.h[(steps - 1) * n * h..].to_vec();
@@ -297,7 +317,7 @@ impl CustomOp2 for LstmSequence {
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let (steps, n, _) = xproj.dims3()?;
+        let (n, steps, _) = xproj.dims3()?;
         let (gx, gw) = with_host(w_hh, |w| {
             with_host(grad, |g| {
                 let slot = self

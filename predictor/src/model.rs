@@ -226,10 +226,7 @@ impl TipModel {
         // Decoder: [B, P, in] -> [B, P, K T_f A 2] and [B, P, K].
         let d = self.decoder_hidden.forward(&joint_in)?.relu()?;
         Ok(ModelOutput {
-            offsets_m: self
-                .decoder_traj
-                .forward(&d)?
-                .reshape((b, p, k, tf, a, 2))?,
+            offsets_m: self.decoder_traj.forward_as(&d, (b, p, k, tf, a, 2))?,
             start_xy_m: input.start_xy.clone(),
             logits: self.decoder_logits.forward(&d)?,
         })
