@@ -139,7 +139,7 @@ impl Predictor for LearnedPredictor {
             .forward(&plan_input(&case.id, &observed, plans)?)?;
         let cfg = self.model.config();
         let (k, t) = (cfg.k, cfg.future_steps);
-        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let xy = out.xy_m_vec()?;
         let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
         let forecast = |p: usize| -> Result<Forecast, PredictorError> {
             let samples = (0..k)
@@ -164,7 +164,7 @@ impl Predictor for LearnedPredictor {
         let cfg = self.model.config();
         let (k, t) = (cfg.k, cfg.future_steps);
         // [1, 1, K, T, 2 (ego, object), 2].
-        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let xy = out.xy_m_vec()?;
         let agent = |s: usize, a: usize| -> Vec<[f32; 2]> {
             (0..t)
                 .map(|step| {

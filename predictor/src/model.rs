@@ -121,6 +121,24 @@ impl ModelOutput {
             .broadcast_add(&self.start_xy_m.reshape((b, 1, 1, 1, a, 2))?)
     }
 
+    /// [`ModelOutput::xy_m`] flattened row-major, computed on the host (inference: a loop over
+    /// the offsets costs less than candle's broadcast kernel and gives no graph).
+    pub fn xy_m_vec(&self) -> candle_core::Result<Vec<f32>> {
+        let mut xy = self.offsets_m.flatten_all()?.to_vec1::<f32>()?;
+        let start = self.start_xy_m.flatten_all()?.to_vec1::<f32>()?;
+        let (b, a) = (self.start_xy_m.dim(0)?, self.start_xy_m.dim(1)?);
+        // Each example's block of P K T_f steps holds A points per step.
+        let per_example = xy.len() / b.max(1);
+        for (block, origin) in xy.chunks_exact_mut(per_example).zip(start.chunks_exact(2 * a)) {
+            for step in block.chunks_exact_mut(2 * a) {
+                for (v, o) in step.iter_mut().zip(origin) {
+                    *v += o;
+                }
+            }
+        }
+        Ok(xy)
+    }
+
     /// The weights, softmax of the logits over K [B, P, K].
     pub fn weights(&self) -> candle_core::Result<Tensor> {
         candle_nn::ops::softmax(&self.logits, D::Minus1)
@@ -341,6 +359,7 @@ mod tests {
             .to_vec1::<f32>()
             .unwrap();
         assert!(xy.iter().all(|v| (v - 100.0).abs() < 10.0));
+        assert_eq!(out.xy_m_vec().unwrap(), xy);
         let w = out.weights().unwrap().sum(D::Minus1).unwrap();
         for s in w.flatten_all().unwrap().to_vec1::<f32>().unwrap() {
             assert!((s - 1.0).abs() < 1e-5);
@@ -399,6 +418,15 @@ mod tests {
             .to_vec1::<f32>()
             .unwrap();
         assert_eq!(run(false, 1), eval);
+        // Distinct starts per example and agent: the host positions equal the tensor ones.
+        let shifted = ModelInput {
+            start_xy: Tensor::from_vec((0..8).map(|i| i as f32 * 10.0).collect(), (2, 2, 2), &dev)
+                .unwrap(),
+            ..input.clone()
+        };
+        let out = model.forward(&shifted).unwrap();
+        let tensor_xy = out.xy_m().unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(out.xy_m_vec().unwrap(), tensor_xy);
         assert_eq!(run(true, 1), run(true, 1));
         assert_ne!(run(true, 1), run(true, 2));
         assert_ne!(run(true, 1), eval);
