@@ -1,5 +1,5 @@
-//! A single-layer LSTM over a whole sequence, written out so that the input projection of all
-//! steps is one matrix product and nothing leaves the tensor graph between steps.
+//! A single-layer LSTM over a whole sequence as one fused operation: the input projection of
+//! all steps is one matrix product, and nothing leaves the operation between steps.
 //!
 //! PyTorch's `nn.LSTM` equations and gate order (i, f, g, o), with its parameter names and
 //! shapes (`weight_ih` [4H, I], `weight_hh` [4H, H], `bias_ih` and `bias_hh` \[4H\]) and its
@@ -17,7 +17,7 @@ use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
 use crate::host::{cpu_slice, with_host};
-use crate::layers::{affine_as, pytorch_init};
+use crate::layers::{affine_unfused, pytorch_init};
 use crate::matmul::{Mat, matmul};
 
 /// LSTM parameters for input size I and hidden size H.
@@ -47,31 +47,25 @@ impl Lstm {
         })
     }
 
-    /// The input projection of every step, `W_ih x_t + b_ih + b_hh`, laid out [N, T, 4H] (one
-    /// matrix product for all steps). The biases are summed here, on every call, so that the
-    /// sum follows the variables as training updates them.
-    fn input_projection(&self, x: &Tensor) -> Result<Tensor> {
-        let (n, steps, input) = x.dims3()?;
-        let bias = (&self.bias_ih + &self.bias_hh)?;
-        let shape = Shape::from((n, steps, 4 * self.hidden));
-        affine_as(&x.reshape((n * steps, input))?, &self.weight_ih, &bias, shape)
-    }
-
-    /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1). The
-    /// recurrence runs as one fused operation ([`LstmSequence`]) with a hand-written
-    /// backward pass through time.
+    /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1), as one
+    /// fused operation ([`LstmSequence`]) with a hand-written backward pass through time. The
+    /// weights are packed into its second input on every call, so that the packing follows
+    /// the variables as training updates them.
     pub fn last_hidden(&self, x: &Tensor) -> Result<Tensor> {
-        let xproj = self.input_projection(x)?;
-        xproj.apply_op2(
-            &self.weight_hh.contiguous()?,
-            LstmSequence::new(self.hidden),
-        )
+        let bias = (&self.bias_ih + &self.bias_hh)?.unsqueeze(1)?;
+        let packed = Tensor::cat(&[&self.weight_ih, &self.weight_hh, &bias], 1)?;
+        let input = self.weight_ih.dim(1)?;
+        x.contiguous()?
+            .apply_op2(&packed, LstmSequence::new(input, self.hidden))
     }
 
     /// [`Lstm::last_hidden`] in elementary tensor operations, one small graph per step: the
     /// reference the fused operation is tested against.
     pub fn last_hidden_unfused(&self, x: &Tensor) -> Result<Tensor> {
-        let xproj = self.input_projection(x)?;
+        let (n, steps, input) = x.dims3()?;
+        let bias = (&self.bias_ih + &self.bias_hh)?;
+        let xproj = affine_unfused(&x.reshape((n * steps, input))?, &self.weight_ih, &bias)?
+            .reshape((n, steps, 4 * self.hidden))?;
         let w_hh_t = self.weight_hh.t()?;
         let hd = self.hidden;
         let mut state: Option<(Tensor, Tensor)> = None;
@@ -141,6 +135,8 @@ fn tanh(x: f32) -> f32 {
 struct Trace {
     steps: usize,
     n: usize,
+    /// The inputs, time-major: [T, N, I].
+    x: Vec<f32>,
     /// Activated gates i, f, g, o per step: [T, N, 4H].
     gates: Vec<f32>,
     /// Cell states c_t: [T, N, H].
@@ -151,48 +147,98 @@ struct Trace {
     h: Vec<f32>,
 }
 
-/// The LSTM recurrence over all steps as one graph node: inputs the input projections
-/// [N, T, 4H] and `W_hh` [4H, H], output h_T [N, H]. The trace holds the steps time-major
-/// ([T, N, ...]), so that each step's rows are one contiguous block for its product. The recurrent products go straight into
-/// the trace's buffers ([`crate::matmul`]); the gates are loops over contiguous blocks of H
-/// that the compiler vectorises. The forward pass keeps its activations for the backward
-/// pass (recomputed if absent).
+/// The LSTM's weights unpacked from the op's second input, [4H, I + H + 1] rows of
+/// `[W_ih | W_hh | b_ih + b_hh]`.
+struct Weights {
+    ih: Vec<f32>,
+    hh: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+/// `[a, t, b]` row-major -> `[t, a, b]`: swaps the two leading axes.
+fn swap_leading(v: &[f32], a: usize, t: usize, b: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(v.len());
+    for ti in 0..t {
+        for ai in 0..a {
+            let at = (ai * t + ti) * b;
+            out.extend_from_slice(&v[at..at + b]);
+        }
+    }
+    out
+}
+
+/// The whole LSTM over all steps as one graph node: inputs the sequences x [N, T, I] and the
+/// packed weights [4H, I + H + 1] (`[W_ih | W_hh | b_ih + b_hh]`, so that one operation takes
+/// them all), output h_T [N, H]. The input projection of all steps is one matrix product, the
+/// recurrent products go straight into the trace's buffers ([`crate::matmul`]), and the gates
+/// are loops over contiguous blocks of H that the compiler vectorises; no [N, T, 4H] tensor
+/// enters the graph. The forward pass keeps its activations for the backward pass
+/// (recomputed if absent).
 pub struct LstmSequence {
+    input: usize,
     hidden: usize,
     trace: Mutex<Option<Trace>>,
 }
 
 impl LstmSequence {
-    /// The operation for `hidden` units.
-    pub fn new(hidden: usize) -> Self {
+    /// The operation for `input` features and `hidden` units.
+    pub fn new(input: usize, hidden: usize) -> Self {
         Self {
+            input,
             hidden,
             trace: Mutex::new(None),
         }
     }
 
-    fn run(&self, xproj: &[f32], w_hh: &[f32], steps: usize, n: usize) -> Result<Trace> {
-        let h = self.hidden;
-        let h4 = 4 * h;
-        if steps == 0 || xproj.len() != steps * n * h4 || w_hh.len() != h4 * h {
+    fn unpack(&self, packed: &[f32]) -> Result<Weights> {
+        let (i, h) = (self.input, self.hidden);
+        let width = i + h + 1;
+        if packed.len() != 4 * h * width {
             candle_core::bail!(
-                "lstm: {} projected inputs and {} recurrent weights for T {steps}, N {n}, H {h}",
-                xproj.len(),
-                w_hh.len()
+                "lstm: {} packed weights for I {i}, H {h}, expected {}",
+                packed.len(),
+                4 * h * width
             );
         }
-        let w_t = Mat::new(w_hh, h4, h).t();
-        // [N, T, 4H] -> [T, N, 4H].
-        let mut gates = Vec::with_capacity(xproj.len());
-        for t in 0..steps {
-            for row in 0..n {
-                let at = (row * steps + t) * h4;
-                gates.extend_from_slice(&xproj[at..at + h4]);
-            }
+        let mut w = Weights {
+            ih: Vec::with_capacity(4 * h * i),
+            hh: Vec::with_capacity(4 * h * h),
+            bias: Vec::with_capacity(4 * h),
+        };
+        for row in packed.chunks_exact(width) {
+            w.ih.extend_from_slice(&row[..i]);
+            w.hh.extend_from_slice(&row[i..i + h]);
+            w.bias.push(row[i + h]);
         }
+        Ok(w)
+    }
+
+    fn run(&self, x: &[f32], w: &Weights, steps: usize, n: usize) -> Result<Trace> {
+        let (input, h) = (self.input, self.hidden);
+        let h4 = 4 * h;
+        if steps == 0 || x.len() != n * steps * input {
+            candle_core::bail!(
+                "lstm: {} inputs for N {n}, T {steps}, I {input} (T must be >= 1)",
+                x.len()
+            );
+        }
+        let x = swap_leading(x, n, steps, input);
+        // Every step's input projection W_ih x_t + b in one product: [T N, 4H].
+        let mut gates = Vec::with_capacity(steps * n * h4);
+        for _ in 0..steps * n {
+            gates.extend_from_slice(&w.bias);
+        }
+        matmul(
+            &mut gates,
+            Mat::new(&x, steps * n, input),
+            Mat::new(&w.ih, h4, input).t(),
+            true,
+        )?;
+        let w_t = Mat::new(&w.hh, h4, h).t();
         let mut trace = Trace {
             steps,
             n,
+            x,
             gates,
             c: vec![0.0; steps * n * h],
             tanh_c: vec![0.0; steps * n * h],
@@ -227,17 +273,17 @@ impl LstmSequence {
         Ok(trace)
     }
 
-    /// Backward pass through time: gradients of the projected inputs [N, T, 4H] and of `W_hh`
-    /// [4H, H] from the gradient of h_T.
+    /// Backward pass through time from the gradient of h_T: the gradient of the inputs
+    /// [N, T, I] (when `with_x`) and of the packed weights [4H, I + H + 1].
     fn backward(
         &self,
         trace: &Trace,
-        w_hh: &[f32],
+        w: &Weights,
         grad_h: &[f32],
-    ) -> Result<(Vec<f32>, Vec<f32>)> {
-        let (steps, n, h) = (trace.steps, trace.n, self.hidden);
+        with_x: bool,
+    ) -> Result<(Option<Vec<f32>>, Vec<f32>)> {
+        let (steps, n, input, h) = (trace.steps, trace.n, self.input, self.hidden);
         let (h4, nh) = (4 * h, n * h);
-        let w = Mat::new(w_hh, h4, h);
         let mut dgates = vec![0f32; steps * n * h4];
         let mut dh = grad_h.to_vec();
         let mut dc = vec![0f32; nh];
@@ -262,35 +308,48 @@ impl LstmSequence {
                 }
             }
             if t > 0 {
-                matmul(&mut dh, Mat::new(&dgates[gs..gs + n * h4], n, h4), w, false)?;
+                let dg = Mat::new(&dgates[gs..gs + n * h4], n, h4);
+                matmul(&mut dh, dg, Mat::new(&w.hh, h4, h), false)?;
             }
         }
-        // dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}: one product over all steps.
-        let mut grad_w = vec![0f32; h4 * h];
+        let all = Mat::new(&dgates, steps * n, h4);
+        // dW_ih = sum_t dgates_t^T x_t, dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}, db = sum dgates.
+        let mut grad_ih = vec![0f32; h4 * input];
+        matmul(&mut grad_ih, all.t(), Mat::new(&trace.x, steps * n, input), false)?;
+        let mut grad_hh = vec![0f32; h4 * h];
         if steps > 1 {
             let rows = (steps - 1) * n;
             matmul(
-                &mut grad_w,
+                &mut grad_hh,
                 Mat::new(&dgates[n * h4..], rows, h4).t(),
                 Mat::new(&trace.h[..rows * h], rows, h),
                 false,
             )?;
         }
-        // [T, N, 4H] -> [N, T, 4H], the input's layout.
-        let mut grad_x = Vec::with_capacity(dgates.len());
-        for row in 0..n {
-            for t in 0..steps {
-                let at = (t * n + row) * h4;
-                grad_x.extend_from_slice(&dgates[at..at + h4]);
-            }
+        let mut grad_b = vec![0f32; h4];
+        for row in dgates.chunks_exact(h4) {
+            grad_b.iter_mut().zip(row).for_each(|(s, v)| *s += v);
         }
-        Ok((grad_x, grad_w))
+        let mut packed = Vec::with_capacity(h4 * (input + h + 1));
+        for r in 0..h4 {
+            packed.extend_from_slice(&grad_ih[r * input..(r + 1) * input]);
+            packed.extend_from_slice(&grad_hh[r * h..(r + 1) * h]);
+            packed.push(grad_b[r]);
+        }
+        let grad_x = if with_x {
+            let mut gx = vec![0f32; steps * n * input];
+            matmul(&mut gx, all, Mat::new(&w.ih, h4, input), false)?;
+            Some(swap_leading(&gx, steps, n, input))
+        } else {
+            None
+        };
+        Ok((grad_x, packed))
     }
 }
 
 impl CustomOp2 for LstmSequence {
     fn name(&self) -> &'static str {
-        "tip-lstm-sequence"
+        "tip-lstm"
     }
 
     fn cpu_fwd(
@@ -301,7 +360,8 @@ impl CustomOp2 for LstmSequence {
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (n, steps, _) = l1.shape().dims3()?;
-        let trace = self.run(cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, steps, n)?;
+        let w = self.unpack(cpu_slice(s2, l2)?)?;
+        let trace = self.run(cpu_slice(s1, l1)?, &w, steps, n)?;
         let h = self.hidden;
         let last = trace.h[(steps - 1) * n * h..].to_vec();
         if let Ok(mut slot) = self.trace.lock() {
@@ -312,31 +372,34 @@ impl CustomOp2 for LstmSequence {
 
     fn bwd(
         &self,
-        xproj: &Tensor,
-        w_hh: &Tensor,
+        x: &Tensor,
+        packed: &Tensor,
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let (n, steps, _) = xproj.dims3()?;
-        let (gx, gw) = with_host(w_hh, |w| {
+        let (n, steps, _) = x.dims3()?;
+        let with_x = x.track_op();
+        let (gx, gw) = with_host(packed, |p| {
+            let w = self.unpack(p)?;
             with_host(grad, |g| {
                 let slot = self
                     .trace
                     .lock()
                     .map_err(|_| candle_core::Error::Msg("lstm trace lock poisoned".into()))?;
                 match slot.as_ref() {
-                    Some(trace) => self.backward(trace, w, g),
+                    Some(trace) => self.backward(trace, &w, g, with_x),
                     None => {
-                        let trace = with_host(xproj, |x| self.run(x, w, steps, n))?;
-                        self.backward(&trace, w, g)
+                        let trace = with_host(x, |x| self.run(x, &w, steps, n))?;
+                        self.backward(&trace, &w, g, with_x)
                     }
                 }
             })
         })?;
-        Ok((
-            Some(Tensor::from_vec(gx, xproj.shape(), xproj.device())?),
-            Some(Tensor::from_vec(gw, w_hh.shape(), w_hh.device())?),
-        ))
+        let gx = match gx {
+            Some(gx) => Some(Tensor::from_vec(gx, x.shape(), x.device())?),
+            None => None,
+        };
+        Ok((gx, Some(Tensor::from_vec(gw, packed.shape(), packed.device())?)))
     }
 }
 
