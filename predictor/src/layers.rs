@@ -188,17 +188,25 @@ impl CustomOp3 for Affine {
 /// element is zeroed with probability p and the rest scaled by 1 / (1 - p); at evaluation time
 /// it is the identity. The mask is drawn from `rng` (one `u < p` test per element, row-major).
 pub fn dropout(x: &Tensor, p: f32, rng: Option<&mut ChaCha8Rng>) -> Result<Tensor> {
-    let Some(rng) = rng else {
-        return Ok(x.clone());
-    };
+    match dropout_mask(x.elem_count(), p, rng) {
+        Some(mask) => x.mul(&Tensor::from_vec(mask, x.shape(), x.device())?),
+        None => Ok(x.clone()),
+    }
+}
+
+/// The multipliers of [`dropout`] for `n` elements (0 or 1 / (1 - p)), or `None` when
+/// dropout is off (no generator, or p = 0).
+pub fn dropout_mask(n: usize, p: f32, rng: Option<&mut ChaCha8Rng>) -> Option<Vec<f32>> {
+    let rng = rng?;
     if p <= 0.0 {
-        return Ok(x.clone());
+        return None;
     }
     let keep = 1.0 / (1.0 - p);
-    let mask: Vec<f32> = (0..x.elem_count())
-        .map(|_| if rng.random::<f32>() < p { 0.0 } else { keep })
-        .collect();
-    x.mul(&Tensor::from_vec(mask, x.shape(), x.device())?)
+    Some(
+        (0..n)
+            .map(|_| if rng.random::<f32>() < p { 0.0 } else { keep })
+            .collect(),
+    )
 }
 
 #[cfg(test)]

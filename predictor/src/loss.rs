@@ -146,6 +146,22 @@ fn dims6(xy: &Tensor) -> Result<[usize; 6], PredictorError> {
     })
 }
 
+/// `points` (B examples of any number of [x, y] points) minus each example's `origin`
+/// [B, 2], on the host: these are data without a gradient, and candle's broadcast kernel
+/// walks such two-element rows one at a time.
+fn minus_origin(points: &Tensor, origin: &Tensor) -> Result<Tensor, PredictorError> {
+    let mut v = points.flatten_all()?.to_vec1::<f32>()?;
+    let o = origin.flatten_all()?.to_vec1::<f32>()?;
+    let per_example = v.len() / (o.len() / 2).max(1);
+    for (block, o) in v.chunks_exact_mut(per_example).zip(o.chunks_exact(2)) {
+        for p in block.chunks_exact_mut(2) {
+            p[0] -= o[0];
+            p[1] -= o[1];
+        }
+    }
+    Ok(Tensor::from_vec(v, points.shape(), points.device())?)
+}
+
 fn plan_terms(
     cfg: &LossConfig,
     output: &ModelOutput,
@@ -161,9 +177,8 @@ fn plan_terms(
             ),
         });
     }
-    let origin = batch.object_start.reshape((b, 1, 1, 2))?;
-    let truths = batch.truths.broadcast_sub(&origin)?;
-    let plans = batch.plans.broadcast_sub(&origin)?;
+    let truths = minus_origin(&batch.truths, &batch.object_start)?;
+    let plans = minus_origin(&batch.plans, &batch.object_start)?;
     let plan_start = (&batch.plan_start - &batch.object_start)?;
     let object_start = batch.object_start.zeros_like()?;
     let log_w = output.log_weights()?;

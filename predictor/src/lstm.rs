@@ -260,14 +260,22 @@ impl LstmSequence {
                 gg.iter_mut().for_each(|v| *v = tanh(*v));
                 let k = hs + row * h;
                 let (i, f, gg, o) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..]);
-                for j in 0..h {
-                    let c_prev = if t > 0 { trace.c[k + j - nh] } else { 0.0 };
-                    let c = f[j] * c_prev + i[j] * gg[j];
-                    let tc = tanh(c);
-                    trace.c[k + j] = c;
-                    trace.tanh_c[k + j] = tc;
-                    trace.h[k + j] = o[j] * tc;
+                // c_t = f c_{t-1} + i g (c_{t-1} = 0 at t = 0), then tanh c_t and h_t.
+                let (before, now) = trace.c.split_at_mut(k);
+                let c = &mut now[..h];
+                match t {
+                    0 => c.iter_mut().zip(i).zip(gg).for_each(|((c, i), g)| *c = i * g),
+                    _ => {
+                        let prev = &before[k - nh..k - nh + h];
+                        for ((((c, p), f), i), g) in c.iter_mut().zip(prev).zip(f).zip(i).zip(gg) {
+                            *c = f * p + i * g;
+                        }
+                    }
                 }
+                let tanh_c = &mut trace.tanh_c[k..k + h];
+                tanh_c.iter_mut().zip(c.iter()).for_each(|(tc, c)| *tc = tanh(*c));
+                let hk = &mut trace.h[k..k + h];
+                hk.iter_mut().zip(o).zip(tanh_c.iter()).for_each(|((hv, o), tc)| *hv = o * tc);
             }
         }
         Ok(trace)
@@ -289,22 +297,33 @@ impl LstmSequence {
         let mut dc = vec![0f32; nh];
         for t in (0..steps).rev() {
             let (gs, hs) = (t * n * h4, t * nh);
+            let zeros = vec![0f32; h];
             for row in 0..n {
                 let at = gs + row * h4;
                 let g = &trace.gates[at..at + h4];
-                let d = &mut dgates[at..at + h4];
+                let (d_if, d_go) = dgates[at..at + h4].split_at_mut(2 * h);
+                let (di, df) = d_if.split_at_mut(h);
+                let (dg, d_o) = d_go.split_at_mut(h);
                 let k = row * h;
+                let tanh_c = &trace.tanh_c[hs + k..hs + k + h];
+                let c_prev = match t {
+                    0 => &zeros[..],
+                    _ => &trace.c[hs + k - nh..hs + k - nh + h],
+                };
+                let (dh, dc) = (&dh[k..k + h], &mut dc[k..k + h]);
+                let (gi, gf, ggs, go) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..h4]);
+                let (di, df, dg, d_o) = (&mut di[..h], &mut df[..h], &mut dg[..h], &mut d_o[..h]);
+                let c_prev = &c_prev[..h];
                 for j in 0..h {
-                    let (i, f, gg, o) = (g[j], g[h + j], g[2 * h + j], g[3 * h + j]);
-                    let tc = trace.tanh_c[hs + k + j];
-                    let c_prev = if t > 0 { trace.c[hs + k + j - nh] } else { 0.0 };
-                    let dhk = dh[k + j];
-                    let dct = dc[k + j] + dhk * o * (1.0 - tc * tc);
-                    d[j] = dct * gg * i * (1.0 - i);
-                    d[h + j] = dct * c_prev * f * (1.0 - f);
-                    d[2 * h + j] = dct * i * (1.0 - gg * gg);
-                    d[3 * h + j] = dhk * tc * o * (1.0 - o);
-                    dc[k + j] = dct * f;
+                    let (i, f, gg, o) = (gi[j], gf[j], ggs[j], go[j]);
+                    let tc = tanh_c[j];
+                    let dhk = dh[j];
+                    let dct = dc[j] + dhk * o * (1.0 - tc * tc);
+                    di[j] = dct * gg * i * (1.0 - i);
+                    df[j] = dct * c_prev[j] * f * (1.0 - f);
+                    dg[j] = dct * i * (1.0 - gg * gg);
+                    d_o[j] = dhk * tc * o * (1.0 - o);
+                    dc[j] = dct * f;
                 }
             }
             if t > 0 {

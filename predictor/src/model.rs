@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::PredictorError;
-use crate::layers::{Linear, dropout};
+use crate::layers::{Linear, dropout, dropout_mask};
 use crate::lstm::Lstm;
 
 /// The model's shape. Serialised into every checkpoint's sidecar.
@@ -228,9 +228,7 @@ impl TipModel {
         // State encoder: [B, 2, T_p, 2] -> [2B, T_p, H] -> masked -> LSTM -> [B, 2H].
         let x = input.observed_xy.reshape((2 * b, tp, 2))?;
         let e = self.state_embed.forward(&x)?.relu()?;
-        let e = dropout(&e, cfg.dropout, rng.as_deref_mut())?;
-        let mask = input.observed_valid.reshape((2 * b, tp, 1))?;
-        let e = e.broadcast_mul(&mask)?;
+        let e = e.mul(&step_multipliers(input, h, cfg.dropout, rng.as_deref_mut())?)?;
         let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, 2 * h))?;
         // Task encoder: [B, P, T_f, 2] -> [B, P, H]; concatenated with h_S for each plan.
         let joint_in = match (&self.task_embed, &input.plans) {
@@ -299,6 +297,31 @@ impl TipModel {
             }),
         }
     }
+}
+
+/// The multipliers of the per-step encodings [2B, T_p, H]: the validity mask (0 for an
+/// invalid step, the paper's zero-masking) times the dropout mask, built on the host as one
+/// tensor, so that masking is one same-shape product in the graph (candle's broadcast
+/// product walks the [.., 1] mask one element at a time, forward and backward). Dropout draws
+/// one number per element in row-major order, as [`dropout`] does.
+fn step_multipliers(
+    input: &ModelInput,
+    hidden: usize,
+    p: f32,
+    rng: Option<&mut ChaCha8Rng>,
+) -> Result<Tensor, PredictorError> {
+    let valid = input.observed_valid.flatten_all()?.to_vec1::<f32>()?;
+    let n = valid.len() * hidden;
+    let mut mult = dropout_mask(n, p, rng).unwrap_or_else(|| vec![1.0; n]);
+    for (row, v) in mult.chunks_exact_mut(hidden).zip(&valid) {
+        row.iter_mut().for_each(|m| *m *= v);
+    }
+    let (b, _, tp) = input.observed_valid.dims3()?;
+    Ok(Tensor::from_vec(
+        mult,
+        (2 * b, tp, hidden),
+        input.observed_valid.device(),
+    )?)
 }
 
 #[cfg(test)]
