@@ -10,6 +10,8 @@
 use candle_core::backprop::GradStore;
 use candle_core::{Result, Tensor, Var};
 
+use crate::host::with_host;
+
 /// Adam's hyper-parameters; the [`Default`] is PyTorch's (lr 1e-3, β 0.9 / 0.999, ε 1e-8),
 /// which is also the paper's learning rate.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,6 +42,41 @@ struct Slot {
     var: Var,
     m: Tensor,
     v: Tensor,
+}
+
+/// One step's constants in f32, the variables' type.
+struct Constants {
+    lr: f32,
+    beta1: f32,
+    beta2: f32,
+    /// 1 - β1, computed in f64 (0.001, not f32's 1 - 0.999 = 0.0010000467).
+    rest1: f32,
+    /// 1 - β2, computed in f64.
+    rest2: f32,
+    eps: f32,
+    /// 1 / (1 - β1^t).
+    scale_m: f32,
+    /// 1 / (1 - β2^t).
+    scale_v: f32,
+}
+
+impl Constants {
+    /// The new (θ, m, v) of one variable, element by element in one pass (the same arithmetic
+    /// as the module's formulas, without a tensor per intermediate).
+    fn update(&self, theta: &[f32], g: &[f32], m: &[f32], v: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let n = theta.len();
+        let (mut t_out, mut m_out, mut v_out) =
+            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
+        for (((&th, &g), &m), &v) in theta.iter().zip(g).zip(m).zip(v) {
+            let m = self.beta1 * m + self.rest1 * g;
+            let v = self.beta2 * v + self.rest2 * (g * g);
+            let update = (m * self.scale_m) / ((v * self.scale_v).sqrt() + self.eps);
+            t_out.push(th - self.lr * update);
+            m_out.push(m);
+            v_out.push(v);
+        }
+        (t_out, m_out, v_out)
+    }
 }
 
 /// The optimiser over a fixed list of named variables.
@@ -90,18 +127,31 @@ impl Adam {
         let t = i32::try_from(self.step).unwrap_or(i32::MAX);
         let scale_m = 1.0 / (1.0 - beta1.powi(t));
         let scale_v = 1.0 / (1.0 - beta2.powi(t));
+        let c = Constants {
+            lr: lr as f32,
+            beta1: beta1 as f32,
+            beta2: beta2 as f32,
+            rest1: (1.0 - beta1) as f32,
+            rest2: (1.0 - beta2) as f32,
+            eps: eps as f32,
+            scale_m: scale_m as f32,
+            scale_v: scale_v as f32,
+        };
         for slot in &mut self.slots {
             let Some(g) = grads.get(slot.var.as_tensor()) else {
                 continue;
             };
-            let g = g.detach();
-            let m = ((&slot.m * beta1)? + (&g * (1.0 - beta1))?)?;
-            let v = ((&slot.v * beta2)? + (g.sqr()? * (1.0 - beta2))?)?;
-            let update = ((&m * scale_m)? / ((&v * scale_v)?.sqrt()? + eps)?)?;
-            let theta = (slot.var.as_tensor().detach() - (update * lr)?)?;
-            slot.var.set(&theta)?;
-            slot.m = m;
-            slot.v = v;
+            let (theta, m, v) = with_host(g, |g| {
+                with_host(&slot.m, |m| {
+                    with_host(&slot.v, |v| {
+                        with_host(slot.var.as_tensor(), |theta| Ok(c.update(theta, g, m, v)))
+                    })
+                })
+            })?;
+            let (shape, dev) = (slot.var.shape().clone(), slot.var.device().clone());
+            slot.var.set(&Tensor::from_vec(theta, shape.clone(), &dev)?)?;
+            slot.m = Tensor::from_vec(m, shape.clone(), &dev)?;
+            slot.v = Tensor::from_vec(v, shape, &dev)?;
         }
         Ok(())
     }
