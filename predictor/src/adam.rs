@@ -63,19 +63,20 @@ struct Constants {
 impl Constants {
     /// The new (θ, m, v) of one variable, element by element in one pass (the same arithmetic
     /// as the module's formulas, without a tensor per intermediate).
-    fn update(&self, theta: &[f32], g: &[f32], m: &[f32], v: &[f32]) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
-        let n = theta.len();
-        let (mut t_out, mut m_out, mut v_out) =
-            (Vec::with_capacity(n), Vec::with_capacity(n), Vec::with_capacity(n));
-        for (((&th, &g), &m), &v) in theta.iter().zip(g).zip(m).zip(v) {
-            let m = self.beta1 * m + self.rest1 * g;
-            let v = self.beta2 * v + self.rest2 * (g * g);
-            let update = (m * self.scale_m) / ((v * self.scale_v).sqrt() + self.eps);
-            t_out.push(th - self.lr * update);
-            m_out.push(m);
-            v_out.push(v);
+    fn update(
+        &self,
+        theta: &[f32],
+        g: &[f32],
+        m: &[f32],
+        v: &[f32],
+    ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let (mut theta, mut m, mut v) = (theta.to_vec(), m.to_vec(), v.to_vec());
+        for (((th, m), v), &g) in theta.iter_mut().zip(&mut m).zip(&mut v).zip(g) {
+            *m = self.beta1 * *m + self.rest1 * g;
+            *v = self.beta2 * *v + self.rest2 * (g * g);
+            *th -= self.lr * ((*m * self.scale_m) / ((*v * self.scale_v).sqrt() + self.eps));
         }
-        (t_out, m_out, v_out)
+        (theta, m, v)
     }
 }
 
@@ -149,7 +150,8 @@ impl Adam {
                 })
             })?;
             let (shape, dev) = (slot.var.shape().clone(), slot.var.device().clone());
-            slot.var.set(&Tensor::from_vec(theta, shape.clone(), &dev)?)?;
+            slot.var
+                .set(&Tensor::from_vec(theta, shape.clone(), &dev)?)?;
             slot.m = Tensor::from_vec(m, shape.clone(), &dev)?;
             slot.v = Tensor::from_vec(v, shape, &dev)?;
         }

@@ -73,11 +73,8 @@ pub fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
 
 /// [`affine`] with the [rows, out] result read as `shape` (the same number of elements).
 pub fn affine_as(x: &Tensor, weight: &Tensor, bias: &Tensor, shape: Shape) -> Result<Tensor> {
-    x.contiguous()?.apply_op3(
-        &weight.contiguous()?,
-        &bias.contiguous()?,
-        Affine { shape },
-    )
+    x.contiguous()?
+        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, Affine { shape })
 }
 
 /// [`affine`] in candle's own operations: the reference the fused operation is tested against.
@@ -153,7 +150,12 @@ impl CustomOp3 for Affine {
             let gx = if x.track_op() {
                 let mut gx = vec![0f32; rows * input];
                 with_host(w, |w| {
-                    matmul(&mut gx, Mat::new(g, rows, out), Mat::new(w, out, input), false)
+                    matmul(
+                        &mut gx,
+                        Mat::new(g, rows, out),
+                        Mat::new(w, out, input),
+                        false,
+                    )
                 })?;
                 Some(Tensor::from_vec(gx, (rows, input), x.device())?)
             } else {
@@ -162,7 +164,12 @@ impl CustomOp3 for Affine {
             let gw = if w.track_op() {
                 let mut gw = vec![0f32; out * input];
                 with_host(x, |x| {
-                    matmul(&mut gw, Mat::new(g, rows, out).t(), Mat::new(x, rows, input), false)
+                    matmul(
+                        &mut gw,
+                        Mat::new(g, rows, out).t(),
+                        Mat::new(x, rows, input),
+                        false,
+                    )
                 })?;
                 Some(Tensor::from_vec(gw, (out, input), w.device())?)
             } else {
@@ -257,7 +264,12 @@ mod tests {
             .unwrap();
         let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
             let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
-            let grads = (&y * &weights).unwrap().sum_all().unwrap().backward().unwrap();
+            let grads = (&y * &weights)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
             let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
             let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
             [host(&y), g(&x), g(&w), g(&b)]

@@ -104,7 +104,7 @@ fn exp(x: f32) -> f32 {
     const LN2_LO: f32 = -2.121_944_4e-4;
     // 1.5 * 2^23: adding and subtracting it rounds an f32 of magnitude < 2^22 to an integer.
     const ROUND: f32 = 12_582_912.0;
-    let x = x.max(-87.0).min(88.0);
+    let x = x.clamp(-87.0, 88.0);
     let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
     let r = x - n * LN2_HI - n * LN2_LO;
     let p = 1.0
@@ -264,7 +264,11 @@ impl LstmSequence {
                 let (before, now) = trace.c.split_at_mut(k);
                 let c = &mut now[..h];
                 match t {
-                    0 => c.iter_mut().zip(i).zip(gg).for_each(|((c, i), g)| *c = i * g),
+                    0 => c
+                        .iter_mut()
+                        .zip(i)
+                        .zip(gg)
+                        .for_each(|((c, i), g)| *c = i * g),
                     _ => {
                         let prev = &before[k - nh..k - nh + h];
                         for ((((c, p), f), i), g) in c.iter_mut().zip(prev).zip(f).zip(i).zip(gg) {
@@ -273,9 +277,15 @@ impl LstmSequence {
                     }
                 }
                 let tanh_c = &mut trace.tanh_c[k..k + h];
-                tanh_c.iter_mut().zip(c.iter()).for_each(|(tc, c)| *tc = tanh(*c));
+                tanh_c
+                    .iter_mut()
+                    .zip(c.iter())
+                    .for_each(|(tc, c)| *tc = tanh(*c));
                 let hk = &mut trace.h[k..k + h];
-                hk.iter_mut().zip(o).zip(tanh_c.iter()).for_each(|((hv, o), tc)| *hv = o * tc);
+                hk.iter_mut()
+                    .zip(o)
+                    .zip(tanh_c.iter())
+                    .for_each(|((hv, o), tc)| *hv = o * tc);
             }
         }
         Ok(trace)
@@ -334,7 +344,12 @@ impl LstmSequence {
         let all = Mat::new(&dgates, steps * n, h4);
         // dW_ih = sum_t dgates_t^T x_t, dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}, db = sum dgates.
         let mut grad_ih = vec![0f32; h4 * input];
-        matmul(&mut grad_ih, all.t(), Mat::new(&trace.x, steps * n, input), false)?;
+        matmul(
+            &mut grad_ih,
+            all.t(),
+            Mat::new(&trace.x, steps * n, input),
+            false,
+        )?;
         let mut grad_hh = vec![0f32; h4 * h];
         if steps > 1 {
             let rows = (steps - 1) * n;
@@ -418,7 +433,10 @@ impl CustomOp2 for LstmSequence {
             Some(gx) => Some(Tensor::from_vec(gx, x.shape(), x.device())?),
             None => None,
         };
-        Ok((gx, Some(Tensor::from_vec(gw, packed.shape(), packed.device())?)))
+        Ok((
+            gx,
+            Some(Tensor::from_vec(gw, packed.shape(), packed.device())?),
+        ))
     }
 }
 

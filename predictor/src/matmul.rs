@@ -52,7 +52,11 @@ impl<'a> Mat<'a> {
     /// (column stride, row stride) as read, in elements.
     fn strides(&self) -> (isize, isize) {
         let cols = self.cols as isize;
-        if self.transposed { (cols, 1) } else { (1, cols) }
+        if self.transposed {
+            (cols, 1)
+        } else {
+            (1, cols)
+        }
     }
 }
 
@@ -82,7 +86,18 @@ pub fn matmul(out: &mut [f32], a: Mat, b: Mat, accumulate: bool) -> Result<()> {
         return Ok(());
     }
     let ((a_cs, a_rs), (b_cs, b_rs)) = (a.strides(), b.strides());
-    gemm_checked(out, n as isize, accumulate, a.data, a_cs, a_rs, b.data, b_cs, b_rs, (m, n, k));
+    gemm_checked(
+        out,
+        n as isize,
+        accumulate,
+        a.data,
+        a_cs,
+        a_rs,
+        b.data,
+        b_cs,
+        b_rs,
+        (m, n, k),
+    );
     Ok(())
 }
 

@@ -129,7 +129,10 @@ impl ModelOutput {
         let (b, a) = (self.start_xy_m.dim(0)?, self.start_xy_m.dim(1)?);
         // Each example's block of P K T_f steps holds A points per step.
         let per_example = xy.len() / b.max(1);
-        for (block, origin) in xy.chunks_exact_mut(per_example).zip(start.chunks_exact(2 * a)) {
+        for (block, origin) in xy
+            .chunks_exact_mut(per_example)
+            .zip(start.chunks_exact(2 * a))
+        {
             for step in block.chunks_exact_mut(2 * a) {
                 for (v, o) in step.iter_mut().zip(origin) {
                     *v += o;
@@ -228,7 +231,12 @@ impl TipModel {
         // State encoder: [B, 2, T_p, 2] -> [2B, T_p, H] -> masked -> LSTM -> [B, 2H].
         let x = input.observed_xy.reshape((2 * b, tp, 2))?;
         let e = self.state_embed.forward(&x)?.relu()?;
-        let e = e.mul(&step_multipliers(input, h, cfg.dropout, rng.as_deref_mut())?)?;
+        let e = e.mul(&step_multipliers(
+            input,
+            h,
+            cfg.dropout,
+            rng.as_deref_mut(),
+        )?)?;
         let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, 2 * h))?;
         // Task encoder: [B, P, T_f, 2] -> [B, P, H]; concatenated with h_S for each plan.
         let joint_in = match (&self.task_embed, &input.plans) {
@@ -448,7 +456,13 @@ mod tests {
             ..input.clone()
         };
         let out = model.forward(&shifted).unwrap();
-        let tensor_xy = out.xy_m().unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let tensor_xy = out
+            .xy_m()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
         assert_eq!(out.xy_m_vec().unwrap(), tensor_xy);
         assert_eq!(run(true, 1), run(true, 1));
         assert_ne!(run(true, 1), run(true, 2));

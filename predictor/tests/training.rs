@@ -174,7 +174,10 @@ fn shards_sum_to_the_batch_loss() {
             (split.acc, whole.acc),
             (split.task, whole.task),
         ] {
-            assert!((a - b).abs() < 1e-5 * b.abs().max(1.0), "shard {shard}: {a} vs {b}");
+            assert!(
+                (a - b).abs() < 1e-5 * b.abs().max(1.0),
+                "shard {shard}: {a} vs {b}"
+            );
         }
     }
     let zero = TrainConfig {
