@@ -1,7 +1,8 @@
 //! Time of one training step (forward, loss, backward, Adam) at K = 6 on toy crossings:
 //! planning (three plans per example) at the paper's batch of 32 on one thread, and at batch
-//! 96 in two shards of 48 on one and on two threads (the PyTorch comparison in
-//! `benches/results/speed.md`); warning (joint) at batch 32. Throughput is in examples.
+//! 96 on one and on two threads (the PyTorch comparison in `benches/results/speed.md`);
+//! warning (joint) at batch 32; all in the default shards of 16 examples. Throughput is in
+//! examples.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use planner::{PlanningUtility, Task, WarningUtility};
@@ -25,11 +26,10 @@ fn train_step(c: &mut Criterion) {
     for threads in [1, 2] {
         let config = TrainConfig {
             batch: 96,
-            shard: 48,
             threads,
             ..TrainConfig::default()
         };
-        let name = format!("planning_b96_k6_shard48_threads{threads}");
+        let name = format!("planning_b96_k6_threads{threads}");
         planning(c, &name, &plans96, config);
     }
     let warnings = toy::warning_examples(32, 2, &WarningUtility::default()).expect("toy examples");

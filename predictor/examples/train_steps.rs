@@ -1,6 +1,6 @@
 //! Runs training steps on toy crossings for profilers (`valgrind --tool=callgrind`,
 //! `perf stat -e task-clock`), which need a fixed amount of work rather than criterion's
-//! adaptive loop: `train_steps [STEPS] [BATCH] [SHARD] [THREADS]` (defaults 200, 32, 32, 1)
+//! adaptive loop: `train_steps [STEPS] [BATCH] [SHARD] [THREADS]` (defaults 200, 32, 16, 1)
 //! runs 5 warm-up steps, then STEPS timed ones, and prints the wall time per step.
 
 use std::error::Error;
@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     let (steps, batch) = (arg(1, 200)?, arg(2, 32)?);
     let config = TrainConfig {
         batch,
-        shard: arg(3, 32)?,
+        shard: arg(3, 16)?,
         threads: arg(4, 1)?,
         ..TrainConfig::default()
     };

@@ -66,11 +66,15 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Softmax temperature of L_task (paper: 1; an extension, [`crate::loss`]).
     pub temperature: f64,
-    /// Examples per gradient shard (default 32): each batch is split into shards of this size,
+    /// Examples per gradient shard (default 16): each batch is split into shards of this size,
     /// whose gradients are computed separately (in parallel over `threads`) and summed in shard
     /// order before the Adam step. The result depends on the shard size (float sums in another
-    /// order) but never on the thread count; a shard at least as large as the batch trains
-    /// the batch as one graph.
+    /// order, and each shard's own dropout stream) but never on the thread count; a shard at
+    /// least as large as the batch trains the batch as one graph. 16 was the fastest on one
+    /// thread too (2.5 against 3.9 ms of CPU per step of 32, `benches/results/speed.md`): a
+    /// shard's graph stays in cache, and its largest tensor (16 x 3 plans x 960 offsets = 46k
+    /// elements) below the 64k elements from which candle hands elementwise kernels to its own
+    /// thread pool.
     pub shard: usize,
     /// Threads the shards of a batch run on (default 1; candle is fastest single-threaded on
     /// each of these small graphs, so parallelism comes from shards). Does not change results.
@@ -88,7 +92,7 @@ impl Default for TrainConfig {
             lr: 1e-3,
             seed: 0,
             temperature: 1.0,
-            shard: 32,
+            shard: 16,
             threads: 1,
         }
     }
