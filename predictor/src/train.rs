@@ -71,10 +71,10 @@ pub struct TrainConfig {
     /// order before the Adam step. The result depends on the shard size (float sums in another
     /// order, and each shard's own dropout stream) but never on the thread count; a shard at
     /// least as large as the batch trains the batch as one graph. 16 was the fastest on one
-    /// thread too (2.5 against 3.9 ms of CPU per step of 32, `benches/results/speed.md`): a
-    /// shard's graph stays in cache, and its largest tensor (16 x 3 plans x 960 offsets = 46k
-    /// elements) below the 64k elements from which candle hands elementwise kernels to its own
-    /// thread pool.
+    /// thread too (2.4-2.6 against 3.7-4.6 ms of CPU per step of 32 in one shard,
+    /// `benches/results/speed.md`): a shard's graph stays in cache, and its largest tensor
+    /// (16 x 3 plans x 960 offsets = 46k elements) below the 64k elements from which candle
+    /// hands elementwise kernels to its own thread pool.
     pub shard: usize,
     /// Threads the shards of a batch run on (default 1; candle is fastest single-threaded on
     /// each of these small graphs, so parallelism comes from shards). Does not change results.
