@@ -141,7 +141,7 @@ impl Predictor for LearnedPredictor {
             .forward(&plan_input(&case.id, &observed, plans)?)?;
         let cfg = self.model.config();
         let (k, t) = (cfg.k, cfg.future_steps);
-        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let xy = out.xy_m_vec()?;
         let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
         let forecast = |p: usize| -> Result<Forecast, PredictorError> {
             let samples = (0..k)
@@ -166,7 +166,7 @@ impl Predictor for LearnedPredictor {
         let cfg = self.model.config();
         let (k, t, n) = (cfg.k, cfg.future_steps, cfg.agents());
         // [1, 1, K, T, N (ego, object, others), 2].
-        let xy = out.xy_m()?.flatten_all()?.to_vec1::<f32>()?;
+        let xy = out.xy_m_vec()?;
         let agent = |a: usize| -> Vec<Vec<[f32; 2]>> {
             (0..k)
                 .map(|s| {

@@ -1,5 +1,5 @@
-//! A single-layer LSTM over a whole sequence, written out so that the input projection of all
-//! steps is one matrix product and nothing leaves the tensor graph between steps.
+//! A single-layer LSTM over a whole sequence as one fused operation: the input projection of
+//! all steps is one matrix product, and nothing leaves the operation between steps.
 //!
 //! PyTorch's `nn.LSTM` equations and gate order (i, f, g, o), with its parameter names and
 //! shapes (`weight_ih` [4H, I], `weight_hh` [4H, H], `bias_ih` and `bias_hh` \[4H\]) and its
@@ -13,11 +13,12 @@
 
 use std::sync::Mutex;
 
-use candle_core::{CpuStorage, CustomOp2, Device, Layout, Result, Shape, Tensor};
+use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
 use crate::host::{cpu_slice, with_host};
-use crate::layers::{affine, pytorch_init};
+use crate::layers::{affine_unfused, pytorch_init};
+use crate::matmul::{Mat, matmul};
 
 /// LSTM parameters for input size I and hidden size H.
 #[derive(Debug, Clone)]
@@ -46,38 +47,30 @@ impl Lstm {
         })
     }
 
-    /// The input projection of every step, `W_ih x_t + b_ih + b_hh`, laid out [T, N, 4H] (one
-    /// matrix product for all steps; each step's slice is contiguous). The biases are summed
-    /// here, on every call, so that the sum follows the variables as training updates them.
-    fn input_projection(&self, x: &Tensor) -> Result<Tensor> {
-        let (n, steps, input) = x.dims3()?;
-        let bias = (&self.bias_ih + &self.bias_hh)?;
-        affine(&x.reshape((n * steps, input))?, &self.weight_ih, &bias)?
-            .reshape((n, steps, 4 * self.hidden))?
-            .transpose(0, 1)?
-            .contiguous()
-    }
-
-    /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1). The
-    /// recurrence runs as one fused operation ([`LstmSequence`]) with a hand-written
-    /// backward pass through time.
+    /// The final hidden state h_T [N, H] of the sequences `x` [N, T, I] (T >= 1), as one
+    /// fused operation ([`LstmSequence`]) with a hand-written backward pass through time. The
+    /// weights are packed into its second input on every call, so that the packing follows
+    /// the variables as training updates them.
     pub fn last_hidden(&self, x: &Tensor) -> Result<Tensor> {
-        let xproj = self.input_projection(x)?;
-        xproj.apply_op2(
-            &self.weight_hh.contiguous()?,
-            LstmSequence::new(self.hidden),
-        )
+        let bias = (&self.bias_ih + &self.bias_hh)?.unsqueeze(1)?;
+        let packed = Tensor::cat(&[&self.weight_ih, &self.weight_hh, &bias], 1)?;
+        let input = self.weight_ih.dim(1)?;
+        x.contiguous()?
+            .apply_op2(&packed, LstmSequence::new(input, self.hidden))
     }
 
     /// [`Lstm::last_hidden`] in elementary tensor operations, one small graph per step: the
     /// reference the fused operation is tested against.
     pub fn last_hidden_unfused(&self, x: &Tensor) -> Result<Tensor> {
-        let xproj = self.input_projection(x)?;
+        let (n, steps, input) = x.dims3()?;
+        let bias = (&self.bias_ih + &self.bias_hh)?;
+        let xproj = affine_unfused(&x.reshape((n * steps, input))?, &self.weight_ih, &bias)?
+            .reshape((n, steps, 4 * self.hidden))?;
         let w_hh_t = self.weight_hh.t()?;
         let hd = self.hidden;
         let mut state: Option<(Tensor, Tensor)> = None;
-        for t in 0..xproj.dim(0)? {
-            let mut gates = xproj.get(t)?;
+        for t in 0..xproj.dim(1)? {
+            let mut gates = xproj.narrow(1, t, 1)?.squeeze(1)?;
             if let Some((h, _)) = &state {
                 gates = (gates + h.matmul(&w_hh_t)?)?;
             }
@@ -99,22 +92,51 @@ impl Lstm {
     }
 }
 
-/// `1 / (1 + e^-x)`.
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
+/// `e^x` without libm, in a form the compiler vectorises (libm's `expf` is a call per element
+/// and was the largest item of the recurrence): Cody and Waite's range reduction `x = n ln 2 +
+/// r`, |r| <= ln 2 / 2, then the Taylor polynomial of degree 7 in r, whose remainder
+/// `r^8 / 8!` is below 1e-8 relative; `2^n` is built in the exponent bits. Inputs are clamped
+/// to [-87, 88], where `e^x` is a normal f32, which is all a sigmoid needs.
+fn exp(x: f32) -> f32 {
+    // ln 2 split into a part with 9 significant bits (n ln2_hi is exact for |n| < 2^15) and
+    // the rest (Cephes' constants).
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    // 1.5 * 2^23: adding and subtracting it rounds an f32 of magnitude < 2^22 to an integer.
+    const ROUND: f32 = 12_582_912.0;
+    let x = x.clamp(-87.0, 88.0);
+    let n = (x * std::f32::consts::LOG2_E + ROUND) - ROUND;
+    let r = x - n * LN2_HI - n * LN2_LO;
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.0 / 6.0
+                    + r * (1.0 / 24.0
+                        + r * (1.0 / 120.0 + r * (1.0 / 720.0 + r * (1.0 / 5040.0)))))));
+    // 2^n from the bits of n + 127 + ROUND, whose low mantissa bits hold the integer n + 127
+    // (in 1..=254): integer operations only, which vectorise where a float-to-int cast does
+    // not.
+    let biased = (n + 127.0 + ROUND).to_bits().wrapping_sub(ROUND.to_bits());
+    p * f32::from_bits(biased << 23)
 }
 
-/// `tanh x = 1 - 2 / (e^{2x} + 1)`: one `exp` (libm's `tanhf` costs several times more and
-/// was the largest item of a training step); absolute error below 1e-7, which is all the
-/// recurrence needs (exact at ±inf: 1 and -1).
+/// `1 / (1 + e^-x)`.
+fn sigmoid(x: f32) -> f32 {
+    1.0 / (1.0 + exp(-x))
+}
+
+/// `tanh x = 1 - 2 / (e^{2x} + 1)`: one `exp`; absolute error below 2e-7, which is all the
+/// recurrence needs (1 and -1 at the clamp).
 fn tanh(x: f32) -> f32 {
-    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+    1.0 - 2.0 / (exp(2.0 * x) + 1.0)
 }
 
 /// What the forward pass keeps for the backward pass, all [T, N, ...] row-major.
 struct Trace {
     steps: usize,
     n: usize,
+    /// The inputs, time-major: [T, N, I].
+    x: Vec<f32>,
     /// Activated gates i, f, g, o per step: [T, N, 4H].
     gates: Vec<f32>,
     /// Cell states c_t: [T, N, H].
@@ -125,137 +147,243 @@ struct Trace {
     h: Vec<f32>,
 }
 
-/// The LSTM recurrence over all steps as one graph node: inputs the input projections
-/// [T, N, 4H] and `W_hh` [4H, H], output h_T [N, H]. The matrix products go through candle's
-/// (SIMD) matmul; the gates are plain loops. The forward pass keeps its activations for the
-/// backward pass (recomputed if absent).
+/// The LSTM's weights unpacked from the op's second input, [4H, I + H + 1] rows of
+/// `[W_ih | W_hh | b_ih + b_hh]`.
+struct Weights {
+    ih: Vec<f32>,
+    hh: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+/// `[a, t, b]` row-major -> `[t, a, b]`: swaps the two leading axes.
+fn swap_leading(v: &[f32], a: usize, t: usize, b: usize) -> Vec<f32> {
+    let mut out = Vec::with_capacity(v.len());
+    for ti in 0..t {
+        for ai in 0..a {
+            let at = (ai * t + ti) * b;
+            out.extend_from_slice(&v[at..at + b]);
+        }
+    }
+    out
+}
+
+/// The whole LSTM over all steps as one graph node: inputs the sequences x [N, T, I] and the
+/// packed weights [4H, I + H + 1] (`[W_ih | W_hh | b_ih + b_hh]`, so that one operation takes
+/// them all), output h_T [N, H]. The input projection of all steps is one matrix product, the
+/// recurrent products go straight into the trace's buffers ([`crate::matmul`]), and the gates
+/// are loops over contiguous blocks of H that the compiler vectorises; no [N, T, 4H] tensor
+/// enters the graph. The forward pass keeps its activations for the backward pass
+/// (recomputed if absent).
 pub struct LstmSequence {
+    input: usize,
     hidden: usize,
     trace: Mutex<Option<Trace>>,
 }
 
 impl LstmSequence {
-    /// The operation for `hidden` units.
-    pub fn new(hidden: usize) -> Self {
+    /// The operation for `input` features and `hidden` units.
+    pub fn new(input: usize, hidden: usize) -> Self {
         Self {
+            input,
             hidden,
             trace: Mutex::new(None),
         }
     }
 
-    fn run(&self, xproj: &[f32], w_hh: &[f32], steps: usize, n: usize) -> Result<Trace> {
-        let h = self.hidden;
-        let h4 = 4 * h;
-        if steps == 0 || xproj.len() != steps * n * h4 || w_hh.len() != h4 * h {
+    fn unpack(&self, packed: &[f32]) -> Result<Weights> {
+        let (i, h) = (self.input, self.hidden);
+        let width = i + h + 1;
+        if packed.len() != 4 * h * width {
             candle_core::bail!(
-                "lstm: {} projected inputs and {} recurrent weights for T {steps}, N {n}, H {h}",
-                xproj.len(),
-                w_hh.len()
+                "lstm: {} packed weights for I {i}, H {h}, expected {}",
+                packed.len(),
+                4 * h * width
             );
         }
-        let w_t = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?.t()?;
+        let mut w = Weights {
+            ih: Vec::with_capacity(4 * h * i),
+            hh: Vec::with_capacity(4 * h * h),
+            bias: Vec::with_capacity(4 * h),
+        };
+        for row in packed.chunks_exact(width) {
+            w.ih.extend_from_slice(&row[..i]);
+            w.hh.extend_from_slice(&row[i..i + h]);
+            w.bias.push(row[i + h]);
+        }
+        Ok(w)
+    }
+
+    fn run(&self, x: &[f32], w: &Weights, steps: usize, n: usize) -> Result<Trace> {
+        let (input, h) = (self.input, self.hidden);
+        let h4 = 4 * h;
+        if steps == 0 || x.len() != n * steps * input {
+            candle_core::bail!(
+                "lstm: {} inputs for N {n}, T {steps}, I {input} (T must be >= 1)",
+                x.len()
+            );
+        }
+        let x = swap_leading(x, n, steps, input);
+        // Every step's input projection W_ih x_t + b in one product: [T N, 4H].
+        let mut gates = Vec::with_capacity(steps * n * h4);
+        for _ in 0..steps * n {
+            gates.extend_from_slice(&w.bias);
+        }
+        matmul(
+            &mut gates,
+            Mat::new(&x, steps * n, input),
+            Mat::new(&w.ih, h4, input).t(),
+            true,
+        )?;
+        let w_t = Mat::new(&w.hh, h4, h).t();
         let mut trace = Trace {
             steps,
             n,
-            gates: xproj.to_vec(),
+            x,
+            gates,
             c: vec![0.0; steps * n * h],
             tanh_c: vec![0.0; steps * n * h],
             h: vec![0.0; steps * n * h],
         };
+        let nh = n * h;
         for t in 0..steps {
-            let (gs, hs) = (t * n * h4, t * n * h);
+            let (gs, hs) = (t * n * h4, t * nh);
+            let gates = &mut trace.gates[gs..gs + n * h4];
             if t > 0 {
-                let prev = Tensor::from_slice(&trace.h[hs - n * h..hs], (n, h), &Device::Cpu)?;
-                let rec = prev.matmul(&w_t)?.flatten_all()?.to_vec1::<f32>()?;
-                for (g, r) in trace.gates[gs..gs + n * h4].iter_mut().zip(rec) {
-                    *g += r;
-                }
+                matmul(gates, Mat::new(&trace.h[hs - nh..hs], n, h), w_t, true)?;
             }
             for row in 0..n {
-                for j in 0..h {
-                    let at = gs + row * h4 + j;
-                    let i = sigmoid(trace.gates[at]);
-                    let f = sigmoid(trace.gates[at + h]);
-                    let g = tanh(trace.gates[at + 2 * h]);
-                    let o = sigmoid(trace.gates[at + 3 * h]);
-                    trace.gates[at] = i;
-                    trace.gates[at + h] = f;
-                    trace.gates[at + 2 * h] = g;
-                    trace.gates[at + 3 * h] = o;
-                    let k = hs + row * h + j;
-                    let c_prev = if t > 0 { trace.c[k - n * h] } else { 0.0 };
-                    let c = f * c_prev + i * g;
-                    let tc = tanh(c);
-                    trace.c[k] = c;
-                    trace.tanh_c[k] = tc;
-                    trace.h[k] = o * tc;
+                let g = &mut gates[row * h4..(row + 1) * h4];
+                let (ifg, o) = g.split_at_mut(3 * h);
+                let (i_f, gg) = ifg.split_at_mut(2 * h);
+                i_f.iter_mut().for_each(|v| *v = sigmoid(*v));
+                o.iter_mut().for_each(|v| *v = sigmoid(*v));
+                gg.iter_mut().for_each(|v| *v = tanh(*v));
+                let k = hs + row * h;
+                let (i, f, gg, o) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..]);
+                // c_t = f c_{t-1} + i g (c_{t-1} = 0 at t = 0), then tanh c_t and h_t.
+                let (before, now) = trace.c.split_at_mut(k);
+                let c = &mut now[..h];
+                match t {
+                    0 => c
+                        .iter_mut()
+                        .zip(i)
+                        .zip(gg)
+                        .for_each(|((c, i), g)| *c = i * g),
+                    _ => {
+                        let prev = &before[k - nh..k - nh + h];
+                        for ((((c, p), f), i), g) in c.iter_mut().zip(prev).zip(f).zip(i).zip(gg) {
+                            *c = f * p + i * g;
+                        }
+                    }
                 }
+                let tanh_c = &mut trace.tanh_c[k..k + h];
+                tanh_c
+                    .iter_mut()
+                    .zip(c.iter())
+                    .for_each(|(tc, c)| *tc = tanh(*c));
+                let hk = &mut trace.h[k..k + h];
+                hk.iter_mut()
+                    .zip(o)
+                    .zip(tanh_c.iter())
+                    .for_each(|((hv, o), tc)| *hv = o * tc);
             }
         }
         Ok(trace)
     }
 
-    /// Backward pass through time: gradients of the projected inputs [T, N, 4H] and of `W_hh`
-    /// [4H, H] from the gradient of h_T.
+    /// Backward pass through time from the gradient of h_T: the gradient of the inputs
+    /// [N, T, I] (when `with_x`) and of the packed weights [4H, I + H + 1].
     fn backward(
         &self,
         trace: &Trace,
-        w_hh: &[f32],
+        w: &Weights,
         grad_h: &[f32],
-    ) -> Result<(Vec<f32>, Vec<f32>)> {
-        let (steps, n, h) = (trace.steps, trace.n, self.hidden);
-        let h4 = 4 * h;
-        let w = Tensor::from_slice(w_hh, (h4, h), &Device::Cpu)?;
+        with_x: bool,
+    ) -> Result<(Option<Vec<f32>>, Vec<f32>)> {
+        let (steps, n, input, h) = (trace.steps, trace.n, self.input, self.hidden);
+        let (h4, nh) = (4 * h, n * h);
         let mut dgates = vec![0f32; steps * n * h4];
         let mut dh = grad_h.to_vec();
-        let mut dc = vec![0f32; n * h];
+        let mut dc = vec![0f32; nh];
         for t in (0..steps).rev() {
-            let (gs, hs) = (t * n * h4, t * n * h);
+            let (gs, hs) = (t * n * h4, t * nh);
+            let zeros = vec![0f32; h];
             for row in 0..n {
+                let at = gs + row * h4;
+                let g = &trace.gates[at..at + h4];
+                let (d_if, d_go) = dgates[at..at + h4].split_at_mut(2 * h);
+                let (di, df) = d_if.split_at_mut(h);
+                let (dg, d_o) = d_go.split_at_mut(h);
+                let k = row * h;
+                let tanh_c = &trace.tanh_c[hs + k..hs + k + h];
+                let c_prev = match t {
+                    0 => &zeros[..],
+                    _ => &trace.c[hs + k - nh..hs + k - nh + h],
+                };
+                let (dh, dc) = (&dh[k..k + h], &mut dc[k..k + h]);
+                let (gi, gf, ggs, go) = (&g[..h], &g[h..2 * h], &g[2 * h..3 * h], &g[3 * h..h4]);
+                let (di, df, dg, d_o) = (&mut di[..h], &mut df[..h], &mut dg[..h], &mut d_o[..h]);
+                let c_prev = &c_prev[..h];
                 for j in 0..h {
-                    let at = gs + row * h4 + j;
-                    let (i, f, g, o) = (
-                        trace.gates[at],
-                        trace.gates[at + h],
-                        trace.gates[at + 2 * h],
-                        trace.gates[at + 3 * h],
-                    );
-                    let k = row * h + j;
-                    let tc = trace.tanh_c[hs + k];
-                    let c_prev = if t > 0 { trace.c[hs + k - n * h] } else { 0.0 };
-                    let dhk = dh[k];
-                    let dct = dc[k] + dhk * o * (1.0 - tc * tc);
-                    dgates[at] = dct * g * i * (1.0 - i);
-                    dgates[at + h] = dct * c_prev * f * (1.0 - f);
-                    dgates[at + 2 * h] = dct * i * (1.0 - g * g);
-                    dgates[at + 3 * h] = dhk * tc * o * (1.0 - o);
-                    dc[k] = dct * f;
+                    let (i, f, gg, o) = (gi[j], gf[j], ggs[j], go[j]);
+                    let tc = tanh_c[j];
+                    let dhk = dh[j];
+                    let dct = dc[j] + dhk * o * (1.0 - tc * tc);
+                    di[j] = dct * gg * i * (1.0 - i);
+                    df[j] = dct * c_prev[j] * f * (1.0 - f);
+                    dg[j] = dct * i * (1.0 - gg * gg);
+                    d_o[j] = dhk * tc * o * (1.0 - o);
+                    dc[j] = dct * f;
                 }
             }
             if t > 0 {
-                let dg = Tensor::from_slice(&dgates[gs..gs + n * h4], (n, h4), &Device::Cpu)?;
-                dh = dg.matmul(&w)?.flatten_all()?.to_vec1::<f32>()?;
+                let dg = Mat::new(&dgates[gs..gs + n * h4], n, h4);
+                matmul(&mut dh, dg, Mat::new(&w.hh, h4, h), false)?;
             }
         }
-        // dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}: one product over all steps.
-        let grad_w = if steps > 1 {
-            let dg = Tensor::from_slice(&dgates[n * h4..], ((steps - 1) * n, h4), &Device::Cpu)?;
-            let hp = Tensor::from_slice(
-                &trace.h[..(steps - 1) * n * h],
-                ((steps - 1) * n, h),
-                &Device::Cpu,
+        let all = Mat::new(&dgates, steps * n, h4);
+        // dW_ih = sum_t dgates_t^T x_t, dW_hh = sum_{t >= 1} dgates_t^T h_{t-1}, db = sum dgates.
+        let mut grad_ih = vec![0f32; h4 * input];
+        matmul(
+            &mut grad_ih,
+            all.t(),
+            Mat::new(&trace.x, steps * n, input),
+            false,
+        )?;
+        let mut grad_hh = vec![0f32; h4 * h];
+        if steps > 1 {
+            let rows = (steps - 1) * n;
+            matmul(
+                &mut grad_hh,
+                Mat::new(&dgates[n * h4..], rows, h4).t(),
+                Mat::new(&trace.h[..rows * h], rows, h),
+                false,
             )?;
-            dg.t()?.matmul(&hp)?.flatten_all()?.to_vec1::<f32>()?
+        }
+        let mut grad_b = vec![0f32; h4];
+        for row in dgates.chunks_exact(h4) {
+            grad_b.iter_mut().zip(row).for_each(|(s, v)| *s += v);
+        }
+        let mut packed = Vec::with_capacity(h4 * (input + h + 1));
+        for r in 0..h4 {
+            packed.extend_from_slice(&grad_ih[r * input..(r + 1) * input]);
+            packed.extend_from_slice(&grad_hh[r * h..(r + 1) * h]);
+            packed.push(grad_b[r]);
+        }
+        let grad_x = if with_x {
+            let mut gx = vec![0f32; steps * n * input];
+            matmul(&mut gx, all, Mat::new(&w.ih, h4, input), false)?;
+            Some(swap_leading(&gx, steps, n, input))
         } else {
-            vec![0.0; h4 * h]
+            None
         };
-        Ok((dgates, grad_w))
+        Ok((grad_x, packed))
     }
 }
 
 impl CustomOp2 for LstmSequence {
     fn name(&self) -> &'static str {
-        "tip-lstm-sequence"
+        "tip-lstm"
     }
 
     fn cpu_fwd(
@@ -265,8 +393,9 @@ impl CustomOp2 for LstmSequence {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (steps, n, _) = l1.shape().dims3()?;
-        let trace = self.run(cpu_slice(s1, l1)?, cpu_slice(s2, l2)?, steps, n)?;
+        let (n, steps, _) = l1.shape().dims3()?;
+        let w = self.unpack(cpu_slice(s2, l2)?)?;
+        let trace = self.run(cpu_slice(s1, l1)?, &w, steps, n)?;
         let h = self.hidden;
         let last = trace.h[(steps - 1) * n * h..].to_vec();
         if let Ok(mut slot) = self.trace.lock() {
@@ -277,30 +406,36 @@ impl CustomOp2 for LstmSequence {
 
     fn bwd(
         &self,
-        xproj: &Tensor,
-        w_hh: &Tensor,
+        x: &Tensor,
+        packed: &Tensor,
         _res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
-        let (steps, n, _) = xproj.dims3()?;
-        let (gx, gw) = with_host(w_hh, |w| {
+        let (n, steps, _) = x.dims3()?;
+        let with_x = x.track_op();
+        let (gx, gw) = with_host(packed, |p| {
+            let w = self.unpack(p)?;
             with_host(grad, |g| {
                 let slot = self
                     .trace
                     .lock()
                     .map_err(|_| candle_core::Error::Msg("lstm trace lock poisoned".into()))?;
                 match slot.as_ref() {
-                    Some(trace) => self.backward(trace, w, g),
+                    Some(trace) => self.backward(trace, &w, g, with_x),
                     None => {
-                        let trace = with_host(xproj, |x| self.run(x, w, steps, n))?;
-                        self.backward(&trace, w, g)
+                        let trace = with_host(x, |x| self.run(x, &w, steps, n))?;
+                        self.backward(&trace, &w, g, with_x)
                     }
                 }
             })
         })?;
+        let gx = match gx {
+            Some(gx) => Some(Tensor::from_vec(gx, x.shape(), x.device())?),
+            None => None,
+        };
         Ok((
-            Some(Tensor::from_vec(gx, xproj.shape(), xproj.device())?),
-            Some(Tensor::from_vec(gw, w_hh.shape(), w_hh.device())?),
+            gx,
+            Some(Tensor::from_vec(gw, packed.shape(), packed.device())?),
         ))
     }
 }
@@ -310,6 +445,25 @@ mod tests {
     use super::*;
     use candle_core::{DType, Device};
     use std::collections::HashMap;
+
+    #[test]
+    fn fast_exp_sigmoid_and_tanh_match_f64() {
+        // Every 1/1000 over [-80, 80]: e^x within 3e-7 relative of f64's exp (a few f32 ulps;
+        // the polynomial's own error is below 1e-8), sigmoid and tanh within 2e-7 absolute (near
+        // tanh = -1, `e^{2x} + 1` rounds to 1 once e^{2x} is below half an f32 ulp, 6e-8).
+        for i in -80_000..=80_000 {
+            let x = i as f32 / 1000.0;
+            let xd = f64::from(x);
+            let e = xd.exp();
+            assert!(((f64::from(exp(x)) - e) / e).abs() < 3e-7, "exp {x}");
+            let s = 1.0 / (1.0 + (-xd).exp());
+            assert!((f64::from(sigmoid(x)) - s).abs() < 2e-7, "sigmoid {x}");
+            assert!((f64::from(tanh(x)) - xd.tanh()).abs() < 2e-7, "tanh {x}");
+        }
+        // Far outside the clamp: e^-87 = 1.6e-38, so sigmoid(-inf) comes out as that, not 0.
+        assert!(sigmoid(-1e30) < 2e-38 && sigmoid(1e30) == 1.0);
+        assert_eq!((tanh(-1e30), tanh(1e30)), (-1.0, 1.0));
+    }
 
     #[test]
     fn one_unit_matches_a_hand_calculation() {

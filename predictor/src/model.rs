@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::PredictorError;
-use crate::layers::{Linear, dropout};
+use crate::layers::{Linear, dropout, dropout_mask};
 use crate::lstm::Lstm;
 
 /// The model's shape. Serialised into every checkpoint's sidecar.
@@ -142,6 +142,27 @@ impl ModelOutput {
             .broadcast_add(&self.start_xy_m.reshape((b, 1, 1, 1, a, 2))?)
     }
 
+    /// [`ModelOutput::xy_m`] flattened row-major, computed on the host (inference: a loop over
+    /// the offsets costs less than candle's broadcast kernel and gives no graph).
+    pub fn xy_m_vec(&self) -> candle_core::Result<Vec<f32>> {
+        let mut xy = self.offsets_m.flatten_all()?.to_vec1::<f32>()?;
+        let start = self.start_xy_m.flatten_all()?.to_vec1::<f32>()?;
+        let (b, a) = (self.start_xy_m.dim(0)?, self.start_xy_m.dim(1)?);
+        // Each example's block of P K T_f steps holds A points per step.
+        let per_example = xy.len() / b.max(1);
+        for (block, origin) in xy
+            .chunks_exact_mut(per_example)
+            .zip(start.chunks_exact(2 * a))
+        {
+            for step in block.chunks_exact_mut(2 * a) {
+                for (v, o) in step.iter_mut().zip(origin) {
+                    *v += o;
+                }
+            }
+        }
+        Ok(xy)
+    }
+
     /// The weights, softmax of the logits over K [B, P, K].
     pub fn weights(&self) -> candle_core::Result<Tensor> {
         candle_nn::ops::softmax(&self.logits, D::Minus1)
@@ -232,9 +253,12 @@ impl TipModel {
         let n = cfg.encoded_agents();
         let x = input.observed_xy.reshape((n * b, tp, 2))?;
         let e = self.state_embed.forward(&x)?.relu()?;
-        let e = dropout(&e, cfg.dropout, rng.as_deref_mut())?;
-        let mask = input.observed_valid.reshape((n * b, tp, 1))?;
-        let e = e.broadcast_mul(&mask)?;
+        let e = e.mul(&step_multipliers(
+            input,
+            h,
+            cfg.dropout,
+            rng.as_deref_mut(),
+        )?)?;
         let hs = self.state_lstm.last_hidden(&e)?.reshape((b, 1, n * h))?;
         // Task encoder: [B, P, T_f, 2] -> [B, P, H]; concatenated with h_S for each plan.
         let joint_in = match (&self.task_embed, &input.plans) {
@@ -248,10 +272,7 @@ impl TipModel {
         // Decoder: [B, P, in] -> [B, P, K T_f A 2] and [B, P, K].
         let d = self.decoder_hidden.forward(&joint_in)?.relu()?;
         Ok(ModelOutput {
-            offsets_m: self
-                .decoder_traj
-                .forward(&d)?
-                .reshape((b, p, k, tf, a, 2))?,
+            offsets_m: self.decoder_traj.forward_as(&d, (b, p, k, tf, a, 2))?,
             start_xy_m: input.start_xy.clone(),
             logits: self.decoder_logits.forward(&d)?,
         })
@@ -307,6 +328,31 @@ impl TipModel {
             }),
         }
     }
+}
+
+/// The multipliers of the per-step encodings [2B, T_p, H]: the validity mask (0 for an
+/// invalid step, the paper's zero-masking) times the dropout mask, built on the host as one
+/// tensor, so that masking is one same-shape product in the graph (candle's broadcast
+/// product walks the [.., 1] mask one element at a time, forward and backward). Dropout draws
+/// one number per element in row-major order, as [`dropout`] does.
+fn step_multipliers(
+    input: &ModelInput,
+    hidden: usize,
+    p: f32,
+    rng: Option<&mut ChaCha8Rng>,
+) -> Result<Tensor, PredictorError> {
+    let valid = input.observed_valid.flatten_all()?.to_vec1::<f32>()?;
+    let n = valid.len() * hidden;
+    let mut mult = dropout_mask(n, p, rng).unwrap_or_else(|| vec![1.0; n]);
+    for (row, v) in mult.chunks_exact_mut(hidden).zip(&valid) {
+        row.iter_mut().for_each(|m| *m *= v);
+    }
+    let (b, agents, tp) = input.observed_valid.dims3()?;
+    Ok(Tensor::from_vec(
+        mult,
+        (agents * b, tp, hidden),
+        input.observed_valid.device(),
+    )?)
 }
 
 #[cfg(test)]
@@ -367,6 +413,7 @@ mod tests {
             .to_vec1::<f32>()
             .unwrap();
         assert!(xy.iter().all(|v| (v - 100.0).abs() < 10.0));
+        assert_eq!(out.xy_m_vec().unwrap(), xy);
         let w = out.weights().unwrap().sum(D::Minus1).unwrap();
         for s in w.flatten_all().unwrap().to_vec1::<f32>().unwrap() {
             assert!((s - 1.0).abs() < 1e-5);
@@ -400,7 +447,14 @@ mod tests {
             start_xy: Tensor::zeros((2, 2, 2), candle_core::DType::F32, &dev).unwrap(),
         };
         let run = |train, seed| {
-            let mut r = rng(seed, Stream::Dropout { epoch: 0, batch: 0 });
+            let mut r = rng(
+                seed,
+                Stream::Dropout {
+                    epoch: 0,
+                    batch: 0,
+                    shard: 0,
+                },
+            );
             let out = model.forward_t(&input, train, Some(&mut r)).unwrap();
             assert_eq!(out.offsets_m.dims(), &[2, 1, 3, 7, 2, 2]);
             out.offsets_m
@@ -418,6 +472,21 @@ mod tests {
             .to_vec1::<f32>()
             .unwrap();
         assert_eq!(run(false, 1), eval);
+        // Distinct starts per example and agent: the host positions equal the tensor ones.
+        let shifted = ModelInput {
+            start_xy: Tensor::from_vec((0..8).map(|i| i as f32 * 10.0).collect(), (2, 2, 2), &dev)
+                .unwrap(),
+            ..input.clone()
+        };
+        let out = model.forward(&shifted).unwrap();
+        let tensor_xy = out
+            .xy_m()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap();
+        assert_eq!(out.xy_m_vec().unwrap(), tensor_xy);
         assert_eq!(run(true, 1), run(true, 1));
         assert_ne!(run(true, 1), run(true, 2));
         assert_ne!(run(true, 1), eval);
