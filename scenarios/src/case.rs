@@ -45,6 +45,15 @@ impl PlanKind {
             PlanKind::Aggressive => 1.2,
         }
     }
+
+    /// The snake-case name, as serialised: `conservative`, `normal` or `aggressive`.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanKind::Conservative => "conservative",
+            PlanKind::Normal => "normal",
+            PlanKind::Aggressive => "aggressive",
+        }
+    }
 }
 
 /// Who passes the pair's conflict point first in the log, seen from the ego.

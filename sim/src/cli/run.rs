@@ -11,10 +11,11 @@ use predictor::TrainConfig;
 use reactors::ReactorKind;
 use serde::Deserialize;
 use sim::engine::{
-    DEFAULT_SET_CASES, EvalSettings, PredictorSpec, default_case_set, evaluate, load_case_set,
+    CaseSet, DEFAULT_SET_CASES, EvalSettings, PredictorSpec, Recorder, default_case_set,
+    evaluate_detailed, load_case_set,
 };
 
-use super::train::{train_one, training_sets};
+use super::train::{TrainRecording, train_one, training_sets};
 
 /// Arguments of `sim run`.
 #[derive(Debug, clap::Args)]
@@ -46,7 +47,22 @@ pub struct RunArgs {
     /// Cases in the embedded default set [default: 50000].
     #[arg(long)]
     default_cases: Option<u64>,
+    /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
+    /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
+    /// curves, and the brief trainings' curves when TAP and TIP are trained here.
+    #[arg(long, value_name = "FILE.rrd")]
+    record: Option<PathBuf>,
+    /// Cases to record: the first ones of the set (that match `--record-filter`); parked egos,
+    /// which the loop skips, are not recorded.
+    #[arg(long, default_value_t = DEFAULT_RECORD_CASES, requires = "record")]
+    record_cases: usize,
+    /// Record only the cases whose id contains this text (e.g. `four_way`, or a whole id).
+    #[arg(long, requires = "record")]
+    record_filter: Option<String>,
 }
+
+/// Cases a recording holds unless `--record-cases` says otherwise (a few MB).
+const DEFAULT_RECORD_CASES: usize = 100;
 
 /// The experiment file: the same options as the flags.
 #[derive(Debug, Default, Deserialize)]
@@ -81,6 +97,7 @@ const BRIEF_EPOCHS: usize = 8;
 fn train_brief(
     settings: &EvalSettings,
     out: &Path,
+    mut recording: TrainRecording,
 ) -> anyhow::Result<Vec<predictor::LearnedPredictor>> {
     let (train, validation) = training_sets(
         &[],
@@ -116,9 +133,21 @@ fn train_brief(
             config,
             &path,
             false,
+            recording.as_deref_mut(),
         )?);
     }
     Ok(models)
+}
+
+/// Indices of the cases to record: the first `count` of the set whose id contains `filter`.
+fn recorded_cases(set: &CaseSet, count: usize, filter: Option<&str>) -> Vec<usize> {
+    set.cases
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| filter.is_none_or(|f| c.id.contains(f)))
+        .map(|(i, _)| i)
+        .take(count)
+        .collect()
 }
 
 /// Runs `sim run`.
@@ -163,13 +192,27 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("predictor {spec}"))?,
         );
     }
+    let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
     if named.is_none() {
-        for model in train_brief(&settings, &out)? {
+        for model in train_brief(&settings, &out, recorder.as_mut())? {
             predictors.push(Box::new(model));
         }
     }
-    let results = evaluate(&set, &settings, &predictors)?;
+    let recorded = match recorder {
+        Some(_) => recorded_cases(&set, args.record_cases, args.record_filter.as_deref()),
+        None => Vec::new(),
+    };
+    let (results, details) = evaluate_detailed(&set, &settings, &predictors, &recorded)?;
     println!("{}", results.table());
+    if let (Some(mut recorder), Some(path)) = (recorder, &args.record) {
+        recorder.record_run(&set, &results, &details)?;
+        recorder.finish()?;
+        eprintln!(
+            "recording of {} cases written to {}",
+            details.len(),
+            path.display()
+        );
+    }
     results
         .write_json(&out)
         .with_context(|| format!("cannot write {}", out.display()))?;

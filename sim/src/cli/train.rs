@@ -6,8 +6,9 @@ use anyhow::Context;
 use planner::Task;
 use predictor::{EpochMetrics, TrainConfig};
 use reactors::ReactorKind;
+use sim::engine::results::RunResults;
 use sim::engine::{
-    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, load_case_set,
+    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, Recorder, load_case_set,
     split_for_validation, synthetic_case_set, train_model,
 };
 
@@ -56,6 +57,10 @@ pub struct TrainArgs {
     /// Softmax temperature of the task loss (paper: 1; an extension).
     #[arg(long, default_value_t = 1.0)]
     temperature: f64,
+    /// Write a Rerun recording of the training to this `.rrd` file: loss terms, validation
+    /// minADE/minFDE/AUC-ROC and ROC curves per epoch.
+    #[arg(long, value_name = "FILE.rrd")]
+    record: Option<PathBuf>,
 }
 
 /// Training and validation sets: from `--data` split by id hash, or the synthetic ones.
@@ -94,7 +99,11 @@ pub fn epoch_line(m: &EpochMetrics) -> String {
     )
 }
 
-/// Trains one model and reports each epoch on stderr (with a progress bar on a terminal).
+/// Where a training is recorded: `None`, or the recording its epochs go to.
+pub type TrainRecording<'a> = Option<&'a mut Recorder>;
+
+/// Trains one model and reports each epoch on stderr (with a progress bar on a terminal), and
+/// to the recording when there is one.
 pub fn train_one(
     train: &CaseSet,
     validation: &CaseSet,
@@ -102,12 +111,17 @@ pub fn train_one(
     config: TrainConfig,
     out: &Path,
     resume: bool,
+    mut recording: TrainRecording,
 ) -> anyhow::Result<predictor::LearnedPredictor> {
     let bar = progress(config.epochs as u64, "epochs");
     let label = sim::engine::model_name(config.alpha, out);
-    let mut on_epoch = |m: &EpochMetrics| {
+    let mut on_epoch = |m: &EpochMetrics, results: &RunResults| {
         bar.suspend(|| eprintln!("{label} {}", epoch_line(m)));
         bar.set_position(m.epoch as u64);
+        match recording.as_deref_mut() {
+            Some(r) => Ok(r.record_epoch(&label, m, results)?),
+            None => Ok(()),
+        }
     };
     let model = train_model(
         train,
@@ -152,6 +166,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         temperature: args.temperature,
         ..TrainConfig::default()
     };
+    let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
     train_one(
         &train,
         &validation,
@@ -159,7 +174,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         config,
         &args.out,
         args.resume,
+        recorder.as_mut(),
     )?;
+    if let (Some(recorder), Some(path)) = (recorder, &args.record) {
+        recorder.finish()?;
+        eprintln!("recording written to {}", path.display());
+    }
     eprintln!(
         "model written to {} (sidecar {})",
         args.out.display(),

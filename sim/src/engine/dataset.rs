@@ -1,12 +1,12 @@
 //! Case sets: interactive pairs read from files, or the embedded default synthetic set.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
 use rayon::prelude::*;
 use scenarios::case::{Case, SkipReason, build_case};
 use scenarios::synth::{GenerateConfig, Generator, MapSource};
-use scenarios::{Scenario, ScenarioReader};
+use scenarios::{RoadMap, Scenario, ScenarioReader};
 
 use super::seeds::{Stream, case_rng};
 
@@ -22,11 +22,63 @@ pub const DEFAULT_VALIDATION_SEED: u64 = 2025;
 /// IDM reactor) needs about 50,000 cases to hold a few hundred (DESIGN.md, "Pitfalls").
 pub const DEFAULT_SET_CASES: u64 = 50_000;
 
+/// Where a set's scenarios can be read again. Cases do not carry their map (about 16 KB per
+/// synthetic case, 800 MB for the default set), so the few cases a recording shows get it back
+/// from here.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum ScenarioSource {
+    /// No source: maps cannot be recovered (a set built by hand).
+    #[default]
+    Unknown,
+    /// Synthetic pairs on procedural maps: scenario `synth-{seed}-{index}-{kind}` is
+    /// `Generator::scenario(index)` of this configuration, regenerated exactly.
+    Synthetic(GenerateConfig),
+    /// Scenario files, re-read and matched by scenario id (the first scenario with the id).
+    Files(Vec<PathBuf>),
+}
+
+/// Why the scenario of a case cannot be recovered.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioLookupError {
+    /// The set does not know where its scenarios came from.
+    #[error("case {case}: the case set has no source to re-read its scenario from")]
+    NoSource {
+        /// Case id.
+        case: String,
+    },
+    /// A synthetic id that this generator did not make.
+    #[error(
+        "case {case}: not a scenario of the synthetic set with generator seed {seed} (expected id synth-{seed}-INDEX-KIND)"
+    )]
+    NotSynthetic {
+        /// Case id.
+        case: String,
+        /// The set's generator seed.
+        seed: u64,
+    },
+    /// No scenario of the files has the case's id.
+    #[error("case {case}: no scenario with this id in {paths}")]
+    NotFound {
+        /// Case id.
+        case: String,
+        /// The files searched.
+        paths: String,
+    },
+    /// The generator could not be rebuilt.
+    #[error("cannot rebuild the synthetic generator: {0}")]
+    Synth(#[from] scenarios::synth::SynthError),
+    /// A file could not be read again.
+    #[error(transparent)]
+    Read(#[from] scenarios::Error),
+}
+
 /// The cases of a run and what was skipped on the way.
 #[derive(Debug, Default)]
 pub struct CaseSet {
     /// Where the cases came from, for the results file.
     pub source: String,
+    /// Where the scenarios can be read again (for the maps of recorded cases).
+    pub scenarios: ScenarioSource,
     /// The cases, in input order.
     pub cases: Vec<Case>,
     /// Scenarios or cases that could not be evaluated, by reason.
@@ -40,6 +92,83 @@ impl CaseSet {
             Err(reason) => *self.skipped.entry(reason).or_default() += 1,
         }
     }
+
+    /// The road maps of the scenarios with these ids (scenario ids are case ids), in the order
+    /// given, recovered from [`CaseSet::scenarios`]: regenerated for synthetic sets, re-read for
+    /// files (one pass over the files whatever the number of ids).
+    pub fn maps_of(&self, case_ids: &[&str]) -> Result<Vec<RoadMap>, ScenarioLookupError> {
+        match &self.scenarios {
+            ScenarioSource::Unknown => Err(ScenarioLookupError::NoSource {
+                case: case_ids.first().copied().unwrap_or_default().to_string(),
+            }),
+            ScenarioSource::Synthetic(config) => {
+                let generator = Generator::new(*config, &[])?;
+                case_ids
+                    .iter()
+                    .map(|id| {
+                        let scenario = synthetic_index(id, config.seed)
+                            .map(|index| generator.scenario(index))
+                            .filter(|s| s.id == *id)
+                            .ok_or_else(|| ScenarioLookupError::NotSynthetic {
+                                case: id.to_string(),
+                                seed: config.seed,
+                            })?;
+                        Ok(scenario.map)
+                    })
+                    .collect()
+            }
+            ScenarioSource::Files(paths) => maps_from_files(paths, case_ids),
+        }
+    }
+}
+
+/// The generator index in a synthetic id `synth-{seed}-{index}-{kind}`, when the seed matches.
+fn synthetic_index(id: &str, seed: u64) -> Option<u64> {
+    let rest = id.strip_prefix("synth-")?;
+    let (id_seed, rest) = rest.split_once('-')?;
+    let (index, _kind) = rest.split_once('-')?;
+    (id_seed.parse::<u64>().ok()? == seed).then_some(())?;
+    index.parse().ok()
+}
+
+fn maps_from_files(
+    paths: &[PathBuf],
+    case_ids: &[&str],
+) -> Result<Vec<RoadMap>, ScenarioLookupError> {
+    let wanted: BTreeSet<&str> = case_ids.iter().copied().collect();
+    let mut found: BTreeMap<String, RoadMap> = BTreeMap::new();
+    let (files, _ignored) = scenarios::expand_paths(paths)?;
+    'files: for path in files {
+        for item in ScenarioReader::open(&path)? {
+            let scenario = item?.value;
+            if wanted.contains(scenario.id.as_str()) && !found.contains_key(&scenario.id) {
+                found.insert(scenario.id, scenario.map);
+                if found.len() == wanted.len() {
+                    break 'files;
+                }
+            }
+        }
+    }
+    case_ids
+        .iter()
+        .map(|id| {
+            found
+                .get(*id)
+                .cloned()
+                .ok_or_else(|| ScenarioLookupError::NotFound {
+                    case: id.to_string(),
+                    paths: joined(paths),
+                })
+        })
+        .collect()
+}
+
+fn joined(paths: &[PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
@@ -54,11 +183,8 @@ fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
 pub fn load_case_set(paths: &[PathBuf], run_seed: u64) -> scenarios::Result<CaseSet> {
     let (files, _ignored) = scenarios::expand_paths(paths)?;
     let mut set = CaseSet {
-        source: paths
-            .iter()
-            .map(|p| p.display().to_string())
-            .collect::<Vec<_>>()
-            .join(", "),
+        source: joined(paths),
+        scenarios: ScenarioSource::Files(paths.to_vec()),
         ..CaseSet::default()
     };
     for path in files {
@@ -99,6 +225,7 @@ pub fn synthetic_case_set(
         source: format!(
             "synthetic set ({count} procedural pairs, generator seed {generator_seed})"
         ),
+        scenarios: ScenarioSource::Synthetic(config),
         ..CaseSet::default()
     };
     for case in cases {
@@ -113,11 +240,13 @@ pub fn synthetic_case_set(
 pub fn split_for_validation(set: CaseSet, every: u64) -> (CaseSet, CaseSet) {
     let mut train = CaseSet {
         source: format!("{} (training split: id hash % {every} != 0)", set.source),
+        scenarios: set.scenarios.clone(),
         skipped: set.skipped.clone(),
         ..CaseSet::default()
     };
     let mut validation = CaseSet {
         source: format!("{} (validation split: id hash % {every} == 0)", set.source),
+        scenarios: set.scenarios.clone(),
         ..CaseSet::default()
     };
     for case in set.cases {
@@ -129,4 +258,53 @@ pub fn split_for_validation(set: CaseSet, every: u64) -> (CaseSet, CaseSet) {
         }
     }
     (train, validation)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn synthetic_ids_give_their_index_for_their_seed_only() {
+        assert_eq!(synthetic_index("synth-2023-17-four_way", 2023), Some(17));
+        assert_eq!(
+            synthetic_index("synth-2023-17-four_way_curved", 2023),
+            Some(17)
+        );
+        assert_eq!(synthetic_index("synth-2024-17-four_way", 2023), None);
+        assert_eq!(synthetic_index("womd-abc", 2023), None);
+    }
+
+    #[test]
+    fn synthetic_maps_are_regenerated_exactly() {
+        let set = synthetic_case_set(7, 6, 0).unwrap();
+        let config = match &set.scenarios {
+            ScenarioSource::Synthetic(config) => *config,
+            other => panic!("unexpected source {other:?}"),
+        };
+        let generator = Generator::new(config, &[]).unwrap();
+        let ids: Vec<&str> = set.cases.iter().rev().map(|c| c.id.as_str()).collect();
+        let maps = set.maps_of(&ids).unwrap();
+        for (id, map) in ids.iter().zip(&maps) {
+            let index = synthetic_index(id, 7).unwrap();
+            assert_eq!(*map, generator.scenario(index).map, "{id}");
+        }
+    }
+
+    #[test]
+    fn unknown_ids_and_sources_are_clear_errors() {
+        let set = synthetic_case_set(7, 2, 0).unwrap();
+        let e = set.maps_of(&["synth-8-0-four_way"]).unwrap_err();
+        assert!(e.to_string().contains("generator seed 7"), "{e}");
+        let e = CaseSet::default().maps_of(&["x"]).unwrap_err();
+        assert!(
+            e.to_string().contains("case x: the case set has no source"),
+            "{e}"
+        );
+        let e = maps_from_files(&[], &["x"]).unwrap_err();
+        assert!(
+            e.to_string().contains("case x: no scenario with this id"),
+            "{e}"
+        );
+    }
 }

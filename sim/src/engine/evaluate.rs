@@ -5,9 +5,9 @@
 use std::collections::BTreeMap;
 
 use planner::{
-    Accuracy, AccuracyMean, Forecast, Plan, PlanDecision, Task, TaskUtility, WarningUtility,
-    accuracy, binary_auc, decide_warning, is_parked, joint_accuracy, optimal_plan, ovo_macro_auc,
-    plan_candidates, plan_utilities,
+    Accuracy, AccuracyMean, Forecast, JointForecast, Plan, PlanDecision, Task, TaskUtility,
+    WarningDecision, WarningUtility, accuracy, binary_auc, decide_warning, is_parked,
+    joint_accuracy, optimal_plan, ovo_macro_auc, plan_candidates, plan_utilities,
 };
 use predictor::{Predictor, PredictorError};
 use rayon::prelude::*;
@@ -62,21 +62,57 @@ pub enum EngineError {
 }
 
 /// The truth of one case.
-pub(crate) enum Truth<'u> {
-    /// Planning tasks: the utility that scores them, the plans, the object's answer to each,
-    /// and the optimal plan.
+#[derive(Debug, Clone)]
+pub enum Truth {
+    /// Planning tasks: the plans, the object's answer to each, and the optimal plan.
     Plans {
-        utility: &'u (dyn TaskUtility + Send + Sync),
+        /// Conservative, normal and aggressive plans.
         plans: Box<[Plan; 3]>,
+        /// The reactor's object future under each plan (T_f points, case frame, m).
         truths: [Vec<[f32; 2]>; 3],
+        /// True utilities and the optimal plan (the label).
         optimal: planner::OptimalPlan,
     },
     /// Warning: the logged ego future, the object's answer to it, and the near-collision label.
     Warning {
+        /// The ego's logged future (T_f points, m).
         ego: Vec<[f32; 2]>,
+        /// The reactor's object future under it (T_f points, m).
         object: Vec<[f32; 2]>,
+        /// True when the two come closer than d_warn.
         label: bool,
     },
+}
+
+/// One predictor's forecast of one case and the decision it led to.
+#[derive(Debug, Clone)]
+pub enum CaseForecast {
+    /// Planning tasks: the object's samples under each plan and the predicted utilities.
+    Plans {
+        /// One forecast per plan, class order.
+        forecasts: [Forecast; 3],
+        /// Predicted utilities, class scores and the chosen plan.
+        decision: PlanDecision,
+    },
+    /// Warning: joint samples of ego and object, and the warning decision.
+    Joint {
+        /// The joint forecast.
+        forecast: JointForecast,
+        /// u_W(warn) and whether to warn.
+        decision: WarningDecision,
+    },
+}
+
+/// Everything the loop computed for one case, kept only for the cases a caller asks for (a
+/// recording): the truth and each predictor's forecast, in predictor order.
+#[derive(Debug, Clone)]
+pub struct CaseDetail {
+    /// Index of the case in its [`CaseSet`].
+    pub index: usize,
+    /// Plans, the reactor's answers and the optimal plan (or the warning truth).
+    pub truth: Truth,
+    /// One forecast per predictor, in the order the predictors were given.
+    pub forecasts: Vec<CaseForecast>,
 }
 
 fn planner_error(case: &Case) -> impl FnOnce(planner::Error) -> EngineError + '_ {
@@ -93,14 +129,16 @@ fn predictor_error(p: &dyn Predictor) -> impl FnOnce(PredictorError) -> EngineEr
     }
 }
 
-/// The truth of a case; `Ok(None)` for a parked ego (planning tasks). `utility` is the task's
-/// plan utility (`settings.task.plan_utility()`), `None` for warning.
-pub(crate) fn case_truth<'u>(
+/// The task's plan utility (`settings.task.plan_utility()`), `None` for warning.
+type PlanUtility<'u> = Option<&'u (dyn TaskUtility + Send + Sync)>;
+
+/// The truth of a case; `Ok(None)` for a parked ego (planning tasks).
+pub(crate) fn case_truth(
     case: &Case,
     settings: &EvalSettings,
-    utility: Option<&'u (dyn TaskUtility + Send + Sync)>,
+    utility: PlanUtility<'_>,
     reactor: &dyn reactors::Reactor,
-) -> Result<Option<Truth<'u>>, EngineError> {
+) -> Result<Option<Truth>, EngineError> {
     let react = |kind: PlanKind, plan_xy_m: &[[f32; 2]]| {
         truth(reactor, settings.seed, case, kind, plan_xy_m).map_err(|source| {
             EngineError::Reactor {
@@ -129,7 +167,6 @@ pub(crate) fn case_truth<'u>(
             )
             .map_err(planner_error(case))?;
             Ok(Some(Truth::Plans {
-                utility,
                 plans: Box::new(plans),
                 truths,
                 optimal,
@@ -157,38 +194,54 @@ fn mean_over_plans(
     mean.mean()
 }
 
-/// One predictor's record of one case.
-fn record(case: &Case, truth: &Truth, p: &dyn Predictor) -> Result<CaseRecord, EngineError> {
+/// One predictor's record of one case, with the forecast it came from (kept by the caller for
+/// recorded cases only, dropped otherwise).
+fn record(
+    case: &Case,
+    truth: &Truth,
+    utility: PlanUtility<'_>,
+    p: &dyn Predictor,
+) -> Result<(CaseRecord, CaseForecast), EngineError> {
     match truth {
         Truth::Plans {
-            utility,
             plans,
             truths,
             optimal,
         } => {
+            let Some(utility) = utility else {
+                unreachable!("plan truths are only built with a plan utility")
+            };
             let forecasts = p.forecast_plans(case, plans).map_err(predictor_error(p))?;
             let utilities =
-                plan_utilities(*utility, plans, case.object.xy_m[case.current], &forecasts)
+                plan_utilities(utility, plans, case.object.xy_m[case.current], &forecasts)
                     .map_err(planner_error(case))?;
             let decision = PlanDecision::from_utilities(utilities);
-            Ok(CaseRecord::Plan(PlanCaseRecord {
+            let record = CaseRecord::Plan(PlanCaseRecord {
                 case_id: case.id.clone(),
                 optimal_plan: optimal.kind as usize,
                 true_utilities: optimal.utilities,
                 predicted_utilities: decision.utilities,
                 scores: decision.scores,
                 accuracy: mean_over_plans(&forecasts, truths).map_err(planner_error(case))?,
-            }))
+            });
+            Ok((
+                record,
+                CaseForecast::Plans {
+                    forecasts,
+                    decision,
+                },
+            ))
         }
         Truth::Warning { ego, object, label } => {
             let forecast = p.forecast_joint(case).map_err(predictor_error(p))?;
             let decision = decide_warning(&WarningUtility::default(), &forecast);
-            Ok(CaseRecord::Warning(WarningCaseRecord {
+            let record = CaseRecord::Warning(WarningCaseRecord {
                 case_id: case.id.clone(),
                 label: u8::from(*label),
                 score: decision.warn_score,
                 accuracy: joint_accuracy(&forecast, ego, object).map_err(planner_error(case))?,
-            }))
+            });
+            Ok((record, CaseForecast::Joint { forecast, decision }))
         }
     }
 }
@@ -230,31 +283,67 @@ pub fn evaluate(
     settings: &EvalSettings,
     predictors: &[Box<dyn Predictor>],
 ) -> Result<RunResults, EngineError> {
-    let mut skipped = set.skipped.clone();
+    evaluate_detailed(set, settings, predictors, &[]).map(|(results, _)| results)
+}
+
+/// One case through the loop: its truth and each predictor's record, with the details kept when
+/// `keep` (a recorded case).
+type CaseOutcome = Option<(Truth, Vec<CaseRecord>, Option<CaseDetail>)>;
+
+/// [`evaluate`], also returning the details of the cases at `recorded` (indices into
+/// `set.cases`, ascending), in case order; parked egos give no detail. The other cases cost
+/// nothing more than in [`evaluate`]: their forecasts are dropped as soon as they are scored.
+pub fn evaluate_detailed(
+    set: &CaseSet,
+    settings: &EvalSettings,
+    predictors: &[Box<dyn Predictor>],
+    recorded: &[usize],
+) -> Result<(RunResults, Vec<CaseDetail>), EngineError> {
     let reactor = settings.reactor.reactor();
     let utility = settings.task.plan_utility();
-    let per_case: Vec<Option<(Truth, Vec<CaseRecord>)>> = set
+    let per_case: Vec<CaseOutcome> = set
         .cases
         .par_iter()
-        .map(|case| {
+        .enumerate()
+        .map(|(index, case)| {
             let Some(truth) = case_truth(case, settings, utility.as_deref(), reactor.as_ref())?
             else {
                 return Ok(None);
             };
-            let records = predictors
+            let scored = predictors
                 .iter()
-                .map(|p| record(case, &truth, p.as_ref()))
+                .map(|p| record(case, &truth, utility.as_deref(), p.as_ref()))
                 .collect::<Result<Vec<_>, _>>()?;
-            Ok(Some((truth, records)))
+            let keep = recorded.binary_search(&index).is_ok();
+            let (records, forecasts): (Vec<CaseRecord>, Vec<CaseForecast>) =
+                scored.into_iter().unzip();
+            let detail = keep.then(|| CaseDetail {
+                index,
+                truth: truth.clone(),
+                forecasts,
+            });
+            Ok(Some((truth, records, detail)))
         })
         .collect::<Result<_, EngineError>>()?;
+    Ok(gather(set, settings, predictors, per_case))
+}
+
+/// The run's results from the per-case outcomes, in case order.
+fn gather(
+    set: &CaseSet,
+    settings: &EvalSettings,
+    predictors: &[Box<dyn Predictor>],
+    per_case: Vec<CaseOutcome>,
+) -> (RunResults, Vec<CaseDetail>) {
+    let mut skipped = set.skipped.clone();
     let mut runs: Vec<Vec<CaseRecord>> = predictors
         .iter()
         .map(|_| Vec::with_capacity(per_case.len()))
         .collect();
+    let mut details = Vec::new();
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
     for item in per_case {
-        let Some((truth, records)) = item else {
+        let Some((truth, records, detail)) = item else {
             *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
             continue;
         };
@@ -265,12 +354,13 @@ pub fn evaluate(
         for (run, r) in runs.iter_mut().zip(records) {
             run.push(r);
         }
+        details.extend(detail);
     }
     let skipped: BTreeMap<String, usize> = skipped
         .iter()
         .map(|(r, n)| (super::results::reason_name(*r), *n))
         .collect();
-    Ok(RunResults {
+    let results = RunResults {
         task: settings.task,
         reactor: settings.reactor,
         seed: settings.seed,
@@ -287,5 +377,6 @@ pub fn evaluate(
                 cases,
             })
             .collect(),
-    })
+    };
+    (results, details)
 }

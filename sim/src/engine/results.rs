@@ -5,7 +5,7 @@ use std::path::Path;
 
 use planner::{Accuracy, Task};
 use reactors::ReactorKind;
-use scenarios::case::SkipReason;
+use scenarios::case::{PlanKind, SkipReason};
 use serde::Serialize;
 
 /// A planning-task case as one predictor saw it.
@@ -144,10 +144,11 @@ fn cell(v: Option<f64>, digits: usize) -> String {
 impl RunResults {
     /// The printed summary: the set, the class shares, and one row per predictor.
     pub fn table(&self) -> String {
+        let plans = PlanKind::ALL.map(PlanKind::name);
         let names: &[&str] = if self.task == Task::Warning {
             &["no warning", "warning"]
         } else {
-            &["conservative", "normal", "aggressive"]
+            &plans
         };
         let total = self.cases.max(1) as f64;
         let shares: Vec<String> = names

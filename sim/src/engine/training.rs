@@ -13,6 +13,7 @@ use rayon::prelude::*;
 
 use super::dataset::CaseSet;
 use super::evaluate::{EngineError, EvalSettings, Truth, case_truth, evaluate};
+use super::results::RunResults;
 
 /// Examples of one task.
 pub enum Examples {
@@ -101,25 +102,37 @@ pub fn model_name(alpha: f64, path: &Path) -> String {
     )
 }
 
+/// A snapshot's validation: its metrics by name, and the loop's results on the validation
+/// cases (with the per-case scores that ROC curves need).
+type Validated = (BTreeMap<String, f64>, RunResults);
+
+/// What the per-epoch callback may fail with (a recording that cannot be written, say); the
+/// training stops with it, after the epoch's checkpoint.
+pub type EpochError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The caller's per-epoch callback: the epoch's metrics and the validation run's results.
+pub type OnEpoch<'a> = dyn FnMut(&EpochMetrics, &RunResults) -> Result<(), EpochError> + 'a;
+
 /// Validation metrics of a snapshot: the loop's metrics on the validation cases, and the loss.
 fn validate<E: TrainExample>(
     trainer: &Trainer,
     validation: &CaseSet,
     examples: &[E],
     settings: &EvalSettings,
-) -> Result<BTreeMap<String, f64>, Box<dyn std::error::Error + Send + Sync>> {
+) -> Result<Validated, Box<dyn std::error::Error + Send + Sync>> {
     let snapshot: Box<dyn Predictor> = Box::new(trainer.predictor("validation")?);
     let results = evaluate(validation, settings, &[snapshot])?;
     let m = &results.runs[0].metrics;
     let loss = trainer.evaluate_loss(examples)?;
-    Ok(BTreeMap::from([
+    let metrics = BTreeMap::from([
         ("loss".to_string(), loss.total),
         ("loss_acc".to_string(), loss.acc),
         ("loss_task".to_string(), loss.task),
         ("min_ade_m".to_string(), m.min_ade_m.unwrap_or(f64::NAN)),
         ("min_fde_m".to_string(), m.min_fde_m.unwrap_or(f64::NAN)),
         ("auc_roc".to_string(), m.auc_roc.unwrap_or(f64::NAN)),
-    ]))
+    ]);
+    Ok((metrics, results))
 }
 
 /// The validation side of a training: its cases (for the loop's metrics) and examples (for
@@ -136,7 +149,7 @@ fn fit<E: TrainExample>(
     config: TrainConfig,
     out: &Path,
     resume: bool,
-    on_epoch: &mut dyn FnMut(&EpochMetrics),
+    on_epoch: &mut OnEpoch,
 ) -> Result<Trainer, PredictorError> {
     let epochs = config.epochs;
     let mut trainer = if resume {
@@ -147,10 +160,10 @@ fn fit<E: TrainExample>(
         Trainer::for_examples(config, train)?.with_checkpoint(out)
     };
     let mut hook = |t: &Trainer, m: &EpochMetrics| {
-        let metrics = validate(t, validation.cases, validation.examples, settings)?;
+        let (metrics, results) = validate(t, validation.cases, validation.examples, settings)?;
         let mut shown = m.clone();
         shown.validation = metrics.clone();
-        on_epoch(&shown);
+        on_epoch(&shown, &results)?;
         Ok(metrics)
     };
     trainer.fit(train, &mut hook)?;
@@ -159,7 +172,8 @@ fn fit<E: TrainExample>(
 
 /// Trains a model on `train` (validated on `validation` after every epoch), checkpointing to
 /// `out` after every epoch; with `resume`, continues the checkpoint at `out` up to
-/// `config.epochs`. Returns the trained predictor.
+/// `config.epochs`. `on_epoch` sees each epoch's metrics and the validation run's results.
+/// Returns the trained predictor.
 pub fn train_model(
     train: &CaseSet,
     validation: &CaseSet,
@@ -167,7 +181,7 @@ pub fn train_model(
     config: TrainConfig,
     out: &Path,
     resume: bool,
-    on_epoch: &mut dyn FnMut(&EpochMetrics),
+    on_epoch: &mut OnEpoch,
 ) -> Result<LearnedPredictor, EngineError> {
     let name = model_name(config.alpha, out);
     let trainer = match (
