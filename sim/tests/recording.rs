@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use rerun::{ChunkStore, ChunkStoreConfig, LineStrips2D, Scalars, TextDocument};
+use rerun::{ChunkStore, ChunkStoreConfig, LineStrips2D, Scalars, StoreKind, TextDocument};
 
 fn womd_dir() -> PathBuf {
     let dir = std::env::var_os("TIPSIM_WOMD_DIR")
@@ -53,8 +53,15 @@ struct Recording {
 fn read(path: &Path) -> Recording {
     let mut file = std::fs::File::open(path).unwrap();
     let stores = ChunkStore::from_rrd_reader(&ChunkStoreConfig::ALL_DISABLED, &mut file).unwrap();
-    assert_eq!(stores.len(), 1, "one recording in {}", path.display());
-    let store = stores.into_values().next().unwrap();
+    // The run's recording and its default blueprint (the viewer's layout).
+    let kinds: Vec<StoreKind> = stores.keys().map(|id| id.kind()).collect();
+    assert_eq!(kinds.len(), 2, "{kinds:?} in {}", path.display());
+    assert!(kinds.contains(&StoreKind::Blueprint));
+    let store = stores
+        .into_iter()
+        .find(|(id, _)| id.kind() == StoreKind::Recording)
+        .unwrap()
+        .1;
     let timelines = store
         .schema()
         .timelines()
@@ -130,19 +137,20 @@ fn training_and_run_recordings_hold_their_epochs_cases_and_samples() {
     );
     assert!(!training.timelines.contains("log_time"));
     for metric in [
-        "train/loss",
-        "train/loss_acc",
-        "train/loss_task",
-        "validation/min_ade_m",
-        "validation/min_fde_m",
-        "validation/auc_roc",
+        "loss/tip_tip/train_loss",
+        "loss/tip_tip/train_loss_acc",
+        "loss/tip_tip/train_loss_task",
+        "loss/tip_tip/validation_loss",
+        "displacement_m/tip_tip/validation_min_ade_m",
+        "displacement_m/tip_tip/validation_min_fde_m",
+        "auc_roc/tip_tip/validation",
     ] {
-        let e = training.entity(&format!("/training/tip_tip/{metric}"));
+        let e = training.entity(&format!("/training/{metric}"));
         assert_eq!(e.epochs, (1..=epochs).collect(), "{metric}");
     }
     // One one-vs-rest curve per plan class and epoch (300 validation cases hold every class).
     for plan in PLANS {
-        let e = training.entity(&format!("/training/tip_tip/roc/{plan}"));
+        let e = training.entity(&format!("/training/roc/tip_tip/{plan}"));
         assert_eq!(e.rows, epochs as usize, "{plan}");
     }
 

@@ -11,7 +11,7 @@ use predictor::TrainConfig;
 use reactors::ReactorKind;
 use serde::Deserialize;
 use sim::engine::{
-    CaseSet, DEFAULT_SET_CASES, EvalSettings, PredictorSpec, Recorder, default_case_set,
+    CaseSet, DEFAULT_SET_CASES, EvalSettings, Layout, PredictorSpec, Recorder, default_case_set,
     evaluate_detailed, load_case_set,
 };
 
@@ -192,7 +192,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("predictor {spec}"))?,
         );
     }
-    let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(|p| Recorder::create(p, Layout::Run))
+        .transpose()?;
     if named.is_none() {
         for model in train_brief(&settings, &out, recorder.as_mut())? {
             predictors.push(Box::new(model));

@@ -8,8 +8,8 @@ use predictor::{EpochMetrics, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::results::RunResults;
 use sim::engine::{
-    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, Recorder, load_case_set,
-    split_for_validation, synthetic_case_set, train_model,
+    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, Layout, Recorder,
+    load_case_set, split_for_validation, synthetic_case_set, train_model,
 };
 
 use super::read::progress;
@@ -166,7 +166,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         temperature: args.temperature,
         ..TrainConfig::default()
     };
-    let mut recorder = args.record.as_deref().map(Recorder::create).transpose()?;
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(|p| Recorder::create(p, Layout::Training))
+        .transpose()?;
     train_one(
         &train,
         &validation,

@@ -17,6 +17,6 @@ pub use dataset::{
 pub use evaluate::{CaseDetail, CaseForecast, EvalSettings, Truth, evaluate, evaluate_detailed};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
-pub use recording::{Recorder, RecordingError};
+pub use recording::{Layout, Recorder, RecordingError};
 pub use results::RunResults;
 pub use training::{model_name, train_model};

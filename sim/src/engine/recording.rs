@@ -21,9 +21,15 @@
 //!                                                 `sim_time` (s after the current step)
 //! summary                                         markdown: id, relation, utilities, choices
 //! roc/{model}/{class}                             ROC curves of a run (one-vs-rest per plan)
-//! training/{model}/{train,validation}/{metric}    scalars on the `epoch` timeline
-//! training/{model}/roc/{class}                    validation ROC curves on `epoch`
+//! training/loss/{model}/{train,validation}_{term} loss terms, on the `epoch` timeline
+//! training/displacement_m/{model}/{min_ade_m,..}  validation minADE and minFDE, on `epoch`
+//! training/auc_roc/{model}                        validation AUC-ROC, on `epoch`
+//! training/roc/{model}/{class}                    validation ROC curves, on `epoch`
 //! ```
+//!
+//! The recording carries a blueprint (the viewer's layout, on the `case` or `epoch` timeline):
+//! the case in a 2D view beside its summary, the ROC curves, and one time-series view per
+//! training quantity.
 //!
 //! On `sim_time` the boxes of every recorded case share the time axis, so the last case logged
 //! is the one animated; record one case (`--record-filter ID --record-cases 1`) to animate it.
@@ -34,6 +40,10 @@ use std::path::{Path, PathBuf};
 
 use planner::{RocPoint, Task, closest_approach, ovr_roc_curves, roc_curve};
 use predictor::EpochMetrics;
+use rerun::blueprint::{
+    Blueprint, ContainerLike, Horizontal, Spatial2DView, TextDocumentView, TimePanel,
+    TimeSeriesView, Vertical,
+};
 use rerun::{
     Color, LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars, TextDocument,
     TimeColumn,
@@ -70,6 +80,59 @@ pub enum RecordingError {
 
 /// Result of the logging calls: Rerun's own error, given its file by [`Recorder`].
 pub type LogResult = Result<(), rerun::RecordingStreamError>;
+
+/// What a recording holds, which picks the viewer's layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// `sim run`: cases, ROC curves, and the curves of any training done on the way.
+    Run,
+    /// `sim train`: the training curves only.
+    Training,
+}
+
+fn training_views() -> Vec<ContainerLike> {
+    vec![
+        TimeSeriesView::new("loss")
+            .with_origin("/training/loss")
+            .into(),
+        TimeSeriesView::new("validation minADE / minFDE (m)")
+            .with_origin("/training/displacement_m")
+            .into(),
+        TimeSeriesView::new("validation AUC-ROC")
+            .with_origin("/training/auc_roc")
+            .into(),
+        Spatial2DView::new("validation ROC (x FPR, up TPR)")
+            .with_origin("/training/roc")
+            .into(),
+    ]
+}
+
+/// The default blueprint of a recording.
+fn blueprint(layout: Layout) -> Blueprint {
+    let root: ContainerLike = match layout {
+        Layout::Training => Horizontal::new(training_views()).into(),
+        Layout::Run => Horizontal::new([
+            Spatial2DView::new("case").with_origin("/world").into(),
+            Vertical::new([
+                TextDocumentView::new("summary")
+                    .with_origin("/summary")
+                    .into(),
+                Spatial2DView::new("ROC (x FPR, up TPR)")
+                    .with_origin("/roc")
+                    .into(),
+                Vertical::new(training_views()).into(),
+            ])
+            .into(),
+        ])
+        .with_column_shares([2.0, 1.0])
+        .into(),
+    };
+    let timeline = match layout {
+        Layout::Run => CASE_TIMELINE,
+        Layout::Training => EPOCH_TIMELINE,
+    };
+    Blueprint::new(root).with_time_panel(TimePanel::new().with_timeline(timeline))
+}
 
 /// A recording being written to a file.
 pub struct Recorder {
@@ -464,10 +527,11 @@ fn utilities_text(u: [f64; 3]) -> String {
 }
 
 impl Recorder {
-    /// A new recording at `path` (application id `tipsim`), without Rerun's wall-clock
-    /// `log_time` timeline: every time comes from the run.
-    pub fn create(path: &Path) -> Result<Self, RecordingError> {
+    /// A new recording at `path` (application id `tipsim`) with the blueprint of
+    /// `layout`, without Rerun's wall-clock `log_time` timeline: every time comes from the run.
+    pub fn create(path: &Path, layout: Layout) -> Result<Self, RecordingError> {
         let stream = RecordingStreamBuilder::new("tipsim")
+            .with_blueprint(blueprint(layout))
             .save(path)
             .map_err(|e| stream_error(path, e))?;
         stream.set_log_time_enabled(false);
@@ -606,21 +670,17 @@ impl Recorder {
             ("loss_acc", m.train.acc),
             ("loss_task", m.train.task),
         ];
-        for (key, value) in train {
-            stream.log(
-                format!("training/{name}/train/{key}"),
-                &Scalars::single(value),
-            )?;
-        }
-        for (key, value) in m.validation.iter().filter(|(_, v)| v.is_finite()) {
-            stream.log(
-                format!("training/{name}/validation/{key}"),
-                &Scalars::single(*value),
-            )?;
+        let train = train.iter().map(|(k, v)| ("train", *k, *v));
+        let valid = m
+            .validation
+            .iter()
+            .map(|(k, v)| ("validation", k.as_str(), *v));
+        for (split, key, value) in train.chain(valid).filter(|(_, _, v)| v.is_finite()) {
+            stream.log(training_path(name, split, key), &Scalars::single(value))?;
         }
         let names = [name.to_string()];
-        log_roc_curves(stream, validation, &names, &|_, class| {
-            format!("training/{name}/roc/{class}")
+        log_roc_curves(stream, validation, &names, &|model, class| {
+            format!("training/roc/{model}/{class}")
         })
     }
 
@@ -629,6 +689,16 @@ impl Recorder {
         self.stream
             .flush_blocking()
             .map_err(|e| stream_error(&self.path, e))
+    }
+}
+
+/// The entity of a training quantity, grouped by what shares a plot: loss terms, displacements
+/// (m), the AUC-ROC.
+fn training_path(model: &str, split: &str, key: &str) -> String {
+    match key {
+        "auc_roc" => format!("training/auc_roc/{model}/{split}"),
+        k if k.starts_with("loss") => format!("training/loss/{model}/{split}_{k}"),
+        k => format!("training/displacement_m/{model}/{split}_{k}"),
     }
 }
 
