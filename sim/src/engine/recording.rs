@@ -365,6 +365,46 @@ fn branches(truth: &Truth) -> Vec<Branch<'_>> {
     }
 }
 
+/// A trajectory of future steps preceded by the current position, m.
+fn from_current(current_xy_m: [f32; 2], xy_m: &[[f32; 2]]) -> Vec<[f32; 2]> {
+    std::iter::once(current_xy_m)
+        .chain(xy_m.iter().copied())
+        .map(view_xy)
+        .collect()
+}
+
+/// Logs one branch of case `rank`: the ego path, the object's answer, their closest approach,
+/// and both agents' boxes along them on `sim_time`.
+fn log_branch(stream: &RecordingStream, case: &Case, b: &Branch, rank: i64) -> LogResult {
+    let now = case.current;
+    stream.log(
+        format!("world/plans/{}", b.name),
+        &LineStrips2D::new([from_current(case.ego.xy_m[now], b.ego_xy_m)])
+            .with_colors([rgba(b.rgb, 255)])
+            .with_radii([PATH_RADIUS_M])
+            .with_labels([b.name]),
+    )?;
+    stream.log(
+        format!("world/truth/{}", b.name),
+        &LineStrips2D::new([from_current(case.object.xy_m[now], b.object_xy_m)])
+            .with_colors([rgba(b.rgb, 255)])
+            .with_radii([PATH_RADIUS_M]),
+    )?;
+    log_closest(stream, &format!("world/closest/{}", b.name), b, case.step_s)?;
+    for (agent, xy, who, outline_rgba) in [
+        (&case.ego, b.ego_xy_m, "ego", EGO_RGBA),
+        (&case.object, b.object_xy_m, "object", OBJECT_RGBA),
+    ] {
+        let times_s: Vec<f64> = (0..=xy.len())
+            .map(|t| t as f64 * f64::from(case.step_s))
+            .collect();
+        let boxes = boxes_along(agent, now, xy);
+        let entity = format!("world/boxes/{}/{who}", b.name);
+        log_boxes(stream, &entity, rank, &times_s, &boxes, outline_rgba)?;
+    }
+    Ok(())
+}
+
 /// Logs K samples with width and opacity by weight, labelled with the weights.
 fn log_samples(
     stream: &RecordingStream,
@@ -599,46 +639,8 @@ impl Recorder {
         log_map(stream, map, case.origin_m)?;
         log_agents(stream, case)?;
         let branches = branches(&detail.truth);
-        let times_s: Vec<f64> = (0..=case.future_steps())
-            .map(|t| t as f64 * f64::from(case.step_s))
-            .collect();
         for b in &branches {
-            let path = |p: &[[f32; 2]]| {
-                std::iter::once(case.ego.xy_m[case.current])
-                    .chain(p.iter().copied())
-                    .map(view_xy)
-                    .collect::<Vec<_>>()
-            };
-            stream.log(
-                format!("world/plans/{}", b.name),
-                &LineStrips2D::new([path(b.ego_xy_m)])
-                    .with_colors([rgba(b.rgb, 255)])
-                    .with_radii([PATH_RADIUS_M])
-                    .with_labels([b.name]),
-            )?;
-            stream.log(
-                format!("world/truth/{}", b.name),
-                &LineStrips2D::new([std::iter::once(case.object.xy_m[case.current])
-                    .chain(b.object_xy_m.iter().copied())
-                    .map(view_xy)
-                    .collect::<Vec<_>>()])
-                .with_colors([rgba(b.rgb, 255)])
-                .with_radii([PATH_RADIUS_M]),
-            )?;
-            log_closest(stream, &format!("world/closest/{}", b.name), b, case.step_s)?;
-            for (agent, xy, who) in [
-                (&case.ego, b.ego_xy_m, "ego"),
-                (&case.object, b.object_xy_m, "object"),
-            ] {
-                log_boxes(
-                    stream,
-                    &format!("world/boxes/{}/{who}", b.name),
-                    rank,
-                    &times_s[..xy.len() + 1],
-                    &boxes_along(agent, case.current, xy),
-                    if who == "ego" { EGO_RGBA } else { OBJECT_RGBA },
-                )?;
-            }
+            log_branch(stream, case, b, rank)?;
         }
         for (name, forecast) in names.iter().zip(&detail.forecasts) {
             log_forecast(stream, name, forecast, &branches)?;
