@@ -12,10 +12,11 @@ use reactors::ReactorKind;
 use serde::Deserialize;
 use sim::engine::dataset::synthetic_case_set_with_background;
 use sim::engine::{
-    DEFAULT_SET_CASES, DEFAULT_SET_SEED, EvalSettings, PredictorSpec, evaluate, load_case_set,
+    CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, EvalSettings, Layout, PredictorSpec, Recorder,
+    evaluate_detailed, load_case_set,
 };
 
-use super::train::{AgentArgs, train_one, training_sets};
+use super::train::{AgentArgs, TrainRecording, train_one, training_sets};
 
 /// Arguments of `sim run`.
 #[derive(Debug, clap::Args)]
@@ -57,7 +58,22 @@ pub struct RunArgs {
     /// Time between replans of a closed-loop rollout, s [default: 1].
     #[arg(long)]
     replan_s: Option<f32>,
+    /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
+    /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
+    /// curves, and the brief trainings' curves when TAP and TIP are trained here.
+    #[arg(long, value_name = "FILE.rrd")]
+    record: Option<PathBuf>,
+    /// Cases to record: the first ones of the set (that match `--record-filter`); parked egos,
+    /// which the loop skips, are not recorded.
+    #[arg(long, default_value_t = DEFAULT_RECORD_CASES, requires = "record")]
+    record_cases: usize,
+    /// Record only the cases whose id contains this text (e.g. `four_way`, or a whole id).
+    #[arg(long, requires = "record")]
+    record_filter: Option<String>,
 }
+
+/// Cases a recording holds unless `--record-cases` says otherwise (a few MB).
+const DEFAULT_RECORD_CASES: usize = 100;
 
 /// The experiment file: the same options as the flags.
 #[derive(Debug, Default, Deserialize)]
@@ -95,6 +111,7 @@ pub(super) fn train_brief(
     settings: &EvalSettings,
     agents: &AgentArgs,
     out: &Path,
+    mut recording: TrainRecording,
 ) -> anyhow::Result<Vec<predictor::LearnedPredictor>> {
     let (train, validation) = training_sets(
         &[],
@@ -132,9 +149,21 @@ pub(super) fn train_brief(
             config,
             &path,
             false,
+            recording.as_deref_mut(),
         )?);
     }
     Ok(models)
+}
+
+/// Indices of the cases to record: the first `count` of the set whose id contains `filter`.
+fn recorded_cases(set: &CaseSet, count: usize, filter: Option<&str>) -> Vec<usize> {
+    set.cases
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| filter.is_none_or(|f| c.id.contains(f)))
+        .map(|(i, _)| i)
+        .take(count)
+        .collect()
 }
 
 /// Runs `sim run`.
@@ -178,7 +207,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let set = args.agents.prepare(set, settings.task);
     if args.closed_loop || file.closed_loop.unwrap_or(false) {
         let replan_s = args.replan_s.or(file.replan_s);
-        return super::closed_loop::run(&set, &settings, named.as_deref(), replan_s, &out);
+        let recording = match &args.record {
+            Some(path) => Some(super::closed_loop::Recording {
+                recorder: Recorder::create(path, Layout::Run)?,
+                path: path.clone(),
+                cases: recorded_cases(&set, args.record_cases, args.record_filter.as_deref()),
+            }),
+            None => None,
+        };
+        return super::closed_loop::run(
+            &set,
+            &settings,
+            named.as_deref(),
+            replan_s,
+            &out,
+            recording,
+        );
     }
     let mut predictors = Vec::new();
     for spec in named.as_deref().unwrap_or(&PredictorSpec::BUILT_IN) {
@@ -187,13 +231,31 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
                 .with_context(|| format!("predictor {spec}"))?,
         );
     }
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(|p| Recorder::create(p, Layout::Run))
+        .transpose()?;
     if named.is_none() {
-        for model in train_brief(&settings, &args.agents, &out)? {
+        for model in train_brief(&settings, &args.agents, &out, recorder.as_mut())? {
             predictors.push(Box::new(model));
         }
     }
-    let results = evaluate(&set, &settings, &predictors)?;
+    let recorded = match recorder {
+        Some(_) => recorded_cases(&set, args.record_cases, args.record_filter.as_deref()),
+        None => Vec::new(),
+    };
+    let (results, details) = evaluate_detailed(&set, &settings, &predictors, &recorded)?;
     println!("{}", results.table());
+    if let (Some(mut recorder), Some(path)) = (recorder, &args.record) {
+        recorder.record_run(&set, &results, &details)?;
+        recorder.finish()?;
+        eprintln!(
+            "recording of {} cases written to {}",
+            details.len(),
+            path.display()
+        );
+    }
     results
         .write_json(&out)
         .with_context(|| format!("cannot write {}", out.display()))?;

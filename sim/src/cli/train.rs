@@ -7,9 +7,10 @@ use planner::Task;
 use predictor::{EpochMetrics, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::dataset::synthetic_case_set_with_background;
+use sim::engine::results::RunResults;
 use sim::engine::{
-    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, load_case_set,
-    split_for_validation, train_model,
+    CaseSet, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED, EvalSettings, Layout, Recorder,
+    load_case_set, split_for_validation, train_model,
 };
 
 use super::read::progress;
@@ -112,6 +113,10 @@ pub struct TrainArgs {
     utility_noise: f64,
     #[command(flatten)]
     agents: AgentArgs,
+    /// Write a Rerun recording of the training to this `.rrd` file: loss terms, validation
+    /// minADE/minFDE/AUC-ROC and ROC curves per epoch.
+    #[arg(long, value_name = "FILE.rrd")]
+    record: Option<PathBuf>,
 }
 
 /// Training and validation sets for `task`: from `--data` split by id hash, or the synthetic
@@ -157,7 +162,11 @@ pub fn epoch_line(m: &EpochMetrics) -> String {
     )
 }
 
-/// Trains one model and reports each epoch on stderr (with a progress bar on a terminal).
+/// Where a training is recorded: `None`, or the recording its epochs go to.
+pub type TrainRecording<'a> = Option<&'a mut Recorder>;
+
+/// Trains one model and reports each epoch on stderr (with a progress bar on a terminal), and
+/// to the recording when there is one.
 pub fn train_one(
     train: &CaseSet,
     validation: &CaseSet,
@@ -165,12 +174,17 @@ pub fn train_one(
     config: TrainConfig,
     out: &Path,
     resume: bool,
+    mut recording: TrainRecording,
 ) -> anyhow::Result<predictor::LearnedPredictor> {
     let bar = progress(config.epochs as u64, "epochs");
     let label = sim::engine::model_name(config.alpha, out);
-    let mut on_epoch = |m: &EpochMetrics| {
+    let mut on_epoch = |m: &EpochMetrics, results: &RunResults| {
         bar.suspend(|| eprintln!("{label} {}", epoch_line(m)));
         bar.set_position(m.epoch as u64);
+        match recording.as_deref_mut() {
+            Some(r) => Ok(r.record_epoch(&label, m, results)?),
+            None => Ok(()),
+        }
     };
     let model = train_model(
         train,
@@ -219,6 +233,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         utility_noise: args.utility_noise,
         ..TrainConfig::default()
     };
+    let mut recorder = args
+        .record
+        .as_deref()
+        .map(|p| Recorder::create(p, Layout::Training))
+        .transpose()?;
     train_one(
         &train,
         &validation,
@@ -226,7 +245,12 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         config,
         &args.out,
         args.resume,
+        recorder.as_mut(),
     )?;
+    if let (Some(recorder), Some(path)) = (recorder, &args.record) {
+        recorder.finish()?;
+        eprintln!("recording written to {}", path.display());
+    }
     eprintln!(
         "model written to {} (sidecar {})",
         args.out.display(),

@@ -6,6 +6,7 @@ pub mod evaluate;
 pub mod oracle;
 pub mod plot;
 pub mod predictors;
+pub mod recording;
 pub mod results;
 pub mod rollout;
 pub mod seeds;
@@ -14,11 +15,13 @@ pub mod training;
 
 pub use dataset::{
     CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
-    default_case_set, load_case_set, split_for_validation, synthetic_case_set,
+    ScenarioLookupError, ScenarioSource, default_case_set, load_case_set, split_for_validation,
+    synthetic_case_set,
 };
-pub use evaluate::{EvalSettings, evaluate};
+pub use evaluate::{CaseDetail, CaseForecast, EvalSettings, Truth, evaluate, evaluate_detailed};
 pub use oracle::Oracle;
 pub use predictors::PredictorSpec;
+pub use recording::{Layout, Recorder, RecordingError};
 pub use results::RunResults;
 pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
 pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};

@@ -379,7 +379,7 @@ fn train_job(
         job.config.clone(),
         &path,
         resume,
-        &mut |_| {},
+        &mut |_, _| Ok(()),
     )?;
     Ok((model, resume))
 }

@@ -33,6 +33,7 @@
 
 pub mod history;
 pub mod metrics;
+pub mod record;
 pub mod results;
 pub mod state;
 pub mod view;
