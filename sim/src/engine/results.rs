@@ -141,6 +141,16 @@ pub fn reason_name(reason: SkipReason) -> String {
         .unwrap_or_else(|| format!("{reason:?}"))
 }
 
+/// The printed line of skipped cases by reason (`skipped: none` without any).
+pub fn skipped_line(skipped: &BTreeMap<String, usize>) -> String {
+    let reasons: Vec<String> = skipped.iter().map(|(r, n)| format!("{r} {n}")).collect();
+    if reasons.is_empty() {
+        "skipped: none".into()
+    } else {
+        format!("skipped: {}", reasons.join(", "))
+    }
+}
+
 fn cell(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.digits$}"))
 }
@@ -160,24 +170,12 @@ impl RunResults {
             .zip(&self.class_counts)
             .map(|(n, c)| format!("{n} {c} ({:.1}%)", 100.0 * *c as f64 / total))
             .collect();
-        let skipped: Vec<String> = self
-            .skipped
-            .iter()
-            .map(|(r, n)| format!("{r} {n}"))
-            .collect();
         let mut lines = vec![
             format!(
                 "task {}, reactor {}, seed {}: {} cases from {}",
                 self.task, self.reactor, self.seed, self.cases, self.data
             ),
-            format!(
-                "skipped: {}",
-                if skipped.is_empty() {
-                    "none".into()
-                } else {
-                    skipped.join(", ")
-                }
-            ),
+            skipped_line(&self.skipped),
             format!(
                 "ground-truth classes: {}{}",
                 shares.join(", "),

@@ -174,24 +174,12 @@ impl ClosedLoopResults {
 
     /// The printed summary: the set and one row per predictor.
     pub fn table(&self) -> String {
-        let skipped: Vec<String> = self
-            .skipped
-            .iter()
-            .map(|(r, n)| format!("{r} {n}"))
-            .collect();
         let mut lines = vec![
             format!(
                 "closed loop: task {}, reactor {}, seed {}, replan every {} s: {} rollouts from {}",
                 self.task, self.reactor, self.seed, self.replan_s, self.cases, self.data
             ),
-            format!(
-                "skipped: {}",
-                if skipped.is_empty() {
-                    "none".into()
-                } else {
-                    skipped.join(", ")
-                }
-            ),
+            super::super::results::skipped_line(&self.skipped),
             format!(
                 "{:<28}{:>8}{:>9}{:>9}{:>9}{:>9}{:>9}{:>8}{:>8}{:>8}{:>8}  {}",
                 "predictor",
