@@ -3,13 +3,15 @@
 //!
 //! Each plan re-times the ego along its own logged path from its current position with
 //! [`scenarios::path::retime`]: the logged progress per step is scaled by [`PlanKind::scale`],
-//! the speed starts at the ego's current speed, stays >= 0, and changes by at most
-//! [`scenarios::path::MAX_ACCEL_MPS2`] / [`scenarios::path::MAX_DECEL_MPS2`] per second; past the
-//! end of the logged path the plan goes on along its last heading.
+//! the speed starts at the ego's current speed, stays >= 0 and at or below
+//! [`scenarios::path::MAX_SPEED_MPS`] (the paper limits speed too; that constant's doc says
+//! where the figure comes from), and changes by at most [`scenarios::path::MAX_ACCEL_MPS2`] /
+//! [`scenarios::path::MAX_DECEL_MPS2`] per second; past the end of the logged path the plan goes
+//! on along its last heading.
 
 use scenarios::case::{Case, PlanKind};
 use scenarios::geometry::dist;
-use scenarios::path::{AccelLimits, Polyline, progress_m, retime};
+use scenarios::path::{MotionLimits, Polyline, progress_m, retime};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
@@ -87,7 +89,7 @@ pub fn plan_candidates(case: &Case) -> Result<[Plan; 3]> {
             kind.scale(),
             case.step_s,
             speed0_mps,
-            AccelLimits::default(),
+            MotionLimits::default(),
         );
         // Progress 0 is the current position: keep it apart from the future points.
         let start_xy_m = xy_m.remove(0);
@@ -126,7 +128,7 @@ pub(crate) mod tests {
     use super::*;
     use scenarios::case::{CaseAgent, ObjectRelation};
     use scenarios::model::ObjectType;
-    use scenarios::path::{MAX_ACCEL_MPS2, MAX_DECEL_MPS2};
+    use scenarios::path::{MAX_ACCEL_MPS2, MAX_DECEL_MPS2, MAX_SPEED_MPS};
 
     /// An agent at `xy_m(step)` for WOMD's 91 steps, all valid.
     fn agent(xy_m: impl Fn(usize) -> [f32; 2]) -> CaseAgent {
@@ -219,6 +221,19 @@ pub(crate) mod tests {
         // 1.2x runs past the logged end (x = 80) along the last heading (+x, y = 0).
         assert!(aggressive.end_xy_m()[0] > 80.0 + 1.0);
         assert!(aggressive.end_xy_m()[1].abs() < 1e-4);
+    }
+
+    #[test]
+    fn no_plan_goes_faster_than_the_speed_limit() {
+        // 14 m/s along +x (1.4 m a step): the aggressive plan wants 16.8 m/s and is held at
+        // 15 m/s; the normal plan (14 m/s) and the conservative one (11.2 m/s) are not touched.
+        let case = case_with(|i| [1.4 * (i as f32 - 10.0), 0.0], |_| [0.0, 0.0]);
+        let [conservative, normal, aggressive] = plan_candidates(&case).unwrap();
+        let va = speeds_mps(&aggressive, 0.1);
+        assert!(va.iter().all(|&v| v <= MAX_SPEED_MPS + 1e-3), "{va:?}");
+        assert!((va[79] - MAX_SPEED_MPS).abs() < 1e-2);
+        assert!((speeds_mps(&normal, 0.1)[79] - 14.0).abs() < 1e-2);
+        assert!((speeds_mps(&conservative, 0.1)[79] - 11.2).abs() < 1e-2);
     }
 
     #[test]

@@ -12,13 +12,13 @@
 //! ([`scenarios::path::retime`]): its logged progress is scaled by [`SPEED_UP_SCALE`] (1.2) or
 //! [`SLOW_DOWN_SCALE`] (0.8), the factors of the ego's aggressive and conservative plans (the
 //! paper gives none for the object; we reuse the plans'), starting from the object's current
-//! speed, with the plans' acceleration limits ([`AccelLimits::default`]: +2.87 / -4.05 m/s^2)
-//! and speed >= 0. Past the end of the logged path it goes on along the last heading.
+//! speed, with the plans' limits ([`MotionLimits::default`]: +2.87 / -4.05 m/s^2, speed
+//! between 0 and 15 m/s). Past the end of the logged path it goes on along the last heading.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scenarios::case::{Case, ObjectRelation, PlanKind};
-use scenarios::path::{AccelLimits, Polyline, progress_m, retime};
+use scenarios::path::{MotionLimits, Polyline, progress_m, retime};
 
 use crate::{ObjectDriver, Reactor, ReactorError, check_inputs, logged_future};
 
@@ -111,7 +111,7 @@ impl Reactor for Heuristic {
             scale,
             case.step_s,
             speed0_mps,
-            AccelLimits::default(),
+            MotionLimits::default(),
         );
         Ok(retimed.into_iter().skip(1).collect())
     }

@@ -9,7 +9,7 @@ use rand_chacha::ChaCha8Rng;
 use reactors::{Heuristic, HeuristicResponse, ReactorKind};
 use scenarios::ScenarioReader;
 use scenarios::case::{Case, PlanKind, build_case};
-use scenarios::path::{AccelLimits, Polyline, progress_m, retime};
+use scenarios::path::{MotionLimits, Polyline, progress_m, retime};
 
 /// `../shared/womd` beside the repository (CI lays `shared/` there), or `$TIPSIM_WOMD_DIR`.
 fn womd_dir() -> PathBuf {
@@ -52,7 +52,7 @@ fn plan(case: &Case, kind: PlanKind) -> Vec<[f32; 2]> {
         kind.scale(),
         case.step_s,
         speed0_mps,
-        AccelLimits::default(),
+        MotionLimits::default(),
     )
     .into_iter()
     .skip(1)

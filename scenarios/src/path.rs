@@ -12,25 +12,38 @@ use crate::geometry::{dist, dot, sub};
 pub const MAX_ACCEL_MPS2: f32 = 2.87;
 /// Largest longitudinal deceleration of a re-timed trajectory, m/s^2: nuPlan's comfort bound.
 pub const MAX_DECEL_MPS2: f32 = 4.05;
+/// Largest speed of a re-timed trajectory, m/s (54 km/h).
+///
+/// The paper limits its plans' speed "following Bokare & Maurya (2017)" but states no figure,
+/// and no stored copy of that paper gives one (only its abstract and first page could be
+/// found). So this is a fallback with its own source: PDM-Closed's `fallback_target_velocity`
+/// of 15 m/s, the free-traffic speed that planner drives when the map gives no speed limit
+/// (`tuplan_garage`, `config/simulation/planner/pdm_closed_planner.yaml`, Dauner et al. 2023).
+/// Our cases carry no lane speed limit either. It binds only on the fastest plans: the default
+/// set's logged speeds have a 90th percentile of 9.8 m/s and a maximum of 15.7 m/s.
+pub const MAX_SPEED_MPS: f32 = 15.0;
 
 /// Points closer than this are one point of a path, m.
 const SAME_POINT_M: f32 = 1e-3;
 
-/// Acceleration limits of a re-timed trajectory.
+/// Limits on the longitudinal motion of a re-timed trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct AccelLimits {
+pub struct MotionLimits {
     /// Largest acceleration, m/s^2 (positive).
     pub max_accel_mps2: f32,
     /// Largest deceleration, m/s^2 (positive).
     pub max_decel_mps2: f32,
+    /// Largest speed, m/s (positive; infinite: none).
+    pub max_speed_mps: f32,
 }
 
-impl Default for AccelLimits {
-    /// [`MAX_ACCEL_MPS2`] and [`MAX_DECEL_MPS2`].
+impl Default for MotionLimits {
+    /// [`MAX_ACCEL_MPS2`], [`MAX_DECEL_MPS2`] and [`MAX_SPEED_MPS`].
     fn default() -> Self {
         Self {
             max_accel_mps2: MAX_ACCEL_MPS2,
             max_decel_mps2: MAX_DECEL_MPS2,
+            max_speed_mps: MAX_SPEED_MPS,
         }
     }
 }
@@ -281,21 +294,24 @@ pub fn progress_m(xy_m: &[[f32; 2]]) -> Vec<f32> {
 }
 
 /// Re-times a trajectory along its own path: progress `progress_m` (one value per step,
-/// starting at 0 at the current step) is scaled by `scale`, then the speed is kept at or above
-/// 0 and its change per step within `limits`, starting from `speed0_mps`, the speed at the
-/// current step. Returns the new progress at every step, m.
+/// starting at 0 at the current step) is scaled by `scale`; the speed each step wants is that
+/// scaled speed held at or below `limits.max_speed_mps`, and the speed it gets changes by at
+/// most the acceleration limits per step from the last one (starting from `speed0_mps`, the
+/// speed at the current step), never below 0. So a trajectory that starts above the speed
+/// limit slows down to it at the largest deceleration, not at once. Returns the new progress
+/// at every step, m.
 pub fn retimed_progress_m(
     progress_m: &[f32],
     scale: f32,
     step_s: f32,
     speed0_mps: f32,
-    limits: AccelLimits,
+    limits: MotionLimits,
 ) -> Vec<f32> {
     let mut out = Vec::with_capacity(progress_m.len());
     let (mut s, mut v) = (0.0f32, speed0_mps.max(0.0));
     out.push(s);
     for w in progress_m.windows(2) {
-        let wanted = scale * (w[1] - w[0]) / step_s;
+        let wanted = (scale * (w[1] - w[0]) / step_s).min(limits.max_speed_mps);
         v = wanted
             .clamp(
                 v - limits.max_decel_mps2 * step_s,
@@ -316,7 +332,7 @@ pub fn retime(
     scale: f32,
     step_s: f32,
     speed0_mps: f32,
-    limits: AccelLimits,
+    limits: MotionLimits,
 ) -> Vec<[f32; 2]> {
     path.points_along(&retimed_progress_m(
         progress_m, scale, step_s, speed0_mps, limits,
@@ -413,7 +429,7 @@ mod tests {
     fn scale_one_at_constant_speed_reproduces_the_log() {
         // 10 m/s for 8 s at 10 Hz: 1 m a step.
         let progress: Vec<f32> = (0..81).map(|i| i as f32).collect();
-        let out = retimed_progress_m(&progress, 1.0, 0.1, 10.0, AccelLimits::default());
+        let out = retimed_progress_m(&progress, 1.0, 0.1, 10.0, MotionLimits::default());
         assert!(out.iter().zip(&progress).all(|(a, b)| (a - b).abs() < 1e-3));
     }
 
@@ -421,7 +437,7 @@ mod tests {
     fn acceleration_is_clamped() {
         // From 10 m/s, 1.2x wants 12 m/s at once; +2.87 m/s^2 reaches it after 0.7 s.
         let progress: Vec<f32> = (0..81).map(|i| i as f32).collect();
-        let out = retimed_progress_m(&progress, 1.2, 0.1, 10.0, AccelLimits::default());
+        let out = retimed_progress_m(&progress, 1.2, 0.1, 10.0, MotionLimits::default());
         let speeds: Vec<f32> = out.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
         assert!((speeds[0] - 10.287).abs() < 1e-3);
         assert!(
@@ -431,9 +447,37 @@ mod tests {
         );
         assert!((speeds[79] - 12.0).abs() < 1e-3);
         // Slowing from 10 m/s to 8 m/s: -4.05 m/s^2 at most, never below zero.
-        let slow = retimed_progress_m(&progress, 0.0, 0.1, 10.0, AccelLimits::default());
+        let slow = retimed_progress_m(&progress, 0.0, 0.1, 10.0, MotionLimits::default());
         let v: Vec<f32> = slow.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
         assert!((v[0] - 9.595).abs() < 1e-3 && v.iter().all(|&x| x >= 0.0));
         assert_eq!(v[79], 0.0);
+    }
+
+    #[test]
+    fn speed_is_capped_and_approached_within_the_deceleration_limit() {
+        // 14 m/s for 8 s (1.4 m a step): 1.2x wants 16.8 m/s, the cap holds it at 15 m/s
+        // (reached after 0.4 s at +2.87 m/s^2: 14.287, 14.574, 14.861, then 15).
+        let progress: Vec<f32> = (0..81).map(|i| 1.4 * i as f32).collect();
+        let out = retimed_progress_m(&progress, 1.2, 0.1, 14.0, MotionLimits::default());
+        let v: Vec<f32> = out.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
+        assert!(
+            (v[2] - 14.861).abs() < 1e-3 && (v[3] - 15.0).abs() < 1e-3,
+            "{v:?}"
+        );
+        assert!(v.iter().all(|&x| x <= MAX_SPEED_MPS + 1e-3));
+        // Starting at 20 m/s above the cap, at 1.0x: down by 4.05 m/s^2 (0.405 a step) to 15.
+        let progress: Vec<f32> = (0..81).map(|i| 2.0 * i as f32).collect();
+        let out = retimed_progress_m(&progress, 1.0, 0.1, 20.0, MotionLimits::default());
+        let v: Vec<f32> = out.windows(2).map(|w| (w[1] - w[0]) / 0.1).collect();
+        assert!((v[0] - 19.595).abs() < 1e-3, "{}", v[0]);
+        assert!((v[12] - 15.0).abs() < 1e-3 && (v[79] - 15.0).abs() < 1e-3);
+        // Without a cap, 1.2x of 14 m/s reaches 16.8 m/s.
+        let free = MotionLimits {
+            max_speed_mps: f32::INFINITY,
+            ..MotionLimits::default()
+        };
+        let progress: Vec<f32> = (0..81).map(|i| 1.4 * i as f32).collect();
+        let out = retimed_progress_m(&progress, 1.2, 0.1, 14.0, free);
+        assert!(((out[80] - out[79]) / 0.1 - 16.8).abs() < 1e-3);
     }
 }
