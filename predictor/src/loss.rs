@@ -1,11 +1,15 @@
 //! The training loss (paper, Eqs. for L, L_acc and L_task): `L = L_acc + alpha L_task`.
 //!
-//! - `L_acc = -log w_k* + mean_t ||x_t^(k*) - x_t||` (m), with k* the sample whose mean
-//!   displacement from the truth is smallest (winner takes all; k* is an index, so no gradient
-//!   flows through the choice). For planning tasks each plan's forecast is scored against the
-//!   object's true future under that plan, and the loss is averaged over examples and plans.
-//!   For the joint (warning) model the displacement is averaged over both agents and the steps,
-//!   so it stays in metres on the same scale as the planning loss.
+//! - `L_acc = -log w_k* + ||x^(k*) - x||` (m), with k* the sample whose distance from the
+//!   truth is smallest by the same norm (winner takes all; k* is an index, so no gradient
+//!   flows through the choice). The norm is [`AccNorm`]: by default the paper's, over the whole
+//!   trajectory, `||x^(k) - x||_2 = sqrt(sum_t ||x_t^(k) - x_t||^2)` (for the joint warning
+//!   model the sum runs over every step of every agent); or, as a documented option, the mean
+//!   per-step distance `mean_t ||x_t^(k) - x_t||` that earlier versions used, about
+//!   `1/sqrt(T_f)` of the paper's scale (1/9 at T_f = 80), which makes a given alpha weigh the
+//!   task loss about 9 times more. For planning tasks each plan's forecast is scored against
+//!   the object's true future under that plan, and the loss is averaged over examples and
+//!   plans.
 //! - Planning tasks: `L_task = -softmax(u / tau)[optimal]`, the softmax over the three plans'
 //!   predicted utilities ([`crate::soft_utility::plan_utilities`]).
 //! - Warning: `L_task = -softmax([u_W(not warn), u_W(warn)] / tau)[label]` with the smooth
@@ -21,6 +25,9 @@
 //! constant for the gradient), so its standard deviation is F times its magnitude. Validation
 //! losses are computed without noise.
 
+use std::fmt;
+use std::str::FromStr;
+
 use candle_core::{D, Tensor};
 use planner::Task;
 use rand::Rng;
@@ -34,11 +41,72 @@ use crate::model::ModelOutput;
 use crate::nn::distance_ops::{Reduce, reduced_distance};
 use crate::soft_utility::{UtilityParams, plan_utilities, warn_utility};
 
+/// The norm of L_acc's displacement term (and of the winner-takes-all choice of k*); its name
+/// (`trajectory`, `mean`) is the same in serde, [`FromStr`] and [`fmt::Display`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AccNorm {
+    /// The paper's `||x^(k) - x||_2` over the whole trajectory: the square root of the sum over
+    /// steps (and agents) of squared distances, m.
+    #[default]
+    Trajectory,
+    /// The mean over steps (and agents) of the per-step distance, m: about 1/sqrt(T) of the
+    /// paper's scale. Checkpoints written before the norm was recorded used it.
+    Mean,
+}
+
+impl AccNorm {
+    /// Both norms, the default first.
+    pub const ALL: [AccNorm; 2] = [AccNorm::Trajectory, AccNorm::Mean];
+
+    /// `trajectory` or `mean`.
+    pub fn name(self) -> &'static str {
+        match self {
+            AccNorm::Trajectory => "trajectory",
+            AccNorm::Mean => "mean",
+        }
+    }
+
+    /// The norm of sidecars that do not record one: they were trained with the mean.
+    pub fn legacy() -> Self {
+        AccNorm::Mean
+    }
+
+    fn reduce(self) -> Reduce {
+        match self {
+            AccNorm::Trajectory => Reduce::Trajectory,
+            AccNorm::Mean => Reduce::Mean,
+        }
+    }
+}
+
+impl fmt::Display for AccNorm {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for AccNorm {
+    type Err = PredictorError;
+
+    /// Parses `trajectory` or `mean` (exactly).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        AccNorm::ALL
+            .into_iter()
+            .find(|n| n.name() == s)
+            .ok_or_else(|| PredictorError::Config {
+                reason: format!("unknown L_acc norm {s:?}: expected trajectory or mean"),
+            })
+    }
+}
+
 /// The loss's settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LossConfig {
     /// The task whose utility L_task uses.
     pub task: Task,
+    /// The norm of L_acc (paper: [`AccNorm::Trajectory`]).
+    pub acc_norm: AccNorm,
     /// Weight alpha of L_task (paper: 20; 0 gives TAP, the task-agnostic baseline).
     pub alpha: f64,
     /// Softmax temperature tau over the utilities (paper: 1).
@@ -91,20 +159,22 @@ pub struct LossValues {
 
 /// Winner-takes-all L_acc over N forecasts of K samples with M points each (M = T A: every
 /// step of every predicted agent): samples N K M points (read row-major as [N, K, M, 2]),
-/// log-weights [N, K], truths N M points -> scalar (mean over N).
+/// log-weights [N, K], truths N M points -> scalar (mean over N). Each sample's distance from
+/// the truth, and so the choice of k*, is by `norm`.
 pub fn accuracy_loss(
     samples: &Tensor,
     log_weights: &Tensor,
     truths: &Tensor,
     points: usize,
+    norm: AccNorm,
 ) -> candle_core::Result<Tensor> {
     let (n, k) = log_weights.dims2()?;
-    // Mean displacement of each sample over its steps and agents: [N, K].
-    let ade = reduced_distance(samples, truths, [n, k, points], Reduce::Mean)?;
-    let best = ade.detach().argmin_keepdim(D::Minus1)?;
-    let ade_best = ade.gather(&best, D::Minus1)?;
+    // Each sample's distance from the truth over its steps and agents: [N, K].
+    let distance = reduced_distance(samples, truths, [n, k, points], norm.reduce())?;
+    let best = distance.detach().argmin_keepdim(D::Minus1)?;
+    let distance_best = distance.gather(&best, D::Minus1)?;
     let log_w_best = log_weights.gather(&best, D::Minus1)?;
-    (ade_best - log_w_best)?.mean_all()
+    (distance_best - log_w_best)?.mean_all()
 }
 
 /// `u + fraction |u| z` with z ~ N(0, 1) from `rng`, one draw per element of `utilities`
@@ -216,7 +286,13 @@ fn plan_terms(
     let plan_start = (&batch.plan_start - &batch.object_start)?;
     let object_start = batch.object_start.zeros_like()?;
     let log_w = output.log_weights()?;
-    let acc = accuracy_loss(&output.offsets_m, &log_w.reshape((b * p, k))?, &truths, t)?;
+    let acc = accuracy_loss(
+        &output.offsets_m,
+        &log_w.reshape((b * p, k))?,
+        &truths,
+        t,
+        cfg.acc_norm,
+    )?;
     let u = plan_utilities(
         cfg.task,
         &cfg.params,
@@ -249,7 +325,7 @@ fn warning_terms(
         .truths
         .broadcast_sub(&batch.starts.reshape((b, 1, a, 2))?)?;
     let log_w = output.log_weights()?.squeeze(1)?;
-    let acc = accuracy_loss(&offsets, &log_w, &truths, t * a)?;
+    let acc = accuracy_loss(&offsets, &log_w, &truths, t * a, cfg.acc_norm)?;
     // Every agent's offsets are from its own start: the ego's position relative to object j's
     // start is its offset plus the gap between the starts.
     let ego_start = batch.starts.narrow(1, 0, 1)?;
@@ -283,11 +359,48 @@ mod tests {
             .unwrap()
             .reshape((1, 2, 1, 2))
             .unwrap();
-        let l = accuracy_loss(&samples, &log_w, &truth, 2)
+        let l = |norm| {
+            accuracy_loss(&samples, &log_w, &truth, 2, norm)
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap()
+        };
+        assert!((l(AccNorm::Mean) - 2.386_294_4).abs() < 1e-5);
+        // The paper's norm: sample 0 is sqrt(1 + 1) = 1.4142136 from the truth, sample 1
+        // sqrt(9 + 16) = 5; k* = 0 again: -ln 0.25 + 1.4142136 = 2.8005080.
+        assert!((l(AccNorm::Trajectory) - 2.800_508).abs() < 1e-5);
+    }
+
+    #[test]
+    fn the_norm_also_picks_the_winner() {
+        // T = 2. Sample 0 off by 0 then 4 (mean 2, norm 4); sample 1 off by 2.5 and 2.5 (mean
+        // 2.5, norm 3.5355339). The mean picks sample 0, the paper's norm sample 1; equal
+        // weights 0.5: L = ln 2 + 2 = 2.6931472 (mean), ln 2 + 3.5355339 = 4.2286811 (norm).
+        let dev = Device::Cpu;
+        let samples = Tensor::new(&[[[0f32, 0.0], [0.0, 4.0]], [[0.0, 2.5], [0.0, 2.5]]], &dev)
             .unwrap()
-            .to_scalar::<f32>()
+            .reshape((1, 2, 2, 1, 2))
             .unwrap();
-        assert!((l - 2.386_294_4).abs() < 1e-5, "{l}");
+        let log_w = Tensor::new(&[[0.5f32.ln(), 0.5f32.ln()]], &dev).unwrap();
+        let truth = Tensor::zeros((1, 2, 1, 2), candle_core::DType::F32, &dev).unwrap();
+        let l = |norm| {
+            accuracy_loss(&samples, &log_w, &truth, 2, norm)
+                .unwrap()
+                .to_scalar::<f32>()
+                .unwrap()
+        };
+        assert!((l(AccNorm::Mean) - 2.693_147_2).abs() < 1e-5);
+        assert!((l(AccNorm::Trajectory) - 4.228_681).abs() < 1e-5);
+    }
+
+    #[test]
+    fn norm_names_round_trip() {
+        for n in AccNorm::ALL {
+            assert_eq!(n.to_string().parse::<AccNorm>().unwrap(), n);
+            assert_eq!(serde_json::to_string(&n).unwrap(), format!("\"{n}\""));
+        }
+        assert_eq!(AccNorm::default(), AccNorm::Trajectory);
+        assert!("Mean".parse::<AccNorm>().is_err());
     }
 
     #[test]

@@ -15,6 +15,11 @@
 //! so the thread count never changes the result. Run several trainers (seeds, alphas) side by
 //! side for more parallelism. The hook runs on the caller's thread.
 //!
+//! Early stopping ([`TrainConfig::patience`]): [`Trainer::fit`] stops once that many epochs in
+//! a row brought no validation loss below the best so far. Whether to stop is read from the
+//! history alone ([`Trainer::stops_early`]), which the checkpoint keeps, so a resumed training
+//! stops where an uninterrupted one would.
+//!
 //! The per-epoch [`Hook`] runs after each epoch's training and before its checkpoint: the caller
 //! validates there (with [`Trainer::evaluate_loss`], or with [`Trainer::predictor`] and the
 //! planner's AUC) and returns the [`ValidationMetrics`] that go into the epoch's
@@ -213,16 +218,39 @@ impl Trainer {
         Ok(())
     }
 
-    /// Trains from the current epoch up to `config.epochs`; after each epoch runs `hook`, then
-    /// writes the checkpoint (when one is set). Errors when the examples do not fit the
-    /// model, the loss stops being finite, a checkpoint cannot be written, or the hook fails.
+    /// Whether early stopping has ended the training: [`TrainConfig::patience`] epochs in a row
+    /// (of those the hook validated) without a validation loss below the best so far. Never
+    /// without a patience.
+    pub fn stops_early(&self) -> bool {
+        let Some(patience) = self.config.patience else {
+            return false;
+        };
+        let (mut best, mut since) = (f64::INFINITY, 0);
+        for loss in self
+            .history
+            .iter()
+            .filter_map(|m| m.validation.map(|v| v.loss))
+        {
+            if loss < best {
+                (best, since) = (loss, 0);
+            } else {
+                since += 1;
+            }
+        }
+        since >= patience
+    }
+
+    /// Trains from the current epoch up to `config.epochs`, or until early stopping ends it
+    /// ([`Trainer::stops_early`]); after each epoch runs `hook`, then writes the checkpoint
+    /// (when one is set). Errors when the examples do not fit the model, the loss stops being
+    /// finite, a checkpoint cannot be written, or the hook fails.
     pub fn fit<E: TrainExample>(
         &mut self,
         examples: &[E],
         hook: &mut Hook,
     ) -> Result<(), PredictorError> {
         self.check_examples(examples)?;
-        while self.epochs_done < self.config.epochs {
+        while self.epochs_done < self.config.epochs && !self.stops_early() {
             let metrics = self.train_epoch(examples)?;
             let outcome = hook(self, &metrics);
             if let (Ok(validation), Some(last)) = (&outcome, self.history.last_mut()) {

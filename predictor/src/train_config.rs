@@ -1,15 +1,21 @@
-//! What to train: [`TrainConfig`], the training settings (task, alpha, K, epochs, batch,
-//! learning rate, seed, shards and threads) that a trainer runs and a checkpoint records.
+//! What to train: [`TrainConfig`], the training settings (task, alpha, K, L_acc's norm, epochs
+//! and early stopping, batch, learning rate, seed, shards and threads) that a trainer runs and
+//! a checkpoint records.
 
 use planner::Task;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
-use crate::loss::LossConfig;
+use crate::loss::{AccNorm, LossConfig};
 use crate::soft_utility::UtilityParams;
 
 /// The most threads a trainer takes ([`TrainConfig::threads`]).
 pub const MAX_THREADS: usize = 256;
+
+/// Epochs without a new best validation loss after which training stops
+/// ([`TrainConfig::patience`]): 3, PyTorch Lightning's `EarlyStopping` default (`patience=3`,
+/// `min_delta=0`).
+pub const DEFAULT_PATIENCE: usize = 3;
 
 /// Training settings; the [`Default`] is the paper's (planning task).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -21,8 +27,20 @@ pub struct TrainConfig {
     pub alpha: f64,
     /// Number of samples K (paper: 6).
     pub k: usize,
-    /// Epochs to train (paper: 20).
+    /// The norm of L_acc (paper: the whole trajectory's, [`AccNorm::Trajectory`]). Sidecars
+    /// written before it was recorded read as [`AccNorm::Mean`], the norm they were trained
+    /// with.
+    #[serde(default = "AccNorm::legacy")]
+    pub acc_norm: AccNorm,
+    /// Epochs to train at most (paper: 20).
     pub epochs: usize,
+    /// Early stopping: training stops after this many epochs in a row without a validation
+    /// loss below the best so far (`None`: never; default [`DEFAULT_PATIENCE`]). Epochs
+    /// without a validation loss neither improve nor count. The model kept is the last
+    /// epoch's (as Lightning's `EarlyStopping` leaves it). Sidecars written before it was
+    /// recorded read as `None`, as they were trained.
+    #[serde(default)]
+    pub patience: Option<usize>,
     /// Examples per batch (paper: 32); the last batch of an epoch may be smaller.
     pub batch: usize,
     /// Adam's learning rate (paper: 1e-3).
@@ -55,7 +73,9 @@ impl Default for TrainConfig {
             task: Task::Planning,
             alpha: 20.0,
             k: 6,
+            acc_norm: AccNorm::Trajectory,
             epochs: 20,
+            patience: Some(DEFAULT_PATIENCE),
             batch: 32,
             lr: 1e-3,
             seed: 0,
@@ -74,6 +94,9 @@ impl TrainConfig {
         let bad = |reason: String| Err(PredictorError::Config { reason });
         if !(self.alpha.is_finite() && self.alpha >= 0.0) {
             return bad(format!("alpha {} is not finite and >= 0", self.alpha));
+        }
+        if self.patience == Some(0) {
+            return bad("patience 0 would stop before any epoch; leave it out for none".into());
         }
         if self.k == 0 || self.epochs == 0 || self.batch == 0 || self.shard == 0 {
             return bad(format!(
@@ -109,10 +132,36 @@ impl TrainConfig {
     pub fn loss_config(&self) -> LossConfig {
         LossConfig {
             task: self.task,
+            acc_norm: self.acc_norm,
             alpha: self.alpha,
             temperature: self.temperature,
             params: UtilityParams::default(),
             utility_noise: self.utility_noise,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn old_sidecars_read_as_trained_with_the_mean_and_no_early_stopping() {
+        // A training configuration as sidecars wrote it before the norm and patience existed.
+        let old: TrainConfig = serde_json::from_str(r#"{"task":"planning","alpha":20.0,"k":6,"epochs":8,"batch":32,"lr":0.001,"seed":0,"temperature":1.0,"utility_noise":0.0,"shard":16,"threads":1}"#).unwrap();
+        assert_eq!(old.acc_norm, AccNorm::Mean);
+        assert_eq!(old.patience, None);
+        // A new one round-trips, and the default is the paper's norm with early stopping.
+        let new = TrainConfig::default();
+        assert_eq!(new.acc_norm, AccNorm::Trajectory);
+        assert_eq!(new.patience, Some(DEFAULT_PATIENCE));
+        let text = serde_json::to_string(&new).unwrap();
+        assert!(text.contains(r#""acc_norm":"trajectory""#), "{text}");
+        assert_eq!(serde_json::from_str::<TrainConfig>(&text).unwrap(), new);
+        let zero = TrainConfig {
+            patience: Some(0),
+            ..TrainConfig::default()
+        };
+        assert!(zero.validate().is_err());
     }
 }

@@ -108,6 +108,56 @@ fn resuming_after_two_epochs_equals_four_in_one_go() {
 }
 
 #[test]
+fn early_stopping_ends_training_and_a_resumed_run_stops_where_a_straight_one_does() {
+    // Validation losses 5, 4, 4.5, 4.2, 4.0, 3.0 ... with patience 3: epoch 2 is the best (4),
+    // epochs 3, 4 and 5 bring nothing below it (4.0 is not below 4), so training stops after
+    // epoch 5 of at most 10.
+    let losses = [5.0, 4.0, 4.5, 4.2, 4.0, 3.0, 2.0, 1.0, 0.5, 0.25];
+    let mut by_epoch =
+        |t: &Trainer, _: &predictor::EpochMetrics| Ok(Some(validated(losses[t.epochs_done() - 1])));
+    let examples = toy::plan_examples(24, 9, &PlanningUtility::default()).unwrap();
+    let config = TrainConfig {
+        patience: Some(3),
+        ..small(Task::Planning, 10)
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut straight = Trainer::for_examples(config.clone(), &examples).unwrap();
+    straight.fit(&examples, &mut by_epoch).unwrap();
+    assert_eq!(straight.epochs_done(), 5);
+    assert!(straight.stops_early());
+    // Interrupted after 3 epochs (to at most 3), resumed to at most 10: it stops after 5 too,
+    // with the same weights.
+    let path = dir.path().join("early.safetensors");
+    let mut first = Trainer::for_examples(
+        TrainConfig {
+            epochs: 3,
+            ..config.clone()
+        },
+        &examples,
+    )
+    .unwrap()
+    .with_checkpoint(&path);
+    first.fit(&examples, &mut by_epoch).unwrap();
+    assert!(!first.stops_early());
+    let mut resumed = Trainer::resume(&path).unwrap();
+    resumed.set_epochs(10).unwrap();
+    resumed.fit(&examples, &mut by_epoch).unwrap();
+    assert_eq!(resumed.epochs_done(), 5);
+    assert_eq!(weights(&resumed), weights(&straight));
+    // Without a patience it runs all 10.
+    let mut all = Trainer::for_examples(
+        TrainConfig {
+            patience: None,
+            ..config
+        },
+        &examples,
+    )
+    .unwrap();
+    all.fit(&examples, &mut by_epoch).unwrap();
+    assert_eq!(all.epochs_done(), 10);
+}
+
+#[test]
 fn one_seed_one_model_and_training_lowers_the_loss() {
     let examples = toy::plan_examples(32, 3, &AltruisticUtility::default()).unwrap();
     let config = TrainConfig {

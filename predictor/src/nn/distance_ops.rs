@@ -10,8 +10,9 @@
 //! contiguous row-major buffers of the stated sizes, whatever their tensor shapes; gradients
 //! come back in the inputs' shapes.
 //!
-//! - [`reduced_distance`]: `mean_t` or `min_t ||a[n,k,t] - b[n,r,t]||` with `r = 0` (one
-//!   reference per n, e.g. the truth or the plan) or `r = k` (one per sample).
+//! - [`reduced_distance`]: `mean_t` or `min_t ||a[n,k,t] - b[n,r,t]||`, or the whole
+//!   trajectory's norm `sqrt(sum_t ||a[n,k,t] - b[n,r,t]||^2)`, with `r = 0` (one reference
+//!   per n, e.g. the truth or the plan) or `r = k` (one per sample).
 //! - [`path_length`]: `sum_t ||a[n,k,t] - a[n,k,t-1]||` with `a[n,k,-1] = start[n]`.
 //! - [`joint_min_distance`]: `min_t ||a[n,k,t,0] + gap[n] - a[n,k,t,1]||` for joint samples of
 //!   two agents (ego, object) stored together.
@@ -31,10 +32,13 @@ pub const EPS_M2: f64 = 1e-12;
 /// How [`reduced_distance`] reduces over the steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reduce {
-    /// The mean over steps (average displacement).
+    /// The mean over steps of the distances (average displacement).
     Mean,
     /// The minimum over steps (closest approach).
     Min,
+    /// The Euclidean norm of the whole trajectory's difference, `sqrt(sum_t (dx_t^2 + dy_t^2)
+    /// + EPS_M2)` (one epsilon for the whole sum): the paper's `||x^(k) - S||_2`.
+    Trajectory,
 }
 
 /// `(dx, dy, sqrt(dx^2 + dy^2 + eps))` of two points given as slices of length 2, in f64.
@@ -72,11 +76,13 @@ struct Distance {
     trace: Mutex<Option<DistanceTrace>>,
 }
 
-/// What the forward pass keeps for the backward pass: `1 / d` of every point (mean), or the
-/// closest step and its `1 / d` per sample (min).
+/// What the forward pass keeps for the backward pass: `1 / d` of every point (mean), the
+/// closest step and its `1 / d` per sample (min), or `1 / D` of each sample's norm
+/// (trajectory).
 enum DistanceTrace {
     Mean(Vec<f32>),
     Min(Vec<(usize, f32)>),
+    Trajectory(Vec<f32>),
 }
 
 impl Distance {
@@ -125,6 +131,24 @@ impl Distance {
                 }
                 DistanceTrace::Min(closest)
             }
+            Reduce::Trajectory => {
+                let mut inv = Vec::with_capacity(samples);
+                for s in 0..samples {
+                    let (pa, pb) = self.rows(a, b, s);
+                    let sum: f64 = pa
+                        .chunks_exact(2)
+                        .zip(pb.chunks_exact(2))
+                        .map(|(p, q)| {
+                            let (dx, dy, _) = diff(p, q);
+                            dx * dx + dy * dy
+                        })
+                        .sum();
+                    let d = (sum + EPS_M2).sqrt();
+                    inv.push((1.0 / d) as f32);
+                    out.push(d as f32);
+                }
+                DistanceTrace::Trajectory(inv)
+            }
         };
         Ok((out, trace))
     }
@@ -168,6 +192,18 @@ impl Distance {
                     let i = 2 * ti;
                     out_a[i] = w * (pa[i] - pb[i]);
                     out_a[i + 1] = w * (pa[i + 1] - pb[i + 1]);
+                }
+                // d sqrt(sum_t |a_t - b_t|^2) / d a_t = (a_t - b_t) / D.
+                DistanceTrace::Trajectory(inv) => {
+                    let w = gs * inv[s];
+                    for ((o, p), q) in out_a
+                        .chunks_exact_mut(2)
+                        .zip(pa.chunks_exact(2))
+                        .zip(pb.chunks_exact(2))
+                    {
+                        o[0] = w * (p[0] - q[0]);
+                        o[1] = w * (p[1] - q[1]);
+                    }
                 }
             }
             if let Some(gb) = gb.as_mut() {
@@ -542,6 +578,14 @@ mod tests {
             assert_same(&mean, &d.mean(D::Minus1).unwrap(), &[&a, &b]);
             let min = reduced_distance(&a, &b, [n, k, t], Reduce::Min).unwrap();
             assert_same(&min, &d.min(D::Minus1).unwrap(), &[&a, &b]);
+            // The whole trajectory's norm: sqrt of the sum over steps of squared distances.
+            let squared = a.broadcast_sub(&b).unwrap().sqr().unwrap();
+            let composed = (squared.sum(D::Minus1).unwrap().sum(D::Minus1).unwrap() + EPS_M2)
+                .unwrap()
+                .sqrt()
+                .unwrap();
+            let whole = reduced_distance(&a, &b, [n, k, t], Reduce::Trajectory).unwrap();
+            assert_same(&whole, &composed, &[&a, &b]);
         }
         let b = random(&[n, 2, t, 2], &mut rng);
         assert!(reduced_distance(&a, &b, [n, k, t], Reduce::Mean).is_err());
