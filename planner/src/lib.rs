@@ -43,7 +43,7 @@ pub use forecast::{Forecast, JointForecast, WEIGHT_SUM_TOLERANCE};
 pub use metrics::{Accuracy, AccuracyMean, accuracy, joint_accuracy, mean_accuracy};
 pub use plan::{PARKED_END_SPREAD_M, Plan, is_parked, plan_candidates};
 pub use planning::PlanningUtility;
-pub use regret::{DecisionMetrics, plan_kl, regret_m, upper_tail_mean};
+pub use regret::{DecisionMetrics, is_contested, plan_kl, regret_m, upper_tail_mean};
 pub use task::Task;
 pub use utility::{
     BETA, D_SAFE_M, D_WARN_M, TaskUtility, closest_approach, distance_m, efficiency_m,

@@ -13,6 +13,12 @@
 //!
 //! Over a set of cases: the mean regret, its upper tail CVaR (the mean of the worst
 //! `ceil(10%)` regrets), the share of wrong decisions and the mean plan KL.
+//!
+//! A case is **contested** ([`is_contested`]) when its decision depends on the object: the
+//! object-blind choice (the argmax of the blind utilities, [`crate::TaskUtility::blind_utility`])
+//! has a regret above 0, or the true utilities are not ordered by the plans' progress (some
+//! plan that travels less is truly better than one that travels more). In every other case a
+//! planner that ranks plans by their own progress decides, and ranks, as well as any forecast.
 
 use serde::Serialize;
 
@@ -66,6 +72,23 @@ pub fn upper_tail_mean(values: &[f64], fraction: f64) -> Option<f64> {
     sorted.sort_by(|a, b| b.total_cmp(a));
     let n = ((fraction * values.len() as f64).ceil() as usize).clamp(1, values.len());
     Some(sorted[..n].iter().sum::<f64>() / n as f64)
+}
+
+/// Whether a case's decision depends on the object: the blind choice (argmax of
+/// `blind_utilities`, ties to the lowest index) loses true utility, or there are plans a and b
+/// with `progress_m[a] < progress_m[b]` and `true_utilities[a] > true_utilities[b]` (exact
+/// comparisons; equal utilities are not an inversion).
+pub fn is_contested<const N: usize>(
+    true_utilities: &[f64; N],
+    blind_utilities: &[f64; N],
+    progress_m: &[f64; N],
+) -> bool {
+    if regret_m(true_utilities, blind_utilities) > 0.0 {
+        return true;
+    }
+    (0..N).any(|a| {
+        (0..N).any(|b| progress_m[a] < progress_m[b] && true_utilities[a] > true_utilities[b])
+    })
 }
 
 /// The decision metrics of a set of planning cases.
@@ -135,6 +158,26 @@ mod tests {
         assert_eq!(upper_tail_mean(&v, 0.1), Some(9.5));
         assert_eq!(upper_tail_mean(&[3.0], 0.1), Some(3.0));
         assert_eq!(upper_tail_mean(&[], 0.1), None);
+    }
+
+    #[test]
+    fn contested_cases_are_those_where_the_object_matters() {
+        let progress = [8.0, 10.0, 12.0];
+        // u_P-like: blind follows progress (+18.2), so it picks plan 2.
+        let blind = progress.map(|p| p + 18.2);
+        // The fastest plan is truly best and the order follows progress: not contested.
+        assert!(!is_contested(&[20.0, 25.0, 30.0], &blind, &progress));
+        // Ties among the truths are no inversion.
+        assert!(!is_contested(&[25.0, 25.0, 30.0], &blind, &progress));
+        // The fastest plan is best, but the slowest beats the normal one: an inversion.
+        assert!(is_contested(&[26.0, 25.0, 30.0], &blind, &progress));
+        // The normal plan is best: blind's choice (2) loses 5 m.
+        assert!(is_contested(&[20.0, 30.0, 25.0], &blind, &progress));
+        // u_Pa-like: blind ties everywhere and picks plan 0; it is wrong when plan 0 is not
+        // (one of) the best.
+        let flat = [18.2; 3];
+        assert!(!is_contested(&[30.0, 30.0, 30.0], &flat, &progress));
+        assert!(is_contested(&[20.0, 25.0, 30.0], &flat, &progress));
     }
 
     #[test]

@@ -98,6 +98,20 @@ pub enum Error {
     /// The replan interval is not a positive number of seconds.
     #[error("replan interval {0} s is not a positive number")]
     ReplanInterval(f32),
+    /// A run's settings that cannot be run (training sizes of 0).
+    #[error("run settings: {reason}")]
+    Settings {
+        /// What is wrong.
+        reason: String,
+    },
+    /// `--stratify` cannot draw its cases.
+    #[error("--stratify {per_class}: {reason}")]
+    Stratify {
+        /// Cases asked per class.
+        per_class: usize,
+        /// Why not.
+        reason: String,
+    },
     /// The settings make no sweep.
     #[error("sweep settings: {reason}")]
     Sweep {

@@ -17,14 +17,16 @@ use super::train::AgentArgs;
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
-    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`).
+    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `train_cases`,
+    /// `validation_cases`, `epochs`, `stratify`, `stratify_pool`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
     #[arg(long)]
     reactor: Option<ReactorKind>,
-    /// Predictor to score (repeatable): log (the truth), cv, tip:MODEL.safetensors or
-    /// tap:MODEL.safetensors. Without it: log, cv, and TAP and TIP trained briefly here.
+    /// Predictor to score (repeatable): log (the truth), blind (nothing known of the object),
+    /// cv, tip:MODEL.safetensors or tap:MODEL.safetensors. Without it: log, blind, cv, and TAP
+    /// and TIP trained here first (to convergence: see --train-cases, --epochs).
     #[arg(long = "predictor")]
     predictors: Vec<PredictorSpec>,
     /// Decision task: planning, altruistic or warning [default: planning].
@@ -53,9 +55,26 @@ pub struct RunArgs {
     /// Time between replans of a closed-loop rollout, s [default: 1].
     #[arg(long)]
     replan_s: Option<f32>,
+    /// Without --predictor: synthetic training cases of TAP and TIP [default: 50000].
+    #[arg(long)]
+    train_cases: Option<u64>,
+    /// Without --predictor: their validation cases [default: 5000].
+    #[arg(long)]
+    validation_cases: Option<u64>,
+    /// Without --predictor: their epochs at most, with early stopping on the validation loss
+    /// (patience 3) [default: 20].
+    #[arg(long)]
+    epochs: Option<usize>,
+    /// Also score a stratified set: N cases of each ground-truth class drawn (with the seed)
+    /// from a larger generated pool, reported as its own section beside the natural set.
+    #[arg(long, value_name = "N")]
+    stratify: Option<usize>,
+    /// Pairs in the stratified set's pool (generator seed 2026) [default: 200000].
+    #[arg(long, requires = "stratify")]
+    stratify_pool: Option<u64>,
     /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
     /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
-    /// curves, and the brief trainings' curves when TAP and TIP are trained here.
+    /// curves, and the trainings' curves when TAP and TIP are trained here.
     #[arg(long, value_name = "FILE.rrd")]
     record: Option<PathBuf>,
     /// Cases to record: the first ones of the set (that match `--record-filter`); parked egos,
@@ -89,6 +108,11 @@ impl RunArgs {
             default_cases: self.default_cases,
             closed_loop: self.closed_loop.then_some(true),
             replan_s: self.replan_s,
+            train_cases: self.train_cases,
+            validation_cases: self.validation_cases,
+            epochs: self.epochs,
+            stratify: self.stratify,
+            stratify_pool: self.stratify_pool,
         }
     }
 

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use planner::Task;
-use predictor::TrainConfig;
+use predictor::{AccNorm, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::sweep::{SweepAxis, SweepSpec, run_sweep};
 
@@ -38,14 +38,21 @@ pub struct SweepArgs {
     /// Alpha of the TIP models in a K sweep (paper: 20).
     #[arg(long, default_value_t = 20.0)]
     alpha_fixed: f64,
-    /// Epochs per model (paper: 20).
-    #[arg(long, default_value_t = 10)]
+    /// Epochs per model at most (paper: 20), with early stopping (see --patience).
+    #[arg(long, default_value_t = 20)]
     epochs: usize,
+    /// Early stopping: stop after this many epochs in a row without a new best validation loss
+    /// (0: never) [default: 3, PyTorch Lightning's].
+    #[arg(long, default_value_t = predictor::DEFAULT_PATIENCE)]
+    patience: usize,
+    /// The norm of L_acc: `trajectory` (the paper's) or `mean` (the mean per-step distance).
+    #[arg(long, default_value = "trajectory")]
+    acc_norm: AccNorm,
     /// Synthetic training cases per model.
-    #[arg(long, default_value_t = 8_000)]
+    #[arg(long, default_value_t = 50_000)]
     train_cases: u64,
     /// Synthetic validation cases per model.
-    #[arg(long, default_value_t = 2_000)]
+    #[arg(long, default_value_t = 5_000)]
     validation_cases: u64,
     /// Cases of the default evaluation set each model is scored on.
     #[arg(long, default_value_t = 20_000)]
@@ -76,7 +83,9 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         train: TrainConfig {
             alpha: args.alpha_fixed,
             k: args.k_fixed,
+            acc_norm: args.acc_norm,
             epochs: args.epochs,
+            patience: (args.patience > 0).then_some(args.patience),
             utility_noise: args.utility_noise,
             ..TrainConfig::default()
         },

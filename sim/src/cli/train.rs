@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use planner::Task;
-use predictor::TrainConfig;
+use predictor::{AccNorm, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::training::{Watch, training_sets};
 use sim::engine::{Agents, EvalSettings, Layout, Recorder, train_model};
@@ -48,9 +48,18 @@ pub struct TrainArgs {
     /// synthetic training set and a separate validation set, never the evaluation set.
     #[arg(long)]
     data: Vec<PathBuf>,
-    /// Epochs (paper: 20).
+    /// Epochs at most (paper: 20); early stopping may end training sooner (see --patience).
     #[arg(long, default_value_t = 20)]
     epochs: usize,
+    /// Early stopping: stop after this many epochs in a row without a new best validation loss
+    /// (0: never) [default: 3, PyTorch Lightning's].
+    #[arg(long, default_value_t = predictor::DEFAULT_PATIENCE)]
+    patience: usize,
+    /// The norm of L_acc: `trajectory` (the paper's ||x^(k) - S||_2 over the whole trajectory)
+    /// or `mean` (the mean per-step distance, about 1/sqrt(80) of the paper's scale); recorded
+    /// in the checkpoint's sidecar.
+    #[arg(long, default_value = "trajectory")]
+    acc_norm: AccNorm,
     /// Seed of every random choice (weights, dropout, shuffling, ego choice, reactor coins).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -61,7 +70,7 @@ pub struct TrainArgs {
     #[arg(long)]
     resume: bool,
     /// Synthetic training cases (without `--data`).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, default_value_t = 50_000)]
     train_cases: u64,
     /// Synthetic validation cases (without `--data`).
     #[arg(long, default_value_t = 5_000)]
@@ -107,7 +116,9 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         task: args.task,
         alpha: args.alpha,
         k: args.k,
+        acc_norm: args.acc_norm,
         epochs: args.epochs,
+        patience: (args.patience > 0).then_some(args.patience),
         seed: args.seed,
         temperature: args.temperature,
         utility_noise: args.utility_noise,

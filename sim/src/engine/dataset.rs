@@ -110,7 +110,7 @@ impl CaseSet {
 }
 
 /// The generator index in a synthetic id `synth-{seed}-{index}-{kind}`, when the seed matches.
-fn synthetic_index(id: &str, seed: u64) -> Option<u64> {
+pub(crate) fn synthetic_index(id: &str, seed: u64) -> Option<u64> {
     let rest = id.strip_prefix("synth-")?;
     let (id_seed, rest) = rest.split_once('-')?;
     let (index, _kind) = rest.split_once('-')?;
@@ -201,19 +201,32 @@ pub fn synthetic_case_set_with_background(
         maps: MapSource::Procedural,
         background_agents,
     };
+    let indices: Vec<u64> = (0..count).collect();
+    let source = if background_agents > 0 {
+        format!(
+            "synthetic set ({count} procedural pairs with {background_agents} background vehicles, generator seed {generator_seed})"
+        )
+    } else {
+        format!("synthetic set ({count} procedural pairs, generator seed {generator_seed})")
+    };
+    synthetic_cases_at(config, &indices, run_seed, source)
+}
+
+/// The synthetic pairs of generator `config` at `indices` (in that order), generated in
+/// parallel, as a set described by `source`.
+pub fn synthetic_cases_at(
+    config: GenerateConfig,
+    indices: &[u64],
+    run_seed: u64,
+    source: String,
+) -> Result<CaseSet> {
     let generator = Generator::new(config, &[])?;
-    let cases: Vec<Result<Case, SkipReason>> = (0..count)
-        .into_par_iter()
-        .map(|i| case_of(&generator.scenario(i), run_seed))
+    let cases: Vec<Result<Case, SkipReason>> = indices
+        .par_iter()
+        .map(|&i| case_of(&generator.scenario(i), run_seed))
         .collect();
     let mut set = CaseSet {
-        source: if background_agents > 0 {
-            format!(
-                "synthetic set ({count} procedural pairs with {background_agents} background vehicles, generator seed {generator_seed})"
-            )
-        } else {
-            format!("synthetic set ({count} procedural pairs, generator seed {generator_seed})")
-        },
+        source,
         scenarios: ScenarioSource::Synthetic(config),
         ..CaseSet::default()
     };

@@ -6,8 +6,8 @@ use std::collections::BTreeMap;
 
 use planner::{
     Accuracy, AccuracyMean, Forecast, JointForecast, Plan, PlanDecision, Task, TaskUtility,
-    WarningDecision, WarningUtility, accuracy, decide_warning, is_parked, joint_accuracy,
-    optimal_plan, plan_candidates, plan_utilities,
+    WarningDecision, WarningUtility, accuracy, decide_warning, efficiency_m, is_contested,
+    is_parked, joint_accuracy, optimal_plan, plan_candidates, plan_utilities,
 };
 use predictor::Predictor;
 use rayon::prelude::*;
@@ -43,6 +43,10 @@ pub enum Truth {
         truths: [Vec<[f32; 2]>; 3],
         /// True utilities and the optimal plan (the label).
         optimal: planner::OptimalPlan,
+        /// The ego's distance travelled under each plan, m.
+        progress_m: [f64; 3],
+        /// Whether the decision depends on the object ([`planner::is_contested`]).
+        contested: bool,
     },
     /// Warning: the logged ego future, the object's answer to it, the other agents' logged
     /// futures (`case.others`), and the near-collision label (the ego near any of them).
@@ -150,10 +154,16 @@ pub(crate) fn case_truth(
                 [&truths[0], &truths[1], &truths[2]],
             )
             .map_err(Error::planner(case))?;
+            let progress_m = plans
+                .each_ref()
+                .map(|p| efficiency_m(p.start_xy_m, &p.xy_m));
+            let blind = plans.each_ref().map(|p| utility.blind_utility(p));
             Ok(Some(Truth::Plans {
+                contested: is_contested(&optimal.utilities, &blind, &progress_m),
                 plans: Box::new(plans),
                 truths,
                 optimal,
+                progress_m,
             }))
         }
         None => {
@@ -203,6 +213,8 @@ fn record(
             plans,
             truths,
             optimal,
+            progress_m,
+            contested,
         } => {
             let Some(utility) = utility else {
                 unreachable!("plan truths are only built with a plan utility")
@@ -232,6 +244,9 @@ fn record(
                 true_utilities: optimal.utilities,
                 predicted_utilities: decision.utilities,
                 scores: decision.scores,
+                tied: optimal.is_tied(),
+                plan_progress_m: *progress_m,
+                contested: *contested,
                 accuracy,
             });
             Ok((
@@ -341,16 +356,19 @@ fn gather(
         .collect();
     let mut details = Vec::new();
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
-    let mut tied_truths = 0;
+    let (mut tied_truths, mut contested_cases) = (0, 0);
     for item in per_case {
         let Some((truth, records, detail)) = item else {
             *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
             continue;
         };
         match truth {
-            Truth::Plans { optimal, .. } => {
+            Truth::Plans {
+                optimal, contested, ..
+            } => {
                 class_counts[optimal.kind as usize] += 1;
                 tied_truths += usize::from(optimal.is_tied());
+                contested_cases += usize::from(contested);
             }
             Truth::Warning { label, .. } => class_counts[usize::from(label)] += 1,
         }
@@ -371,6 +389,7 @@ fn gather(
         cases: class_counts.iter().sum(),
         class_counts,
         tied_truths,
+        contested: contested_cases,
         skipped,
         runs: predictors
             .iter()
@@ -381,6 +400,7 @@ fn gather(
                 cases,
             })
             .collect(),
+        stratified: None,
     };
     (results, details)
 }

@@ -13,6 +13,7 @@ pub mod results;
 pub mod rollout;
 pub mod run;
 pub mod seeds;
+pub mod stratify;
 pub mod sweep;
 pub mod training;
 

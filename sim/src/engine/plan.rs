@@ -14,7 +14,9 @@ use super::dataset::DEFAULT_SET_CASES;
 use super::evaluate::EvalSettings;
 use super::predictors::PredictorSpec;
 use super::rollout::settings::{DEFAULT_REPLAN_S, RolloutSettings};
-use crate::Result;
+use super::stratify::{DEFAULT_STRATIFY_POOL, StratifySpec};
+use super::training::RunTraining;
+use crate::{Error, Result};
 
 /// The options of a run as given, each optional: the keys of the TOML experiment file
 /// (`--config`), and what the flags set. Unknown keys are errors.
@@ -25,7 +27,7 @@ pub struct RunOptions {
     pub task: Option<Task>,
     /// How the object reacts to the ego's plans [default: idm].
     pub reactor: Option<ReactorKind>,
-    /// Predictors to score; none: log, cv, and TAP and TIP trained briefly.
+    /// Predictors to score; none: log, blind, cv, and TAP and TIP trained here.
     #[serde(default)]
     pub predictors: Vec<PredictorSpec>,
     /// Scenario files or folders; none: the embedded default synthetic set.
@@ -41,6 +43,18 @@ pub struct RunOptions {
     pub closed_loop: Option<bool>,
     /// Time between replans of a closed loop, s [default: [`DEFAULT_REPLAN_S`]].
     pub replan_s: Option<f32>,
+    /// Training cases of TAP and TIP when no predictor is named [default:
+    /// [`super::training::RUN_TRAIN_CASES`]].
+    pub train_cases: Option<u64>,
+    /// Their validation cases [default: [`super::training::RUN_VALIDATION_CASES`]].
+    pub validation_cases: Option<u64>,
+    /// Their epochs at most [default: [`super::training::RUN_EPOCHS`]].
+    pub epochs: Option<usize>,
+    /// Also score a stratified set of this many cases per ground-truth class
+    /// ([`super::stratify`]).
+    pub stratify: Option<usize>,
+    /// Pairs in the stratified set's pool [default: [`DEFAULT_STRATIFY_POOL`]].
+    pub stratify_pool: Option<u64>,
 }
 
 impl RunOptions {
@@ -59,6 +73,11 @@ impl RunOptions {
             default_cases: self.default_cases.or(base.default_cases),
             closed_loop: self.closed_loop.or(base.closed_loop),
             replan_s: self.replan_s.or(base.replan_s),
+            train_cases: self.train_cases.or(base.train_cases),
+            validation_cases: self.validation_cases.or(base.validation_cases),
+            epochs: self.epochs.or(base.epochs),
+            stratify: self.stratify.or(base.stratify),
+            stratify_pool: self.stratify_pool.or(base.stratify_pool),
         }
     }
 }
@@ -81,8 +100,8 @@ pub enum Predictors {
     /// The ones named.
     Named(Vec<PredictorSpec>),
     /// None named: the built-in ones ([`PredictorSpec::BUILT_IN`]) and TAP and TIP trained
-    /// briefly beside the results file.
-    BuiltInAndBrief,
+    /// beside the results file as [`RunPlan::training`] says.
+    BuiltInAndTrained,
 }
 
 /// Open-loop scoring or closed-loop rollouts.
@@ -115,14 +134,18 @@ pub struct RunPlan {
     pub(super) mode: Mode,
     pub(super) out: PathBuf,
     pub(super) record: Option<RecordRequest>,
+    pub(super) training: RunTraining,
+    pub(super) stratify: Option<StratifySpec>,
 }
 
 impl RunPlan {
     /// The plan of `options` (the flags already laid over the file: [`RunOptions::over`]) with
     /// the defaults, for `agents` agents per case and `background_agents` background vehicles
     /// per synthetic scenario ([`Agents::new`]), recorded as `record` asks. Errors when the
-    /// agents do not fit the task, or a closed loop is asked for a task that chooses no plan or
-    /// with a replan interval that is not positive.
+    /// agents do not fit the task, a closed loop is asked for a task that chooses no plan or
+    /// with a replan interval that is not positive, the training sizes are 0, or `--stratify`
+    /// is 0 or asked with files or a closed loop (it draws from a generated pool of one-shot
+    /// cases).
     pub fn new(
         options: RunOptions,
         agents: usize,
@@ -145,10 +168,47 @@ impl RunPlan {
         } else {
             Mode::OpenLoop
         };
+        let defaults = RunTraining::default();
+        let training = RunTraining {
+            train_cases: options.train_cases.unwrap_or(defaults.train_cases),
+            validation_cases: options
+                .validation_cases
+                .unwrap_or(defaults.validation_cases),
+            epochs: options.epochs.unwrap_or(defaults.epochs),
+        };
+        if training.train_cases == 0 || training.validation_cases == 0 || training.epochs == 0 {
+            return Err(Error::Settings {
+                reason: format!("training sizes must be >= 1: {training:?}"),
+            });
+        }
+        let stratify = match options.stratify {
+            None => None,
+            Some(per_class) => {
+                let refuse = |reason: &str| Error::Stratify {
+                    per_class,
+                    reason: reason.into(),
+                };
+                if per_class == 0 {
+                    return Err(refuse("draw at least one case per class"));
+                }
+                if !options.data.is_empty() {
+                    return Err(refuse("it draws from a generated pool, not from --data"));
+                }
+                if !matches!(mode, Mode::OpenLoop) {
+                    return Err(refuse("it scores one-shot cases, not closed-loop rollouts"));
+                }
+                Some(StratifySpec {
+                    per_class,
+                    pool: options.stratify_pool.unwrap_or(DEFAULT_STRATIFY_POOL),
+                })
+            }
+        };
         Ok(Self {
             settings,
+            training,
+            stratify,
             predictors: if options.predictors.is_empty() {
-                Predictors::BuiltInAndBrief
+                Predictors::BuiltInAndTrained
             } else {
                 Predictors::Named(options.predictors)
             },

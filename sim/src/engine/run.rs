@@ -1,6 +1,6 @@
-//! Running a [`RunPlan`]: the case set, the predictors (TAP and TIP trained briefly when none
-//! is named), the open-loop scoring or the closed-loop rollouts, and the recording of the cases
-//! asked for, kept in the same pass.
+//! Running a [`RunPlan`]: the case set, the predictors (TAP and TIP trained when none is
+//! named), the open-loop scoring (and a stratified set's, `--stratify`) or the closed-loop
+//! rollouts, and the recording of the cases asked for, kept in the same pass.
 
 use std::path::Path;
 
@@ -8,13 +8,14 @@ use predictor::LearnedPredictor;
 
 use super::agents::Agents;
 use super::dataset::{CaseSet, DEFAULT_SET_SEED, load_case_set};
-use super::evaluate::{Scorer, evaluate_detailed};
+use super::evaluate::{Scorer, evaluate, evaluate_detailed};
 use super::plan::{Mode, Predictors, RecordRequest, RunData, RunPlan};
 use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
-use super::results::RunResults;
+use super::results::{RunResults, Stratified};
 use super::rollout::{ClosedLoopResults, Forecaster, run_closed_loop_detailed};
-use super::training::{TrainProgress, train_brief};
+use super::stratify::draw;
+use super::training::{TrainProgress, train_for_run};
 use crate::Result;
 
 /// What a run measured, and how many cases its recording holds.
@@ -76,7 +77,7 @@ fn recorded_cases(set: &CaseSet, record: Option<&RecordRequest>) -> Vec<usize> {
         .collect()
 }
 
-/// The folder of the results file, where a run's brief trainings save their models.
+/// The folder of the results file, where a run's own trainings save their models.
 fn results_dir(out: &Path) -> &Path {
     out.parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -92,9 +93,9 @@ fn case_set(plan: &RunPlan) -> Result<CaseSet> {
     }
 }
 
-/// Without named predictors, TAP and TIP trained briefly for `plan` on cases of `agents`, their
-/// epochs recorded to `recorder` when there is one; with named ones, none.
-fn brief_models(
+/// Without named predictors, TAP and TIP trained for `plan` on cases of `agents`, their epochs
+/// recorded to `recorder` when there is one; with named ones, none.
+fn trained_models(
     plan: &RunPlan,
     agents: &Agents,
     recorder: Option<&mut Recorder>,
@@ -102,9 +103,10 @@ fn brief_models(
 ) -> Result<Vec<LearnedPredictor>> {
     match plan.predictors {
         Predictors::Named(_) => Ok(Vec::new()),
-        Predictors::BuiltInAndBrief => train_brief(
+        Predictors::BuiltInAndTrained => train_for_run(
             &plan.settings,
             agents,
+            plan.training,
             results_dir(&plan.out),
             recorder,
             progress,
@@ -113,8 +115,9 @@ fn brief_models(
 }
 
 /// Runs `plan`: builds its cases, its predictors (without named ones TAP and TIP are trained
-/// briefly first, reported to `progress`), scores them in the open or the closed loop, and
-/// records the cases asked for. Writes no results file ([`RunOutcome::write_json`]).
+/// first, reported to `progress`), scores them in the open or the closed loop (and on a
+/// stratified set when asked), and records the cases asked for. Writes no results file
+/// ([`RunOutcome::write_json`]).
 pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcome> {
     let set = case_set(plan)?;
     let mut recorder = plan
@@ -125,7 +128,7 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
     let recorded = recorded_cases(&set, plan.record.as_ref());
     let named = match &plan.predictors {
         Predictors::Named(specs) => specs.as_slice(),
-        Predictors::BuiltInAndBrief => &PredictorSpec::BUILT_IN,
+        Predictors::BuiltInAndTrained => &PredictorSpec::BUILT_IN,
     };
     let outcome = match &plan.mode {
         Mode::OpenLoop => {
@@ -133,11 +136,24 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
                 .iter()
                 .map(|spec| spec.scorer(&plan.settings))
                 .collect::<Result<Vec<_>>>()?;
-            for model in brief_models(plan, &plan.agents, recorder.as_mut(), progress)? {
+            for model in trained_models(plan, &plan.agents, recorder.as_mut(), progress)? {
                 predictors.push(Scorer::Predictor(Box::new(model)));
             }
-            let (results, details) =
+            let (mut results, details) =
                 evaluate_detailed(&set, &plan.settings, &predictors, &recorded)?;
+            if let Some(spec) = plan.stratify {
+                progress.note(&format!(
+                    "stratified set: drawing {} cases per class from a pool of {} pairs",
+                    spec.per_class, spec.pool
+                ));
+                let drawn = draw(spec, &plan.settings, &plan.agents)?;
+                results.stratified = Some(Box::new(Stratified {
+                    per_class: spec.per_class,
+                    pool: drawn.pool,
+                    pool_class_counts: drawn.pool_class_counts,
+                    results: evaluate(&drawn.set, &plan.settings, &predictors)?,
+                }));
+            }
             if let Some(recorder) = recorder.as_mut() {
                 recorder.record_run(&set, &results, &details)?;
             }
@@ -151,9 +167,9 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
                 .iter()
                 .map(|spec| Forecaster::from_spec(spec, rollout))
                 .collect::<Result<Vec<_>>>()?;
-            // The closed loop's brief models are trained on the pair, and not recorded.
+            // The closed loop's models are trained on the pair, and not recorded.
             let pair = Agents::pair(plan.settings.task);
-            for model in brief_models(plan, &pair, None, progress)? {
+            for model in trained_models(plan, &pair, None, progress)? {
                 forecasters.push(Forecaster::Model(Box::new(model)));
             }
             let (results, details) =

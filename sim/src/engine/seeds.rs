@@ -14,6 +14,8 @@ pub enum Stream {
     Reactor = 2,
     /// The training / validation split of a data set (seed 0: the same split for every run).
     Split = 3,
+    /// The order in which `--stratify` draws a class's cases from its pool.
+    Stratify = 4,
 }
 
 /// The seed of one use for one case of a run.

@@ -578,6 +578,8 @@ fn tip_auc_roc_does_not_regress() {
             "--default-cases",
             "20000",
             "--predictor",
+            "blind",
+            "--predictor",
             &format!("tap:{}", tap.display()),
             "--predictor",
             &format!("tip:{}", tip.display()),
@@ -585,13 +587,16 @@ fn tip_auc_roc_does_not_regress() {
         "2",
     );
     let auc = |i: usize| results["runs"][i]["metrics"]["auc_roc"].as_f64().unwrap();
-    let (tap_auc, tip_auc) = (auc(0), auc(1));
+    let (blind_auc, tap_auc, tip_auc) = (auc(0), auc(1), auc(2));
+    let gain = tip_auc - blind_auc;
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/auc_baseline.json");
     if std::env::var_os("TIPSIM_UPDATE_BASELINE").is_some() {
         let mut baseline: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
         baseline["tip_auc_roc"] = tip_auc.into();
         baseline["tap_auc_roc"] = tap_auc.into();
+        baseline["blind_auc_roc"] = blind_auc.into();
+        baseline["tip_gain_over_blind"] = gain.into();
         std::fs::write(
             &path,
             serde_json::to_string_pretty(&baseline).unwrap() + "\n",
@@ -601,19 +606,26 @@ fn tip_auc_roc_does_not_regress() {
     }
     let baseline: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
-    let (want, tolerance) = (
-        baseline["tip_auc_roc"].as_f64().unwrap(),
-        baseline["tolerance"].as_f64().unwrap(),
+    let number = |key: &str| baseline[key].as_f64().unwrap();
+    let (want, want_gain, tolerance) = (
+        number("tip_auc_roc"),
+        number("tip_gain_over_blind"),
+        number("tolerance"),
     );
     assert!(
         tip_auc >= want - tolerance,
         "TIP AUC-ROC {tip_auc:.4} fell below the baseline {want:.4} - {tolerance} (TAP: {tap_auc:.4})"
     );
+    assert!(
+        gain >= want_gain - tolerance,
+        "TIP's gain over blind {gain:+.4} (TIP {tip_auc:.4}, blind {blind_auc:.4}) fell below the baseline {want_gain:+.4} - {tolerance}"
+    );
 }
 
 #[test]
 fn run_without_predictors_trains_tap_and_tip_and_compares_all() {
-    // The README's main command, on a small set: log, cv, and TAP and TIP trained briefly.
+    // The README's main command, on small sets: log, blind, cv, and TAP and TIP trained here
+    // (the front door trains 50,000 cases for up to 20 epochs; the test 400 for 2).
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results.json");
     let output = sim(&[
@@ -624,6 +636,12 @@ fn run_without_predictors_trains_tap_and_tip_and_compares_all() {
         "log",
         "--default-cases",
         "2000",
+        "--train-cases",
+        "400",
+        "--validation-cases",
+        "100",
+        "--epochs",
+        "2",
         "--out",
         out.to_str().unwrap(),
     ]);

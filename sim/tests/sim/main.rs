@@ -1,10 +1,12 @@
 //! The integration tests of the `sim` crate, in one binary (each test binary links candle and
 //! rerun, so one binary links once): the command line end to end on the real WOMD fixtures
-//! ([`cli`]), Rerun recordings read back ([`recording`]), closed-loop rollouts ([`rollout`]) and
-//! the paper's studies ([`studies`]).
+//! ([`cli`]), the decision metrics recomputed by scikit-learn ([`metrics`]), Rerun recordings
+//! read back ([`recording`]), closed-loop rollouts ([`rollout`]) and the paper's studies
+//! ([`studies`]).
 
 mod cli;
 mod common;
+mod metrics;
 mod recording;
 mod rollout;
 mod studies;

@@ -47,30 +47,41 @@ fn k_sweep_trains_tap_and_tip_per_k_and_reuses_its_checkpoints() {
     ];
     let first = tiny_sweep(&out, &axis, &[]);
     assert!(first.status.success(), "{}", text(&first.stderr));
-    // 2 values of K x (TAP, TIP_W) x 2 seeds.
+    // 2 values of K x (TAP, TIP_W) x 2 seeds; the baselines (blind, cv, log) once per seed.
     assert_eq!(text(&first.stderr).matches("trained heuristic").count(), 8);
     let runs = read(&out, "runs.csv");
-    assert_eq!(runs.lines().count(), 1 + 8);
+    assert_eq!(runs.lines().count(), 1 + 8 + 2 * 3);
     assert!(runs.starts_with("reactor,model,k,seed,alpha,k,"));
     let summary = read(&out, "summary.csv");
-    assert_eq!(summary.lines().count(), 1 + 4);
+    assert_eq!(summary.lines().count(), 1 + 4 + 3);
     let tables = read(&out, "tables.md");
     for row in [
         "| 1 | TAP |",
         "| 1 | TIP_W |",
         "| 2 | TAP |",
         "| 2 | TIP_W |",
+        "| - | blind |",
+        "| - | log |",
     ] {
         assert!(tables.contains(row), "{row} missing from\n{tables}");
     }
     let json: serde_json::Value = serde_json::from_str(&read(&out, "sweep.json")).unwrap();
     let rows = json["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 8);
+    assert_eq!(rows.len(), 8 + 2 * 3);
     for r in rows {
-        let auc = r["auc"]["W"].as_f64().unwrap();
+        let auc = r["scores"]["W"]["auc_roc"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&auc), "{r}");
-        assert!(r["min_fde_m"].as_f64().unwrap() > 0.0);
+        let ap = r["scores"]["W"]["average_precision"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&ap), "{r}");
+        if r["model"] != "blind" {
+            assert!(r["min_fde_m"].as_f64().unwrap() >= 0.0, "{r}");
+        }
     }
+    // The oracle's warning is exact; blind never warns (AUC 1/2).
+    let of =
+        |m: &str| rows.iter().find(|r| r["model"] == m).unwrap()["scores"]["W"]["auc_roc"].as_f64();
+    assert_eq!(of("log"), Some(1.0));
+    assert_eq!(of("blind"), Some(0.5));
     let svg = read(&out, "k-heuristic.svg");
     assert!(svg.contains("number of samples K") && svg.contains("task AUC-ROC"));
 
@@ -107,15 +118,22 @@ fn alpha_sweep_scores_every_planning_model_on_both_utilities() {
         .iter()
         .map(|r| {
             for task in ["P", "Pa"] {
-                let auc = r["auc"][task].as_f64().unwrap();
+                let auc = r["scores"][task]["auc_roc"].as_f64().unwrap();
                 assert!((0.0..=1.0).contains(&auc), "{r}");
+                assert!(r["scores"][task]["regret_mean_m"].as_f64().unwrap() >= 0.0);
             }
             r["model"].as_str().unwrap()
         })
         .collect();
-    // Alpha 0 is TAP, once; alpha 5 trains TIP_P and TIP_Pa.
-    assert_eq!(models, ["TAP", "TIP_P", "TIP_Pa"]);
-    assert!(read(&out, "tables.md").contains("| AUC-ROC_P | AUC-ROC_Pa |"));
+    // Alpha 0 is TAP, once; alpha 5 trains TIP_P and TIP_Pa; then the baselines.
+    assert_eq!(models, ["TAP", "TIP_P", "TIP_Pa", "blind", "cv", "log"]);
+    let oracle = &json["rows"][5]["scores"]["P"];
+    assert_eq!(oracle["regret_mean_m"].as_f64(), Some(0.0));
+    let tables = read(&out, "tables.md");
+    assert!(tables.contains("| AUC-ROC_P | AUC-ROC_Pa |"), "{tables}");
+    // Table IV's TAP beside ours (IDM).
+    assert!(tables.contains("| Table IV | TAP | 0 |"), "{tables}");
+    assert!(tables.contains("+AUC vs blind"), "{tables}");
     assert!(out.join("alpha-idm.svg").is_file());
     let bad = sim(&["sweep", "--alpha", "0,1", "--task", "altruistic"]);
     assert!(!bad.status.success());
@@ -230,9 +248,11 @@ fn warning_with_four_agents_warns_for_any_near_object() {
 }
 
 #[test]
-fn tied_truths_are_counted_and_left_out_of_the_auc() {
+fn tied_truths_are_counted_kept_in_the_headline_and_left_out_of_the_untied_auc() {
     // Under the heuristic the object often moves the same under two plans, so u_Pa ties at
-    // the top (42% of the default set; DESIGN "Pitfalls"): such cases have no best plan.
+    // the top (42% of the default set; DESIGN "Pitfalls"): such cases have no best plan. The
+    // paper has no tie rule, so the headline AUC keeps them (labelled by the lowest index);
+    // the untied AUC beside it leaves them out.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("pa.json");
     let run = sim(&[
@@ -249,7 +269,11 @@ fn tied_truths_are_counted_and_left_out_of_the_auc() {
         out.to_str().unwrap(),
     ]);
     assert!(run.status.success(), "{}", text(&run.stderr));
-    assert!(text(&run.stdout).contains("tied at the top, left out of the AUC-ROC"));
+    assert!(
+        text(&run.stdout).contains("tied at the top (kept in AUC-ROC, left out of \"untied\")"),
+        "{}",
+        text(&run.stdout)
+    );
     let r: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     let tied = r["runs"][0]["cases"]
@@ -268,7 +292,15 @@ fn tied_truths_are_counted_and_left_out_of_the_auc() {
         })
         .count();
     assert_eq!(r["tied_truths"].as_u64().unwrap() as usize, tied);
+    let metrics = &r["runs"][0]["metrics"];
+    assert_eq!(metrics["tied_cases"].as_u64().unwrap() as usize, tied);
     assert!(tied > 200, "{tied} of 1000");
-    // Without the arbitrary labels the oracle ranks almost perfectly (0.94 with them, issue 4).
-    assert!(r["runs"][0]["metrics"]["auc_roc"].as_f64().unwrap() > 0.98);
+    // Without the arbitrary labels the oracle ranks almost perfectly; with them it does not
+    // (0.94 in issue 4), since a tied case's label is the tie rule's, not a preference.
+    let (all, untied) = (
+        metrics["auc_roc"].as_f64().unwrap(),
+        metrics["auc_roc_untied"].as_f64().unwrap(),
+    );
+    assert!(untied > 0.98, "{untied}");
+    assert!(all < untied - 0.01, "{all} vs {untied}");
 }

@@ -7,7 +7,7 @@ use rerun::{LineStrips2D, RecordingStream};
 use scenarios::case::PlanKind;
 
 use super::draw::{LOGGED_RGB, LogResult, PLAN_RGB, color, rgba, view_xy};
-use crate::engine::results::{CaseRecord, LabelledScores, RunResults};
+use crate::engine::results::{CaseRecord, LabelledScores, RunResults, Ties};
 
 /// The ROC curves of each predictor of a run, one-vs-rest per plan class (planning tasks) or
 /// the binary curve (warning), each labelled with its area; classes whose curve is undefined (a
@@ -43,10 +43,10 @@ pub(super) fn log_roc_curves(
     Ok(())
 }
 
-/// Each class's ROC curve from a predictor's case records, by the labels and scores its AUC-ROC
-/// uses ([`LabelledScores::of`]: tied truths left out).
+/// Each class's ROC curve from a predictor's case records, by the labels and scores its
+/// headline AUC-ROC uses ([`LabelledScores::of`] with every case, tied truths included).
 fn roc_curves(records: &[CaseRecord]) -> Vec<(&'static str, Vec<RocPoint>, [u8; 3])> {
-    match LabelledScores::of(records) {
+    match LabelledScores::of(records, Ties::Keep) {
         LabelledScores::Warning { labels, scores } => roc_curve(&labels, &scores)
             .map(|c| vec![("warning", c, LOGGED_RGB)])
             .unwrap_or_default(),
@@ -90,15 +90,18 @@ mod tests {
             true_utilities,
             predicted_utilities: scores,
             scores,
+            tied,
+            plan_progress_m: [8.0, 10.0, 12.0],
+            contested: label != 2,
             accuracy: Some(ZERO),
         })
     }
 
     #[test]
     fn the_drawn_curves_and_the_reported_auc_score_the_same_cases() {
-        // Two untied cases per class, each scored highest on its own class: every one-vs-rest
-        // curve and the one-vs-one AUC are perfect (area 1). A tied case labelled 0 (by the
-        // lowest index) but scored highest on class 2 would spoil both if it were kept.
+        // Two untied cases per class, each scored highest on its own class: without ties the
+        // one-vs-one AUC is perfect. A tied case labelled 0 (by the lowest index) but scored
+        // highest on class 2 stays in the headline AUC and in the drawn curves, and lowers both.
         let records = vec![
             plan(0, false, [0.8, 0.1, 0.1]),
             plan(0, false, [0.7, 0.2, 0.1]),
@@ -108,21 +111,27 @@ mod tests {
             plan(2, false, [0.1, 0.2, 0.7]),
             plan(0, true, [0.05, 0.05, 0.9]),
         ];
-        let reported = Metrics::of(&records).auc_roc.unwrap();
-        assert_eq!(reported, 1.0);
-        let curves = roc_curves(&records);
-        assert_eq!(curves.len(), 3);
-        for (class, curve, _) in &curves {
-            assert_eq!(area_under(curve), reported, "{class}");
-        }
-        // Kept, the tied case would have lowered both.
-        let kept = |r: &CaseRecord| match r {
+        let metrics = Metrics::of(&records);
+        let plans = metrics.plans().unwrap();
+        assert_eq!(plans.auc_roc_untied, Some(1.0));
+        assert_eq!(plans.tied_cases, 1);
+        let reported = metrics.auc_roc.unwrap();
+        let all = |r: &CaseRecord| match r {
             CaseRecord::Plan(p) => (p.optimal_plan, p.scores),
             CaseRecord::Warning(_) => unreachable!(),
         };
-        let (labels, scores): (Vec<usize>, Vec<[f64; 3]>) = records.iter().map(kept).unzip();
-        assert!(planner::ovo_macro_auc(&labels, &scores).unwrap() < 1.0);
-        assert!(area_under(&ovr_roc_curves(&labels, &scores).unwrap()[0]) < 1.0);
+        let (labels, scores): (Vec<usize>, Vec<[f64; 3]>) = records.iter().map(all).unzip();
+        assert_eq!(reported, planner::ovo_macro_auc(&labels, &scores).unwrap());
+        assert!(reported < 1.0);
+        // The curves are those of the same seven cases: each area is that class's
+        // one-vs-rest AUC over them, and class 0's is below 1 because of the tied case.
+        let curves = roc_curves(&records);
+        let ovr = planner::ovr_auc(&labels, &scores).unwrap();
+        assert_eq!(curves.len(), 3);
+        for ((class, curve, _), want) in curves.iter().zip(ovr) {
+            assert_eq!(area_under(curve), want, "{class}");
+        }
+        assert!(area_under(&curves[0].1) < 1.0);
 
         // Warning: the binary curve's area is the reported AUC (3 of 4 pairs ordered: 0.75).
         let warning: Vec<CaseRecord> = [(1, 0.9), (1, 0.4), (0, 0.5), (0, 0.1)]

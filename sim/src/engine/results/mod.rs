@@ -1,12 +1,24 @@
 //! `results.json`: what a run measured, per predictor and per case, and its printed table.
+//!
+//! - [`labels`]: the labels and scores of a predictor's cases (the AUC-ROC's, the average
+//!   precision's and the ROC curves');
+//! - [`metrics`]: every metric of a predictor, from its case records;
+//! - [`table`]: the printed summary.
+
+pub mod labels;
+pub mod metrics;
+pub mod table;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use planner::{Accuracy, AccuracyMean, Task, binary_auc, ovo_macro_auc, top_is_tied};
+use planner::{Accuracy, Task};
 use reactors::ReactorKind;
-use scenarios::case::{PlanKind, SkipReason};
+use scenarios::case::SkipReason;
 use serde::Serialize;
+
+pub use labels::{LabelledScores, Ties};
+pub use metrics::{Metrics, PlanMetrics, SubsetMetrics, TaskMetrics, WarningMetrics};
 
 /// A planning-task case as one predictor saw it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -21,6 +33,14 @@ pub struct PlanCaseRecord {
     pub predicted_utilities: [f64; 3],
     /// Class scores (softmax of the predicted utilities) used for the AUC.
     pub scores: [f64; 3],
+    /// Whether the true utilities tie at the top (`optimal_plan` is then the tie rule's lowest
+    /// index): such cases are in `auc_roc`, not in `auc_roc_untied`.
+    pub tied: bool,
+    /// The ego's distance travelled under each plan (u_efficiency), m.
+    pub plan_progress_m: [f64; 3],
+    /// Whether the decision depends on the object ([`planner::is_contested`]): the blind
+    /// choice has a regret above 0, or the true utilities are not ordered by `plan_progress_m`.
+    pub contested: bool,
     /// Accuracy of the forecasts against the truth, averaged over the three plans (`None` for
     /// the blind baseline, which forecasts nothing).
     #[serde(skip)]
@@ -60,112 +80,10 @@ impl CaseRecord {
             CaseRecord::Warning(w) => w.accuracy.as_ref(),
         }
     }
-}
 
-/// The labels and scores of one predictor's cases: what its AUC-ROC and its ROC curves are
-/// computed from, the one place that picks them so that the two never disagree.
-#[derive(Debug, Clone, PartialEq)]
-pub enum LabelledScores {
-    /// Warning: near collision or not, scored by u_W(warn).
-    Warning {
-        /// True for a near collision.
-        labels: Vec<bool>,
-        /// u_W(warn), one per label.
-        scores: Vec<f64>,
-    },
-    /// Planning tasks: the optimal plan, scored by the class scores.
-    Plans {
-        /// The optimal plan's class (0 conservative, 1 normal, 2 aggressive).
-        labels: Vec<usize>,
-        /// Class scores, one row per label.
-        scores: Vec<[f64; 3]>,
-    },
-}
-
-impl LabelledScores {
-    /// The labels and scores of `records` (one predictor's cases, all of one task: warning
-    /// records make a warning set, anything else a planning one). Cases whose true utilities
-    /// tie at the top have no best plan and are left out ([`RunResults::tied_truths`]).
-    pub fn of(records: &[CaseRecord]) -> Self {
-        match records.first() {
-            Some(CaseRecord::Warning(_)) => {
-                let (labels, scores) = records
-                    .iter()
-                    .filter_map(|r| match r {
-                        CaseRecord::Warning(w) => Some((w.label == 1, w.score)),
-                        CaseRecord::Plan(_) => None,
-                    })
-                    .unzip();
-                LabelledScores::Warning { labels, scores }
-            }
-            _ => {
-                let (labels, scores) = records
-                    .iter()
-                    .filter_map(|r| match r {
-                        CaseRecord::Plan(p) if !top_is_tied(&p.true_utilities) => {
-                            Some((p.optimal_plan, p.scores))
-                        }
-                        _ => None,
-                    })
-                    .unzip();
-                LabelledScores::Plans { labels, scores }
-            }
-        }
-    }
-
-    /// The AUC-ROC: binary for warning, one-vs-one macro over the plan classes otherwise.
-    pub fn auc(&self) -> planner::Result<f64> {
-        match self {
-            LabelledScores::Warning { labels, scores } => binary_auc(labels, scores),
-            LabelledScores::Plans { labels, scores } => ovo_macro_auc(labels, scores),
-        }
-    }
-}
-
-/// A predictor's metrics over the run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Metrics {
-    /// Mean over cases of the best sample's average displacement, m.
-    pub min_ade_m: Option<f64>,
-    /// Mean over cases of the best sample's final displacement, m.
-    pub min_fde_m: Option<f64>,
-    /// Mean over cases of the weight-averaged displacement, m.
-    pub w_ade_m: Option<f64>,
-    /// Mean over cases of the weight-averaged final displacement, m.
-    pub w_fde_m: Option<f64>,
-    /// One-vs-one macro AUC-ROC (planning; over the cases whose true utilities do not tie at
-    /// the top, [`RunResults::tied_truths`]) or binary AUC-ROC (warning); null when undefined.
-    pub auc_roc: Option<f64>,
-    /// Why the AUC is undefined (a class without cases), when it is.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub auc_error: Option<String>,
-}
-
-impl Metrics {
-    /// The metrics of one predictor's `records`: the mean accuracy over every case, and the
-    /// AUC-ROC of [`LabelledScores::of`] them.
-    pub fn of(records: &[CaseRecord]) -> Self {
-        let mut mean = AccuracyMean::default();
-        for a in records.iter().filter_map(CaseRecord::accuracy) {
-            mean.push(a);
-        }
-        Metrics::new(mean.mean().ok(), LabelledScores::of(records).auc())
-    }
-
-    /// Metrics from a mean accuracy and an AUC.
-    pub fn new(accuracy: Option<Accuracy>, auc: planner::Result<f64>) -> Self {
-        let (auc_roc, auc_error) = match auc {
-            Ok(a) => (Some(a), None),
-            Err(e) => (None, Some(e.to_string())),
-        };
-        Self {
-            min_ade_m: accuracy.map(|a| a.min_ade_m),
-            min_fde_m: accuracy.map(|a| a.min_fde_m),
-            w_ade_m: accuracy.map(|a| a.w_ade_m),
-            w_fde_m: accuracy.map(|a| a.w_fde_m),
-            auc_roc,
-            auc_error,
-        }
+    /// Whether the case is contested (planning; never for warning).
+    pub fn is_contested(&self) -> bool {
+        matches!(self, CaseRecord::Plan(p) if p.contested)
     }
 }
 
@@ -197,12 +115,33 @@ pub struct RunResults {
     /// planning tasks, label (no near collision, near collision) for warning.
     pub class_counts: Vec<usize>,
     /// Planning tasks: cases whose true utilities tie at the top (labelled by the lowest index,
-    /// counted in `class_counts`, left out of the AUC-ROC: no plan is best). 0 for warning.
+    /// counted in `class_counts`, kept in `auc_roc`, left out of `auc_roc_untied`). 0 for
+    /// warning.
     pub tied_truths: usize,
+    /// Planning tasks: cases whose decision depends on the object ([`planner::is_contested`]).
+    /// 0 for warning.
+    pub contested: usize,
     /// Scenarios or cases not evaluated, by reason.
     pub skipped: BTreeMap<String, usize>,
     /// One run per predictor.
     pub runs: Vec<PredictorRun>,
+    /// `--stratify N`: the same predictors on N cases per optimal class drawn from a larger
+    /// generated pool, reported apart from (never instead of) the natural set above.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stratified: Option<Box<Stratified>>,
+}
+
+/// A stratified evaluation set's results (`--stratify N`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stratified {
+    /// Cases drawn per ground-truth class.
+    pub per_class: usize,
+    /// Where they were drawn from, in words (generator seed, pool size).
+    pub pool: String,
+    /// Cases per ground-truth class in the pool.
+    pub pool_class_counts: Vec<usize>,
+    /// The results on the drawn cases.
+    pub results: RunResults,
 }
 
 /// The snake-case name of a skip reason, as in `results.json`.
@@ -223,67 +162,7 @@ pub fn skipped_line(skipped: &BTreeMap<String, usize>) -> String {
     }
 }
 
-fn cell(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |v| format!("{v:.digits$}"))
-}
-
 impl RunResults {
-    /// The printed summary: the set, the class shares, and one row per predictor.
-    pub fn table(&self) -> String {
-        let plans = PlanKind::ALL.map(PlanKind::name);
-        let names: &[&str] = if self.task == Task::Warning {
-            &["no warning", "warning"]
-        } else {
-            &plans
-        };
-        let total = self.cases.max(1) as f64;
-        let shares: Vec<String> = names
-            .iter()
-            .zip(&self.class_counts)
-            .map(|(n, c)| format!("{n} {c} ({:.1}%)", 100.0 * *c as f64 / total))
-            .collect();
-        let mut lines = vec![
-            format!(
-                "task {}, reactor {}, seed {}: {} cases from {}",
-                self.task, self.reactor, self.seed, self.cases, self.data
-            ),
-            skipped_line(&self.skipped),
-            format!(
-                "ground-truth classes: {}{}",
-                shares.join(", "),
-                if self.tied_truths > 0 {
-                    format!(
-                        "; {} tied at the top, left out of the AUC-ROC",
-                        self.tied_truths
-                    )
-                } else {
-                    String::new()
-                }
-            ),
-            format!(
-                "{:<28}{:>9}{:>9}{:>9}{:>9}{:>9}",
-                "predictor", "minADE", "minFDE", "wADE", "wFDE", "AUC-ROC"
-            ),
-        ];
-        for run in &self.runs {
-            let m = &run.metrics;
-            let auc = m.auc_roc.map_or_else(
-                || format!("- ({})", m.auc_error.as_deref().unwrap_or("undefined")),
-                |a| format!("{a:.4}"),
-            );
-            lines.push(format!(
-                "{:<28}{:>9}{:>9}{:>9}{:>9}  {:>7}",
-                run.predictor,
-                cell(m.min_ade_m, 3),
-                cell(m.min_fde_m, 3),
-                cell(m.w_ade_m, 3),
-                cell(m.w_fde_m, 3),
-                auc
-            ));
-        }
-        lines.join("\n")
-    }
-
     /// Writes `results.json` atomically (a temporary file renamed into place).
     pub fn write_json(&self, path: &Path) -> std::io::Result<()> {
         write_json_atomic(self, path)

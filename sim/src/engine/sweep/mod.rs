@@ -10,15 +10,22 @@
 //! - A K sweep trains, at each K, TAP (alpha 0) and the TIP models at the spec's alpha, as the
 //!   paper's Fig. 5 compares them.
 //!
+//! Every sweep also scores the baselines on the same cases, once per reactor and seed: the
+//! object-blind planner (`blind`), constant velocity (`cv`) and the reactor's truth (`log`), so
+//! that each model's gain over blind and its distance from the oracle are in the tables.
+//!
 //! Models are trained on the default training set (generator seed 2024, validated on 2025) and
 //! scored on the default evaluation set (2023), each with its own seed (which also drives the
 //! ego choice and the reactor's coins). Checkpoints go to `DIR/models/`; a sweep run again
 //! with the same settings continues or reuses them instead of training again.
 
+pub mod figures;
+pub mod paper;
 pub mod report;
 pub mod run;
 pub mod spec;
+pub mod tables;
 
-pub use report::{SweepResults, SweepRow, mean_sd};
+pub use report::{SweepResults, SweepRow, TaskScores, mean_sd};
 pub use run::run_sweep;
 pub use spec::{AucTask, Axis, ModelKind, SweepAxis, SweepJob, SweepSpec, jobs};

@@ -1,5 +1,6 @@
-//! What a sweep found and how it is written: one row per model, the tables (CSV, markdown,
-//! mean ± sd over seeds) and the SVG figures.
+//! What a sweep found: one row per model (and per baseline, reactor and seed), with the
+//! scores of each AUC task, and how it is written (CSV, `sweep.json`, and through
+//! [`super::tables`] and [`super::figures`] the markdown tables and the SVG figures).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -9,26 +10,77 @@ use reactors::ReactorKind;
 use serde::Serialize;
 
 use super::spec::{AucTask, Axis, ModelKind};
-use crate::engine::plot::{Panel, Series, line_chart_svg};
+use crate::engine::results::Metrics;
 use crate::engine::results::write_atomic;
 use crate::{Error, Result};
 
-/// One model's scores.
+/// One model's scores under one AUC task (NaN where a number does not apply or is undefined).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TaskScores {
+    /// AUC-ROC over every case (`auc_roc` of `results.json`).
+    pub auc_roc: f64,
+    /// AUC-ROC without tied truths (planning).
+    pub auc_roc_untied: f64,
+    /// Mean regret, m (planning).
+    pub regret_mean_m: f64,
+    /// Mean of the worst 10% of regrets, m (planning).
+    pub regret_cvar10_m: f64,
+    /// Share of wrong decisions (planning).
+    pub wrong_decision_share: f64,
+    /// Mean plan KL at temperature 1, nats (planning).
+    pub plan_kl: f64,
+    /// Contested cases (planning).
+    pub contested_cases: f64,
+    /// AUC-ROC over the contested cases (planning).
+    pub contested_auc_roc: f64,
+    /// Mean regret over the contested cases, m (planning).
+    pub contested_regret_mean_m: f64,
+    /// Average precision (warning).
+    pub average_precision: f64,
+    /// Share of positives (warning).
+    pub positive_share: f64,
+}
+
+impl TaskScores {
+    /// The scores of a run's metrics.
+    pub fn of(m: &Metrics) -> Self {
+        let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        let p = m.plans();
+        let d = p.map(|p| p.decision).unwrap_or_default();
+        let c = p.map(|p| &p.contested);
+        let w = m.warning();
+        Self {
+            auc_roc: nan(m.auc_roc),
+            auc_roc_untied: nan(p.and_then(|p| p.auc_roc_untied)),
+            regret_mean_m: nan(d.regret_mean_m),
+            regret_cvar10_m: nan(d.regret_cvar10_m),
+            wrong_decision_share: nan(d.wrong_decision_share),
+            plan_kl: nan(d.plan_kl),
+            contested_cases: nan(c.map(|c| c.cases as f64)),
+            contested_auc_roc: nan(c.and_then(|c| c.auc_roc)),
+            contested_regret_mean_m: nan(c.and_then(|c| c.decision.regret_mean_m)),
+            average_precision: nan(w.and_then(|w| w.average_precision)),
+            positive_share: nan(w.map(|w| w.positive_share)),
+        }
+    }
+}
+
+/// One model's (or baseline's) scores on one reactor and seed.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SweepRow {
     /// Reactor of the truths (training and scoring).
     pub reactor: ReactorKind,
-    /// Swept value.
-    pub value: f64,
-    /// Model.
+    /// Swept value (`None` for a baseline, which does not depend on it).
+    pub value: Option<f64>,
+    /// Model or baseline.
     pub model: ModelKind,
     /// Seed.
     pub seed: u64,
-    /// Task-loss weight.
-    pub alpha: f64,
-    /// Samples.
-    pub k: usize,
-    /// minADE, m.
+    /// Task-loss weight (`None` for a baseline).
+    pub alpha: Option<f64>,
+    /// Samples (`None` for a baseline).
+    pub k: Option<usize>,
+    /// minADE, m (NaN for blind, which forecasts nothing).
     pub min_ade_m: f64,
     /// minFDE, m.
     pub min_fde_m: f64,
@@ -36,10 +88,37 @@ pub struct SweepRow {
     pub w_ade_m: f64,
     /// wFDE, m.
     pub w_fde_m: f64,
-    /// AUC-ROC by the task whose optimal plan (or label) scores it: `P`, `Pa` or `W`.
-    pub auc: BTreeMap<AucTask, f64>,
+    /// Scores by the task whose optimal plan (or label) scores them: `P`, `Pa` or `W`.
+    pub scores: BTreeMap<AucTask, TaskScores>,
+    /// Epochs the model trained (early stopping may end it before the sweep's epochs; 0 for
+    /// a baseline).
+    pub epochs: usize,
     /// Seconds this run spent on the model (training, or continuing or loading a checkpoint).
     pub train_s: f64,
+}
+
+impl SweepRow {
+    /// The scores under `task` (all NaN when the row has none).
+    pub fn scores_of(&self, task: AucTask) -> TaskScores {
+        self.scores.get(&task).copied().unwrap_or(TaskScores {
+            auc_roc: f64::NAN,
+            auc_roc_untied: f64::NAN,
+            regret_mean_m: f64::NAN,
+            regret_cvar10_m: f64::NAN,
+            wrong_decision_share: f64::NAN,
+            plan_kl: f64::NAN,
+            contested_cases: f64::NAN,
+            contested_auc_roc: f64::NAN,
+            contested_regret_mean_m: f64::NAN,
+            average_precision: f64::NAN,
+            positive_share: f64::NAN,
+        })
+    }
+
+    /// The AUC-ROC under `task` (NaN when the row has none).
+    pub fn auc_of(&self, task: AucTask) -> f64 {
+        self.scores_of(task).auc_roc
+    }
 }
 
 /// A finished sweep.
@@ -51,9 +130,11 @@ pub struct SweepResults {
     pub values: Vec<f64>,
     /// `planning` or `warning`.
     pub family: Task,
+    /// Agents per case (2; the paper's appendix: 4 for warning).
+    pub agents: usize,
     /// How the models were trained and scored, in words.
     pub protocol: String,
-    /// One row per model.
+    /// One row per model, then the baselines' rows (one per reactor and seed).
     pub rows: Vec<SweepRow>,
 }
 
@@ -72,246 +153,148 @@ pub fn mean_sd(values: &[f64]) -> (f64, f64) {
     (mean, var.sqrt())
 }
 
-/// The metric columns: name in tables and how to read it from a row.
-type Column = (String, Box<dyn Fn(&SweepRow) -> f64>);
-
-fn columns(family: Task) -> Vec<Column> {
-    let mut cols: Vec<Column> = vec![
-        ("minADE (m)".into(), Box::new(|r: &SweepRow| r.min_ade_m)),
-        ("minFDE (m)".into(), Box::new(|r: &SweepRow| r.min_fde_m)),
-        ("wADE (m)".into(), Box::new(|r: &SweepRow| r.w_ade_m)),
-        ("wFDE (m)".into(), Box::new(|r: &SweepRow| r.w_fde_m)),
-    ];
-    for &task in AucTask::of_family(family) {
-        cols.push((
-            format!("AUC-ROC_{}", task.name()),
-            Box::new(move |r: &SweepRow| r.auc_of(task)),
-        ));
-    }
-    cols
-}
-
-/// Rows grouped by (reactor, model, value index), each group's rows over seeds.
-fn groups(results: &SweepResults) -> BTreeMap<(ReactorKind, ModelKind, usize), Vec<&SweepRow>> {
-    let mut g: BTreeMap<_, Vec<&SweepRow>> = BTreeMap::new();
-    for r in &results.rows {
-        let index = results
-            .values
-            .iter()
-            .position(|&v| v == r.value)
-            .unwrap_or(usize::MAX);
-        g.entry((r.reactor, r.model, index)).or_default().push(r);
-    }
-    g
-}
-
-impl SweepRow {
-    /// The AUC-ROC of `task` (NaN when the row has none).
-    pub fn auc_of(&self, task: AucTask) -> f64 {
-        self.auc.get(&task).copied().unwrap_or(f64::NAN)
-    }
+/// Where a row sits in the tables: a swept value's index, or the baselines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Slot {
+    /// Not swept (blind, cv, log).
+    Baseline,
+    /// The swept value at this index.
+    Value(usize),
 }
 
 impl SweepResults {
-    /// One CSV line per model.
-    pub fn runs_csv(&self) -> String {
-        let aucs = AucTask::of_family(self.family);
-        let mut out = format!(
-            "reactor,model,{},seed,alpha,k,min_ade_m,min_fde_m,w_ade_m,w_fde_m,{},train_s\n",
-            self.axis,
-            aucs.iter()
-                .map(|a| format!("auc_roc_{}", a.name().to_lowercase()))
-                .collect::<Vec<_>>()
-                .join(",")
-        );
+    /// The slot of a row.
+    pub fn slot(&self, r: &SweepRow) -> Slot {
+        match r.value {
+            None => Slot::Baseline,
+            Some(v) => Slot::Value(
+                self.values
+                    .iter()
+                    .position(|&x| x == v)
+                    .unwrap_or(usize::MAX),
+            ),
+        }
+    }
+
+    /// The label of a slot: the swept value, or `-` for the baselines.
+    pub fn slot_label(&self, slot: Slot) -> String {
+        match slot {
+            Slot::Baseline => "-".into(),
+            Slot::Value(i) => self
+                .values
+                .get(i)
+                .map_or("?".into(), |&v| self.axis.label(v)),
+        }
+    }
+
+    /// Rows grouped by (reactor, model, slot), each group's rows over seeds.
+    pub fn groups(&self) -> BTreeMap<(ReactorKind, ModelKind, Slot), Vec<&SweepRow>> {
+        let mut g: BTreeMap<_, Vec<&SweepRow>> = BTreeMap::new();
         for r in &self.rows {
-            let auc: Vec<String> = aucs
-                .iter()
-                .map(|&a| format!("{:.6}", r.auc_of(a)))
-                .collect();
+            g.entry((r.reactor, r.model, self.slot(r)))
+                .or_default()
+                .push(r);
+        }
+        g
+    }
+
+    /// The reactors of the rows, in order of appearance.
+    pub fn reactors(&self) -> Vec<ReactorKind> {
+        let mut r: Vec<ReactorKind> = Vec::new();
+        for row in &self.rows {
+            if !r.contains(&row.reactor) {
+                r.push(row.reactor);
+            }
+        }
+        r
+    }
+
+    /// The blind baseline's row of `row`'s reactor and seed.
+    pub fn blind_of(&self, row: &SweepRow) -> Option<&SweepRow> {
+        self.rows
+            .iter()
+            .find(|b| b.model == ModelKind::Blind && b.reactor == row.reactor && b.seed == row.seed)
+    }
+
+    /// One CSV line per row.
+    pub fn runs_csv(&self) -> String {
+        let tasks = AucTask::of_family(self.family);
+        let mut head = format!(
+            "reactor,model,{},seed,alpha,k,min_ade_m,min_fde_m,w_ade_m,w_fde_m",
+            self.axis
+        );
+        for t in tasks {
+            let n = t.name().to_lowercase();
+            head.push_str(&format!(
+                ",auc_roc_{n},auc_roc_untied_{n},regret_mean_m_{n},regret_cvar10_m_{n},wrong_decision_share_{n},plan_kl_{n},contested_cases_{n},contested_auc_roc_{n},contested_regret_mean_m_{n},average_precision_{n},positive_share_{n}"
+            ));
+        }
+        let mut out = head + ",epochs,train_s\n";
+        let opt = |v: Option<String>| v.unwrap_or_default();
+        for r in &self.rows {
             out.push_str(&format!(
-                "{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4},{},{:.1}\n",
+                "{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4}",
                 r.reactor,
                 r.model.name(),
-                self.axis.label(r.value),
+                opt(r.value.map(|v| self.axis.label(v))),
                 r.seed,
-                r.alpha,
-                r.k,
+                opt(r.alpha.map(|a| a.to_string())),
+                opt(r.k.map(|k| k.to_string())),
                 r.min_ade_m,
                 r.min_fde_m,
                 r.w_ade_m,
-                r.w_fde_m,
-                auc.join(","),
-                r.train_s
+                r.w_fde_m
             ));
+            for &t in tasks {
+                let s = r.scores_of(t);
+                for v in [
+                    s.auc_roc,
+                    s.auc_roc_untied,
+                    s.regret_mean_m,
+                    s.regret_cvar10_m,
+                    s.wrong_decision_share,
+                    s.plan_kl,
+                    s.contested_cases,
+                    s.contested_auc_roc,
+                    s.contested_regret_mean_m,
+                    s.average_precision,
+                    s.positive_share,
+                ] {
+                    out.push_str(&format!(",{v:.6}"));
+                }
+            }
+            out.push_str(&format!(",{},{:.1}\n", r.epochs, r.train_s));
         }
         out
     }
 
-    /// One CSV line per (reactor, model, value): mean and standard deviation over seeds.
+    /// One CSV line per (reactor, model, value): mean and standard deviation over seeds of the
+    /// accuracy, of each task's AUC-ROC (every case and untied), regret and average precision,
+    /// and of the gains over blind (paired by seed).
     pub fn summary_csv(&self) -> String {
-        let cols = columns(self.family);
+        let cols = super::tables::summary_columns(self.family);
         let mut out = format!("reactor,model,{},seeds", self.axis);
         for (name, _) in &cols {
-            let slug = csv_slug(name);
-            out.push_str(&format!(",{slug}_mean,{slug}_sd"));
+            out.push_str(&format!(",{name}_mean,{name}_sd"));
         }
         out.push('\n');
-        for ((reactor, model, index), rows) in groups(self) {
-            let value = self.values.get(index).copied().unwrap_or(f64::NAN);
+        for ((reactor, model, slot), rows) in self.groups() {
             out.push_str(&format!(
                 "{reactor},{},{},{}",
                 model.name(),
-                self.axis.label(value),
+                match slot {
+                    Slot::Baseline => String::new(),
+                    s => self.slot_label(s),
+                },
                 rows.len()
             ));
             for (_, get) in &cols {
-                let (m, s) = mean_sd(&rows.iter().map(|r| get(r)).collect::<Vec<_>>());
+                let (m, s) = mean_sd(&rows.iter().map(|r| get(self, r)).collect::<Vec<_>>());
                 out.push_str(&format!(",{m:.6},{s:.6}"));
             }
             out.push('\n');
         }
         out
-    }
-
-    /// The paper's tables as markdown: per reactor, one row per (value, model) with mean ± sd
-    /// over seeds.
-    pub fn markdown(&self) -> String {
-        let cols = columns(self.family);
-        let mut out = format!(
-            "# Sweep over {} ({} family)\n\n{}.\n\nMean ± standard deviation over seeds.\n",
-            self.axis, self.family, self.protocol
-        );
-        let groups = groups(self);
-        let reactors: Vec<ReactorKind> = {
-            let mut r: Vec<ReactorKind> = self.rows.iter().map(|r| r.reactor).collect();
-            r.dedup();
-            r
-        };
-        for reactor in reactors {
-            out.push_str(&format!(
-                "\n## Reactor `{reactor}`\n\n| {} | model | {} |\n|---|---|{}\n",
-                self.axis,
-                cols.iter()
-                    .map(|c| c.0.as_str())
-                    .collect::<Vec<_>>()
-                    .join(" | "),
-                "---|".repeat(cols.len())
-            ));
-            let mut keyed: Vec<(usize, ModelKind, &Vec<&SweepRow>)> = groups
-                .iter()
-                .filter(|((r, _, _), _)| *r == reactor)
-                .map(|((_, m, i), rows)| (*i, *m, rows))
-                .collect();
-            keyed.sort_by_key(|(i, m, _)| (*i, *m));
-            for (index, model, rows) in keyed {
-                let value = self.values.get(index).copied().unwrap_or(f64::NAN);
-                let cells: Vec<String> = cols
-                    .iter()
-                    .map(|(name, get)| {
-                        let (m, s) = mean_sd(&rows.iter().map(|r| get(r)).collect::<Vec<_>>());
-                        let digits = if name.starts_with("AUC") { 3 } else { 2 };
-                        if s.is_finite() {
-                            format!("{m:.digits$} ± {s:.digits$}")
-                        } else {
-                            format!("{m:.digits$}")
-                        }
-                    })
-                    .collect();
-                out.push_str(&format!(
-                    "| {} | {} | {} |\n",
-                    self.axis.label(value),
-                    model.name(),
-                    cells.join(" | ")
-                ));
-            }
-        }
-        out
-    }
-
-    /// One SVG figure per reactor (minFDE, wFDE and task AUC against the swept value), named
-    /// `{axis}-{reactor}.svg`. TAP is dashed; in an alpha sweep it is the alpha = 0 point of
-    /// every TIP line.
-    pub fn figures(&self) -> Vec<(String, String)> {
-        let groups = groups(self);
-        let ticks: Vec<String> = self.values.iter().map(|&v| self.axis.label(v)).collect();
-        let mut reactors: Vec<ReactorKind> = self.rows.iter().map(|r| r.reactor).collect();
-        reactors.dedup();
-        let x_label = self.axis.title();
-        reactors
-            .into_iter()
-            .map(|reactor| {
-                let series = |model: ModelKind, get: &dyn Fn(&SweepRow) -> f64, label: String| {
-                    let mut points: Vec<(usize, f64, f64)> = groups
-                        .iter()
-                        .filter(|((r, m, _), _)| {
-                            *r == reactor
-                                && (*m == model
-                                    || (self.axis == Axis::Alpha && *m == ModelKind::Tap))
-                        })
-                        .map(|((_, _, i), rows)| {
-                            let (m, s) = mean_sd(&rows.iter().map(|r| get(r)).collect::<Vec<_>>());
-                            (*i, m, s)
-                        })
-                        .collect();
-                    points.sort_by_key(|p| p.0);
-                    Series {
-                        label,
-                        points,
-                        dashed: model == ModelKind::Tap,
-                    }
-                };
-                let models: Vec<ModelKind> = if self.axis == Axis::K {
-                    std::iter::once(ModelKind::Tap)
-                        .chain(ModelKind::tips(self.family).iter().copied())
-                        .collect()
-                } else {
-                    ModelKind::tips(self.family).to_vec()
-                };
-                let accuracy = |title: &str, get: fn(&SweepRow) -> f64| Panel {
-                    title: title.into(),
-                    y_label: format!("{title} (m)"),
-                    series: models
-                        .iter()
-                        .map(|&m| series(m, &get, m.name().into()))
-                        .collect(),
-                };
-                let mut auc = Panel {
-                    title: "task AUC-ROC".into(),
-                    y_label: "AUC-ROC".into(),
-                    series: Vec::new(),
-                };
-                for &m in &models {
-                    for &task in AucTask::of_family(self.family) {
-                        // Each TIP on its own task's AUC (the paper's highlighted cells); TAP
-                        // on all of them.
-                        let own = match m {
-                            ModelKind::TipP => task == AucTask::P,
-                            ModelKind::TipPa => task == AucTask::Pa,
-                            _ => true,
-                        };
-                        if own {
-                            let get = move |r: &SweepRow| r.auc_of(task);
-                            let label = format!("{} AUC_{}", m.name(), task.name());
-                            auc.series.push(series(m, &get, label));
-                        }
-                    }
-                }
-                let panels = [
-                    accuracy("minFDE", |r| r.min_fde_m),
-                    accuracy("wFDE", |r| r.w_fde_m),
-                    auc,
-                ];
-                let title = format!(
-                    "{} sweep, {} family, reactor {reactor} (mean ± sd over seeds)",
-                    self.axis, self.family
-                );
-                (
-                    format!("{}-{reactor}.svg", self.axis),
-                    line_chart_svg(&title, x_label, &ticks, &panels),
-                )
-            })
-            .collect()
     }
 
     /// Writes `runs.csv`, `summary.csv`, `tables.md`, `sweep.json` and the figures into `dir`
@@ -343,14 +326,6 @@ impl SweepResults {
     }
 }
 
-fn csv_slug(name: &str) -> String {
-    name.split(' ')
-        .next()
-        .unwrap_or(name)
-        .to_lowercase()
-        .replace('-', "_")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -363,48 +338,5 @@ mod tests {
         assert!((s - 7f64.sqrt()).abs() < 1e-12);
         assert!(mean_sd(&[4.0]).1.is_nan());
         assert!(mean_sd(&[]).0.is_nan());
-    }
-
-    #[test]
-    fn tables_and_figures_hold_every_group() {
-        let row = |model, value: f64, seed, auc_p: f64| SweepRow {
-            reactor: ReactorKind::Idm,
-            value,
-            model,
-            seed,
-            alpha: value,
-            k: 6,
-            min_ade_m: 1.0 + seed as f64,
-            min_fde_m: 2.0,
-            w_ade_m: 3.0,
-            w_fde_m: 4.0,
-            auc: BTreeMap::from([(AucTask::P, auc_p), (AucTask::Pa, 0.5)]),
-            train_s: 1.0,
-        };
-        let results = SweepResults {
-            axis: Axis::Alpha,
-            values: vec![0.0, 20.0],
-            family: Task::Planning,
-            protocol: "test".into(),
-            rows: vec![
-                row(ModelKind::Tap, 0.0, 0, 0.6),
-                row(ModelKind::Tap, 0.0, 1, 0.8),
-                row(ModelKind::TipP, 20.0, 0, 0.7),
-                row(ModelKind::TipPa, 20.0, 0, 0.5),
-            ],
-        };
-        let md = results.markdown();
-        // TAP over two seeds: minADE 1 and 2 -> 1.50 ± 0.71; AUC_P 0.6 and 0.8 -> 0.700 ± 0.141.
-        assert!(md.contains("| 0 | TAP | 1.50 ± 0.71 | 2.00 ± 0.00 | 3.00 ± 0.00 | 4.00 ± 0.00 | 0.700 ± 0.141 | 0.500 ± 0.000 |"), "{md}");
-        assert!(md.contains("| 20 | TIP_P | 1.00 |"), "{md}");
-        let summary = results.summary_csv();
-        assert_eq!(summary.lines().count(), 1 + 3);
-        assert!(summary.starts_with("reactor,model,alpha,seeds,minade_mean,minade_sd"));
-        assert_eq!(results.runs_csv().lines().count(), 1 + 4);
-        let figures = results.figures();
-        assert_eq!(figures.len(), 1);
-        assert_eq!(figures[0].0, "alpha-idm.svg");
-        // Three panels; TIP_P and TIP_Pa each start at TAP's alpha-0 point.
-        assert_eq!(figures[0].1.matches("<polyline").count(), 3 * 2);
     }
 }

@@ -1,5 +1,6 @@
 //! Running a sweep: every model trained in parallel (or its checkpoint continued or reused),
-//! then scored on the default evaluation set under each AUC task of the family.
+//! then scored, with the baselines (blind, cv, log), on the default evaluation set under each
+//! AUC task of the family.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -10,23 +11,32 @@ use predictor::{LearnedPredictor, TrainConfig, checkpoint};
 use rayon::prelude::*;
 use reactors::ReactorKind;
 
-use super::report::{SweepResults, SweepRow};
-use super::spec::{AucTask, SweepJob, SweepSpec, jobs};
+use super::report::{SweepResults, SweepRow, TaskScores};
+use super::spec::{AucTask, ModelKind, SweepJob, SweepSpec, jobs};
 use crate::engine::dataset::{
     CaseSet, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
 };
 use crate::engine::evaluate::{EvalSettings, Scorer, evaluate};
+use crate::engine::predictors::PredictorSpec;
 use crate::engine::training::{Quiet, TrainingSets, Watch, train_model, training_sets};
 use crate::{Error, Result};
 
-/// Trains the model of `job` in `dir`, or continues or reuses its checkpoint there; returns it
-/// and whether a checkpoint was there already.
+/// A trained model of a sweep: the predictor, the epochs it trained (early stopping may end
+/// it sooner) and the seconds this run spent on it.
+struct Trained {
+    model: LearnedPredictor,
+    epochs: usize,
+    seconds: f64,
+}
+
+/// Trains the model of `job` in `dir`, or continues or reuses its checkpoint there; returns it,
+/// the epochs it trained, and whether a checkpoint was there already.
 fn train_job(
     job: &SweepJob,
     spec: &SweepSpec,
     sets: &TrainingSets,
     dir: &Path,
-) -> Result<(LearnedPredictor, bool)> {
+) -> Result<(LearnedPredictor, usize, bool)> {
     let path = dir.join(job.file_name(spec));
     let resume = checkpoint::sidecar_path(&path).exists();
     if resume {
@@ -52,7 +62,10 @@ fn train_job(
         recorder: None,
     };
     let model = train_model(sets, &settings, job.config.clone(), &path, resume, watch)?;
-    Ok((model, resume))
+    let epochs = checkpoint::read_meta(&path)
+        .map_err(Error::training(&path))?
+        .epochs_done;
+    Ok((model, epochs, resume))
 }
 
 /// Runs `spec`: trains every model (in parallel, each on one thread) into `dir/models`, scores
@@ -81,36 +94,55 @@ pub fn run_sweep(
         )?;
         sets.insert(seed, seed_sets);
     }
-    let trained: Vec<(LearnedPredictor, f64)> = jobs
+    let trained: Vec<Trained> = jobs
         .par_iter()
         .map(|job| {
             let start = Instant::now();
-            let (model, reused) = train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
+            let (model, epochs, reused) =
+                train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
             let took = start.elapsed();
             on_trained(job, took, reused);
-            Ok((model, took.as_secs_f64()))
+            Ok(Trained {
+                model,
+                epochs,
+                seconds: took.as_secs_f64(),
+            })
         })
         .collect::<Result<_>>()?;
     drop(sets);
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
+    let mut baselines: Vec<SweepRow> = Vec::new();
     for &seed in &spec.seeds {
         let eval = spec
             .agents
             .synthetic_set(DEFAULT_SET_SEED, spec.eval_cases, seed)?;
         for &reactor in &spec.reactors {
-            score(spec, &eval, (reactor, seed), &jobs, &trained, &mut rows)?;
+            score(
+                spec,
+                &eval,
+                (reactor, seed),
+                (&jobs, &trained),
+                &mut rows,
+                &mut baselines,
+            )?;
         }
     }
     Ok(SweepResults {
         axis: spec.axis.axis(),
         values: spec.axis.values(),
         family: spec.family,
+        agents: spec.agents.count(),
         protocol: format!(
-            "trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for {} epochs, batch {}; scored on {} cases of the default set (generator seed {}); seeds {:?}",
+            "trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for at most {} epochs ({}), batch {}, L_acc norm `{}`; scored on {} cases of the default set (generator seed {}); seeds {:?}",
             spec.train_cases,
             spec.validation_cases,
             spec.train.epochs,
+            spec.train.patience.map_or_else(
+                || "no early stopping".to_string(),
+                |p| format!("early stopping after {p} epochs without a better validation loss")
+            ),
             spec.train.batch,
+            spec.train.acc_norm,
             spec.eval_cases,
             DEFAULT_SET_SEED,
             spec.seeds
@@ -124,20 +156,20 @@ pub fn run_sweep(
         } else {
             String::new()
         },
-        rows: rows.into_iter().flatten().collect(),
+        rows: rows.into_iter().flatten().chain(baselines).collect(),
     })
 }
 
-/// Scores the models of one (reactor, seed) on `eval` under every AUC task of the family,
-/// filling their rows (`trained[i]`, the model of `jobs[i]` and its training seconds, fills
-/// `rows[i]`).
+/// Scores the models of one (reactor, seed) and the baselines on `eval` under every AUC task
+/// of the family, filling their rows (`trained[i]`, the model of `jobs[i]`, fills `rows[i]`;
+/// the baselines' rows are pushed to `baselines`).
 fn score(
     spec: &SweepSpec,
     eval: &CaseSet,
     (reactor, seed): (ReactorKind, u64),
-    jobs: &[SweepJob],
-    trained: &[(LearnedPredictor, f64)],
+    (jobs, trained): (&[SweepJob], &[Trained]),
     rows: &mut [Option<SweepRow>],
+    baselines: &mut Vec<SweepRow>,
 ) -> Result<()> {
     let mine: Vec<usize> = (0..jobs.len())
         .filter(|&i| jobs[i].reactor == reactor && jobs[i].config.seed == seed)
@@ -145,37 +177,64 @@ fn score(
     if mine.is_empty() {
         return Ok(());
     }
-    let predictors: Vec<Scorer> = mine
+    let base_kinds: Vec<(ModelKind, PredictorSpec)> = ModelKind::BASELINES
         .iter()
-        .map(|&i| Scorer::Predictor(Box::new(trained[i].0.clone())))
+        .filter_map(|&k| Some((k, k.baseline()?)))
         .collect();
+    let mut base: Vec<Option<SweepRow>> = vec![None; base_kinds.len()];
     for &task in AucTask::of_family(spec.family) {
         let settings = EvalSettings {
             task: task.task(),
             reactor,
             seed,
         };
+        let mut predictors: Vec<Scorer> = mine
+            .iter()
+            .map(|&i| Scorer::Predictor(Box::new(trained[i].model.clone())))
+            .collect();
+        for (_, builtin) in &base_kinds {
+            predictors.push(builtin.scorer(&settings)?);
+        }
         let results = evaluate(eval, &settings, &predictors)?;
-        for (&i, run) in mine.iter().zip(&results.runs) {
-            let m = &run.metrics;
-            let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        let (models, builtins) = results.runs.split_at(mine.len());
+        let nan = |v: Option<f64>| v.unwrap_or(f64::NAN);
+        let new_row = |model, value, alpha, k, m: &crate::engine::results::Metrics| SweepRow {
+            reactor,
+            value,
+            model,
+            seed,
+            alpha,
+            k,
+            min_ade_m: nan(m.min_ade_m),
+            min_fde_m: nan(m.min_fde_m),
+            w_ade_m: nan(m.w_ade_m),
+            w_fde_m: nan(m.w_fde_m),
+            scores: BTreeMap::new(),
+            epochs: 0,
+            train_s: 0.0,
+        };
+        for (&i, run) in mine.iter().zip(models) {
             let job = &jobs[i];
             let row = rows[i].get_or_insert_with(|| SweepRow {
-                reactor,
-                value: job.value,
-                model: job.kind,
-                seed,
-                alpha: job.config.alpha,
-                k: job.config.k,
-                min_ade_m: nan(m.min_ade_m),
-                min_fde_m: nan(m.min_fde_m),
-                w_ade_m: nan(m.w_ade_m),
-                w_fde_m: nan(m.w_fde_m),
-                auc: BTreeMap::new(),
-                train_s: trained[i].1,
+                epochs: trained[i].epochs,
+                train_s: trained[i].seconds,
+                ..new_row(
+                    job.kind,
+                    Some(job.value),
+                    Some(job.config.alpha),
+                    Some(job.config.k),
+                    &run.metrics,
+                )
             });
-            row.auc.insert(task, nan(m.auc_roc));
+            row.scores.insert(task, TaskScores::of(&run.metrics));
+        }
+        for ((slot, (kind, _)), run) in base.iter_mut().zip(&base_kinds).zip(builtins) {
+            let kind = *kind;
+            slot.get_or_insert_with(|| new_row(kind, None, None, None, &run.metrics))
+                .scores
+                .insert(task, TaskScores::of(&run.metrics));
         }
     }
+    baselines.extend(base.into_iter().flatten());
     Ok(())
 }

@@ -9,6 +9,7 @@ use reactors::ReactorKind;
 use serde::Serialize;
 
 use crate::engine::agents::Agents;
+use crate::engine::predictors::PredictorSpec;
 use crate::{Error, Result};
 
 /// Which quantity a sweep varies, named `alpha` or `k` in file names, tables, figures and
@@ -127,9 +128,19 @@ impl AucTask {
     }
 }
 
-/// The models of a sweep, by the paper's names.
+/// The models of a sweep, by the paper's names, and the baselines every sweep scores beside
+/// them (not trained; one row per reactor and seed).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
 pub enum ModelKind {
+    /// The object-blind baseline (`blind`): plans ranked by their own progress.
+    #[serde(rename = "blind")]
+    Blind,
+    /// Constant velocity (`cv`).
+    #[serde(rename = "cv")]
+    Cv,
+    /// The reactor's truth (`log`): an upper bound.
+    #[serde(rename = "log")]
+    Oracle,
     /// Task-agnostic (alpha 0).
     #[serde(rename = "TAP")]
     Tap,
@@ -145,9 +156,30 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
-    /// The paper's name.
+    /// The baselines, in table order.
+    pub const BASELINES: [ModelKind; 3] = [ModelKind::Blind, ModelKind::Cv, ModelKind::Oracle];
+
+    /// Whether this is a baseline (not trained, not swept).
+    pub fn is_baseline(self) -> bool {
+        self.baseline().is_some()
+    }
+
+    /// The predictor of a baseline (`None` for a trained model).
+    pub fn baseline(self) -> Option<PredictorSpec> {
+        match self {
+            ModelKind::Blind => Some(PredictorSpec::Blind),
+            ModelKind::Cv => Some(PredictorSpec::Cv),
+            ModelKind::Oracle => Some(PredictorSpec::Log),
+            ModelKind::Tap | ModelKind::TipP | ModelKind::TipPa | ModelKind::TipW => None,
+        }
+    }
+
+    /// The paper's name (the predictor's name for the baselines).
     pub fn name(self) -> &'static str {
         match self {
+            ModelKind::Blind => "blind",
+            ModelKind::Cv => "cv",
+            ModelKind::Oracle => "log",
             ModelKind::Tap => "TAP",
             ModelKind::TipP => "TIP_P",
             ModelKind::TipPa => "TIP_Pa",
@@ -159,7 +191,7 @@ impl ModelKind {
     /// with alpha 0 its loss does not depend on it).
     pub(super) fn train_task(self, family: Task) -> Task {
         match self {
-            ModelKind::Tap => family,
+            ModelKind::Tap | ModelKind::Blind | ModelKind::Cv | ModelKind::Oracle => family,
             ModelKind::TipP => Task::Planning,
             ModelKind::TipPa => Task::Altruistic,
             ModelKind::TipW => Task::Warning,
@@ -218,10 +250,11 @@ pub struct SweepJob {
 
 impl SweepJob {
     /// Checkpoint file name: reactor, model, alpha, K, seed, the training set's sizes and
-    /// agents (so a sweep on other data never reuses it).
+    /// agents, and L_acc's norm (so a sweep on other data or with another loss never reuses
+    /// it).
     pub fn file_name(&self, spec: &SweepSpec) -> String {
         format!(
-            "{}-{}-alpha{}-k{}-s{}-n{}v{}b{}a{}.safetensors",
+            "{}-{}-alpha{}-k{}-s{}-n{}v{}b{}a{}-{}.safetensors",
             self.reactor,
             self.kind.name(),
             self.config.alpha,
@@ -230,7 +263,8 @@ impl SweepJob {
             spec.train_cases,
             spec.validation_cases,
             spec.agents.background(),
-            spec.agents.count()
+            spec.agents.count(),
+            self.config.acc_norm
         )
     }
 }

@@ -1,5 +1,6 @@
-//! The brief training of TAP and TIP that `sim run` does when no predictor is named, so that
-//! its main command shows both beside log and cv.
+//! The training of TAP and TIP that `sim run` does when no predictor is named, so that its main
+//! command shows both beside log, blind and cv: to convergence by default (the paper's 20
+//! epochs on 50,000 cases, with early stopping on the validation loss).
 
 use std::path::Path;
 
@@ -12,27 +13,52 @@ use crate::engine::agents::Agents;
 use crate::engine::evaluate::EvalSettings;
 use crate::engine::recording::Recorder;
 
-/// Training cases of the brief TAP/TIP training that `sim run` does when no predictor is named.
-pub const BRIEF_TRAIN_CASES: u64 = 8_000;
-/// Validation cases of that training.
-pub const BRIEF_VALIDATION_CASES: u64 = 2_000;
-/// Epochs of that training (the paper trains 20; `sim train` does by default).
-pub const BRIEF_EPOCHS: usize = 8;
+/// Training cases of the run's TAP/TIP training by default (at least 50,000: issue 13).
+pub const RUN_TRAIN_CASES: u64 = 50_000;
+/// Validation cases of that training by default.
+pub const RUN_VALIDATION_CASES: u64 = 5_000;
+/// Epochs of that training at most by default (the paper's 20; early stopping may end it
+/// sooner, [`predictor::DEFAULT_PATIENCE`]).
+pub const RUN_EPOCHS: usize = 20;
 
-/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) briefly on the default training set,
-/// saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors`, so that a run without named
-/// predictors shows both beside log and cv. Their epochs go to `recorder` when there is one.
-pub fn train_brief(
+/// How much a run trains TAP and TIP when no predictor is named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunTraining {
+    /// Synthetic training cases (generator seed 2024).
+    pub train_cases: u64,
+    /// Synthetic validation cases (generator seed 2025).
+    pub validation_cases: u64,
+    /// Epochs at most.
+    pub epochs: usize,
+}
+
+impl Default for RunTraining {
+    /// [`RUN_TRAIN_CASES`], [`RUN_VALIDATION_CASES`] and [`RUN_EPOCHS`].
+    fn default() -> Self {
+        Self {
+            train_cases: RUN_TRAIN_CASES,
+            validation_cases: RUN_VALIDATION_CASES,
+            epochs: RUN_EPOCHS,
+        }
+    }
+}
+
+/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) as `training` says on the default
+/// training set, saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors`, so that a run
+/// without named predictors shows both beside log, blind and cv. Their epochs go to `recorder`
+/// when there is one.
+pub fn train_for_run(
     settings: &EvalSettings,
     agents: &Agents,
+    training: RunTraining,
     dir: &Path,
     mut recorder: Option<&mut Recorder>,
     progress: &mut dyn TrainProgress,
 ) -> Result<Vec<LearnedPredictor>> {
     let sets = training_sets(
         &[],
-        BRIEF_TRAIN_CASES,
-        BRIEF_VALIDATION_CASES,
+        training.train_cases,
+        training.validation_cases,
         settings.seed,
         agents,
     )?;
@@ -43,13 +69,15 @@ pub fn train_brief(
             settings.task, settings.reactor
         ));
         progress.note(&format!(
-            "training {name} briefly ({BRIEF_TRAIN_CASES} cases, {BRIEF_EPOCHS} epochs) into {}",
+            "training {name} ({} cases, up to {} epochs, early stopping) into {}",
+            training.train_cases,
+            training.epochs,
             path.display()
         ));
         let config = TrainConfig {
             task: settings.task,
             alpha,
-            epochs: BRIEF_EPOCHS,
+            epochs: training.epochs,
             seed: settings.seed,
             ..TrainConfig::default()
         };

@@ -5,14 +5,14 @@
 //! - [`examples`]: the examples of a case set;
 //! - [`model`]: one model trained, validated, reported and recorded epoch by epoch;
 //! - [`sets`]: the training and validation sets;
-//! - [`brief`]: a run's brief training of TAP and TIP.
+//! - [`for_run`]: a run's own training of TAP and TIP.
 
-pub mod brief;
 pub mod examples;
+pub mod for_run;
 pub mod model;
 pub mod sets;
 
-pub use brief::{BRIEF_EPOCHS, BRIEF_TRAIN_CASES, BRIEF_VALIDATION_CASES, train_brief};
 pub use examples::{Examples, build_examples};
+pub use for_run::{RUN_EPOCHS, RUN_TRAIN_CASES, RUN_VALIDATION_CASES, RunTraining, train_for_run};
 pub use model::{Quiet, TrainProgress, Watch, model_name, train_model};
 pub use sets::{TrainingSets, VALIDATION_EVERY, training_sets};

@@ -29,7 +29,7 @@ pub fn model_name(alpha: f64, path: &Path) -> String {
 /// What a caller hears of a training as it goes (the command line draws a progress bar and
 /// prints a line per epoch); every method does nothing unless implemented.
 pub trait TrainProgress {
-    /// A note on what is about to happen (which model a run trains briefly, and where).
+    /// A note on what is about to happen (which model a run trains, and where).
     fn note(&mut self, _message: &str) {}
     /// The training of model `label` (`tip:PATH`) starts, to `epochs` epochs.
     fn start(&mut self, _label: &str, _epochs: usize) {}

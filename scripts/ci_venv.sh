@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Prints the python of a venv with scripts/requirements-ci.txt installed, creating it first
+# when missing: $TIPSIM_VENV_ROOT (default $HOME/.cache/tipsim-venv)/<hash of the file>, so
+# it is built once per set of pins and reused by later runs. Progress goes to stderr.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+req=scripts/requirements-ci.txt
+key=$(sha256sum "$req" | cut -c1-16)
+venv="${TIPSIM_VENV_ROOT:-$HOME/.cache/tipsim-venv}/$key"
+if ! "$venv/bin/python" -c 'import sklearn, numpy' 2>/dev/null; then
+  echo "creating the metrics-check venv $venv from $req" >&2
+  rm -rf "$venv"
+  python3 -m venv "$venv"
+  "$venv/bin/python" -m pip install --quiet --disable-pip-version-check -r "$req" >&2
+fi
+echo "$venv/bin/python"
