@@ -54,8 +54,9 @@ pub struct SweepArgs {
     /// Synthetic validation cases per model.
     #[arg(long, default_value_t = 5_000)]
     validation_cases: u64,
-    /// Cases of the default evaluation set each model is scored on.
-    #[arg(long, default_value_t = 20_000)]
+    /// Cases of the default evaluation set each model (and baseline) is scored on: all 50,000
+    /// by default, which hold about 150 of the rarest class under IDM.
+    #[arg(long, default_value_t = sim::engine::DEFAULT_SET_CASES)]
     eval_cases: u64,
     /// Gaussian noise on the task loss's estimated utilities, as a fraction of their magnitude.
     #[arg(long, default_value_t = 0.0)]

@@ -10,6 +10,8 @@ use super::{PredictorRun, RunResults, skipped_line};
 
 /// The name of the object-blind baseline's run, against which gains are reported.
 const BLIND: &str = "blind";
+/// The first columns of both tasks' tables.
+const LEADING: [&str; 4] = ["predictor", "minADE", "minFDE", "AUC-ROC"];
 
 fn cell(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |v| format!("{v:.digits$}"))
@@ -128,22 +130,11 @@ impl RunResults {
                 ]
             })
             .collect();
-        render(
-            &[
-                "predictor",
-                "minADE",
-                "minFDE",
-                "AUC-ROC",
-                "untied",
-                "regret",
-                "CVaR10",
-                "wrong%",
-                "planKL",
-                "+AUC",
-                "-regret",
-            ],
-            &rows,
-        )
+        let mut header = LEADING.to_vec();
+        header.extend([
+            "untied", "regret", "CVaR10", "wrong%", "planKL", "+AUC", "-regret",
+        ]);
+        render(&header, &rows)
     }
 
     fn contested_rows(&self) -> Vec<String> {
@@ -204,18 +195,9 @@ impl RunResults {
                 ]
             })
             .collect();
-        render(
-            &[
-                "predictor",
-                "minADE",
-                "minFDE",
-                "AUC-ROC",
-                "AP",
-                "+AUC",
-                "+AP",
-            ],
-            &rows,
-        )
+        let mut header = LEADING.to_vec();
+        header.extend(["AP", "+AUC", "+AP"]);
+        render(&header, &rows)
     }
 
     /// The printed summary: the set, the class shares, one row per predictor, the contested

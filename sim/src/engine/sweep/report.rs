@@ -1,6 +1,6 @@
 //! What a sweep found: one row per model (and per baseline, reactor and seed), with the
-//! scores of each AUC task, and how it is written (CSV, `sweep.json`, and through
-//! [`super::tables`] and [`super::figures`] the markdown tables and the SVG figures).
+//! scores of each AUC task, and how it is written (`runs.csv`, `sweep.json`; the summary and
+//! the markdown tables are [`super::tables`]'s, the SVG figures [`super::figures`]').
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -264,35 +264,6 @@ impl SweepResults {
                 }
             }
             out.push_str(&format!(",{},{:.1}\n", r.epochs, r.train_s));
-        }
-        out
-    }
-
-    /// One CSV line per (reactor, model, value): mean and standard deviation over seeds of the
-    /// accuracy, of each task's AUC-ROC (every case and untied), regret and average precision,
-    /// and of the gains over blind (paired by seed).
-    pub fn summary_csv(&self) -> String {
-        let cols = super::tables::summary_columns(self.family);
-        let mut out = format!("reactor,model,{},seeds", self.axis);
-        for (name, _) in &cols {
-            out.push_str(&format!(",{name}_mean,{name}_sd"));
-        }
-        out.push('\n');
-        for ((reactor, model, slot), rows) in self.groups() {
-            out.push_str(&format!(
-                "{reactor},{},{},{}",
-                model.name(),
-                match slot {
-                    Slot::Baseline => String::new(),
-                    s => self.slot_label(s),
-                },
-                rows.len()
-            ));
-            for (_, get) in &cols {
-                let (m, s) = mean_sd(&rows.iter().map(|r| get(self, r)).collect::<Vec<_>>());
-                out.push_str(&format!(",{m:.6},{s:.6}"));
-            }
-            out.push('\n');
         }
         out
     }

@@ -1,7 +1,6 @@
 //! A sweep's markdown tables (mean ± sd over seeds), per reactor: accuracy and AUC-ROC with the
 //! baselines (blind, cv, log) above the models; for each task its decision metrics and the
-//! gains over blind (paired by seed); and the paper's numbers beside ours. Also the columns of
-//! `summary.csv`.
+//! gains over blind (paired by seed); and the paper's numbers beside ours. Also `summary.csv`.
 
 use planner::Task;
 use reactors::ReactorKind;
@@ -13,7 +12,8 @@ use super::spec::{AucTask, Axis, ModelKind};
 /// A column of `summary.csv`: its name and how to read it from a row of the results.
 pub type Column = (String, Box<dyn Fn(&SweepResults, &SweepRow) -> f64>);
 
-/// `get(row) - get(blind of row)` (NaN without a blind row).
+/// `get(row) - get(blind of row)` (NaN without a blind row; `+ 0.0` writes blind's own
+/// zero gain as 0, not -0).
 fn over_blind(
     results: &SweepResults,
     row: &SweepRow,
@@ -21,7 +21,7 @@ fn over_blind(
     get: fn(&TaskScores) -> f64,
 ) -> f64 {
     match results.blind_of(row) {
-        Some(b) => get(&row.scores_of(task)) - get(&b.scores_of(task)),
+        Some(b) => get(&row.scores_of(task)) - get(&b.scores_of(task)) + 0.0,
         None => f64::NAN,
     }
 }
@@ -45,7 +45,9 @@ pub fn summary_columns(family: Task) -> Vec<Column> {
         let gain = |name: String, get: fn(&TaskScores) -> f64, sign: f64| -> Column {
             (
                 name,
-                Box::new(move |res: &SweepResults, r: &SweepRow| sign * over_blind(res, r, t, get)),
+                Box::new(move |res: &SweepResults, r: &SweepRow| {
+                    sign * over_blind(res, r, t, get) + 0.0
+                }),
             )
         };
         cols.push(score(format!("auc_roc_{n}"), |s| s.auc_roc));
@@ -117,6 +119,35 @@ fn ordered<'a>(
 }
 
 impl SweepResults {
+    /// One CSV line per (reactor, model, value): mean and standard deviation over seeds of the
+    /// accuracy, of each task's AUC-ROC (every case and untied), regret and average precision,
+    /// and of the gains over blind (paired by seed).
+    pub fn summary_csv(&self) -> String {
+        let cols = summary_columns(self.family);
+        let mut out = format!("reactor,model,{},seeds", self.axis);
+        for (name, _) in &cols {
+            out.push_str(&format!(",{name}_mean,{name}_sd"));
+        }
+        out.push('\n');
+        for ((reactor, model, slot), rows) in self.groups() {
+            out.push_str(&format!(
+                "{reactor},{},{},{}",
+                model.name(),
+                match slot {
+                    Slot::Baseline => String::new(),
+                    s => self.slot_label(s),
+                },
+                rows.len()
+            ));
+            for (_, get) in &cols {
+                let (m, s) = mean_sd(&rows.iter().map(|r| get(self, r)).collect::<Vec<_>>());
+                out.push_str(&format!(",{m:.6},{s:.6}"));
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     fn values_of(rows: &[&SweepRow], get: impl Fn(&SweepRow) -> f64) -> Vec<f64> {
         rows.iter().map(|r| get(r)).collect()
     }
@@ -171,7 +202,7 @@ impl SweepResults {
             let s =
                 |get: fn(&TaskScores) -> f64| Self::values_of(rows, |r| get(&r.scores_of(task)));
             let gain = |get: fn(&TaskScores) -> f64, sign: f64| {
-                Self::values_of(rows, |r| sign * over_blind(self, r, task, get))
+                Self::values_of(rows, |r| sign * over_blind(self, r, task, get) + 0.0)
             };
             let cells = [
                 self.slot_label(slot),
@@ -188,17 +219,26 @@ impl SweepResults {
             ];
             out.push_str(&format!("| {} |\n", cells.join(" | ")));
         }
-        let contested: Vec<f64> = self
-            .rows
-            .iter()
-            .filter(|r| r.reactor == reactor && r.model == ModelKind::Blind)
-            .map(|r| r.scores_of(task).contested_cases)
-            .collect();
         out.push_str(&format!(
             "\nContested cases (blind's choice is wrong, or the true utilities are not ordered by the plans' progress): {} per seed.\n",
-            pm(&contested, 0)
+            pm(&self.per_seed(reactor, task, |s| s.contested_cases), 0)
         ));
         out
+    }
+
+    /// A number that is the same for every model of a (reactor, seed), read from the blind
+    /// baseline's rows: one value per seed.
+    fn per_seed(
+        &self,
+        reactor: ReactorKind,
+        task: AucTask,
+        get: fn(&TaskScores) -> f64,
+    ) -> Vec<f64> {
+        self.rows
+            .iter()
+            .filter(|r| r.reactor == reactor && r.model == ModelKind::Blind)
+            .map(|r| get(&r.scores_of(task)))
+            .collect()
     }
 
     fn warning_table(&self, reactor: ReactorKind) -> String {
@@ -227,15 +267,9 @@ impl SweepResults {
             ];
             out.push_str(&format!("| {} |\n", cells.join(" | ")));
         }
-        let shares: Vec<f64> = self
-            .rows
-            .iter()
-            .filter(|r| r.reactor == reactor && r.model == ModelKind::Blind)
-            .map(|r| r.scores_of(t).positive_share)
-            .collect();
         out.push_str(&format!(
             "\nPositive share (near collisions; a random score's AP): {} per seed.\n",
-            pm(&shares, 4)
+            pm(&self.per_seed(reactor, t, |s| s.positive_share), 4)
         ));
         out
     }
