@@ -305,5 +305,45 @@ mod tests {
             RunPlan::new(RunOptions::default(), 4, None, None),
             Err(Error::Agents { agents: 4 })
         ));
+        // --stratify draws one-shot cases from a generated pool: not from files, not for a
+        // closed loop, and at least one per class.
+        let stratify = |per_class, data: Vec<PathBuf>, closed_loop| RunOptions {
+            stratify: Some(per_class),
+            data,
+            closed_loop,
+            ..RunOptions::default()
+        };
+        let plan = RunPlan::new(stratify(5, Vec::new(), None), 2, None, None).unwrap();
+        assert_eq!(
+            plan.stratify,
+            Some(StratifySpec {
+                per_class: 5,
+                pool: DEFAULT_STRATIFY_POOL
+            })
+        );
+        for bad in [
+            stratify(0, Vec::new(), None),
+            stratify(5, vec![PathBuf::from("x.tfrecord")], None),
+            stratify(5, Vec::new(), Some(true)),
+        ] {
+            assert!(matches!(
+                RunPlan::new(bad, 2, None, None),
+                Err(Error::Stratify { .. })
+            ));
+        }
+        let no_epochs = RunOptions {
+            epochs: Some(0),
+            ..RunOptions::default()
+        };
+        assert!(matches!(
+            RunPlan::new(no_epochs, 2, None, None),
+            Err(Error::Settings { .. })
+        ));
+        assert_eq!(
+            RunPlan::new(RunOptions::default(), 2, None, None)
+                .unwrap()
+                .training,
+            RunTraining::default()
+        );
     }
 }

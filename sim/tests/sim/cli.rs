@@ -441,6 +441,8 @@ fn generate_is_byte_identical_whatever_the_thread_count_and_reads_back() {
 
 #[test]
 fn run_results_do_not_depend_on_the_thread_count() {
+    // A stratified set too: its pool is scored in parallel and drawn by a hash of the seed
+    // and the case id, so the thread count changes nothing there either.
     let args = [
         "--reactor",
         "heuristic",
@@ -452,6 +454,10 @@ fn run_results_do_not_depend_on_the_thread_count() {
         "log",
         "--predictor",
         "cv",
+        "--stratify",
+        "5",
+        "--stratify-pool",
+        "4000",
     ];
     let (one, bytes_one) = run_json(&args, "1");
     let (_, bytes_two) = run_json(&args, "2");
@@ -464,6 +470,18 @@ fn run_results_do_not_depend_on_the_thread_count() {
         .map(|c| c.as_u64().unwrap())
         .collect();
     assert_eq!(counts.iter().sum::<u64>(), one["cases"].as_u64().unwrap());
+    let stratified = &one["stratified"];
+    assert_eq!(stratified["per_class"], 5);
+    assert_eq!(
+        stratified["results"]["class_counts"],
+        serde_json::json!([5, 5, 5])
+    );
+    assert!(
+        stratified["results"]["data"]
+            .as_str()
+            .unwrap()
+            .contains("generator seed 2026")
+    );
 }
 
 #[test]

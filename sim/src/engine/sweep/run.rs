@@ -8,8 +8,9 @@ use std::time::{Duration, Instant};
 
 use planner::Task;
 use predictor::{LearnedPredictor, TrainConfig, checkpoint};
-use rayon::prelude::*;
 use reactors::ReactorKind;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use super::report::{SweepResults, SweepRow, TaskScores};
 use super::spec::{AucTask, ModelKind, SweepJob, SweepSpec, jobs};
@@ -68,7 +69,58 @@ fn train_job(
     Ok((model, epochs, resume))
 }
 
-/// Runs `spec`: trains every model (in parallel, each on one thread) into `dir/models`, scores
+/// `train(job)` for every job, as many at a time as the global rayon pool has threads, each on
+/// a worker thread of its own that takes the next job when it is done; results in job order,
+/// or the first error in job order (no job starts after one has failed).
+///
+/// Not a `par_iter` over the jobs: a training waits inside parallel loops of its own (building
+/// its examples, validating), and a rayon thread that waits steals other work, which would
+/// start further trainings, each holding its 50,000 examples (a 54-model sweep reached 12 GB
+/// that way). Worker threads outside the pool never steal, so at most that many trainings
+/// hold their examples at once.
+fn train_all<T: Send>(
+    jobs: &[SweepJob],
+    train: impl Fn(&SweepJob) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let slots: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
+    let workers = rayon::current_num_threads().clamp(1, jobs.len().max(1));
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| {
+                while !failed.load(Ordering::SeqCst) {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(job) = jobs.get(i) else { break };
+                    let outcome = train(job);
+                    failed.fetch_or(outcome.is_err(), Ordering::SeqCst);
+                    if let Ok(mut slot) = slots[i].lock() {
+                        *slot = Some(outcome);
+                    }
+                }
+            });
+        }
+    });
+    let mut out = Vec::with_capacity(jobs.len());
+    for (slot, job) in slots.into_iter().zip(jobs) {
+        match slot.into_inner().ok().flatten() {
+            Some(outcome) => out.push(outcome?),
+            None => {
+                return Err(Error::Sweep {
+                    reason: format!(
+                        "{} {} seed {} was not trained: an earlier model failed",
+                        job.reactor,
+                        job.kind.name(),
+                        job.config.seed
+                    ),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Runs `spec`: trains every model (a few at a time, each on one thread) into `dir/models`, scores
 /// them and returns one row per model. `on_trained` hears of each model as it finishes: how
 /// long it took and whether its checkpoint was there already (continued or reused).
 pub fn run_sweep(
@@ -94,21 +146,17 @@ pub fn run_sweep(
         )?;
         sets.insert(seed, seed_sets);
     }
-    let trained: Vec<Trained> = jobs
-        .par_iter()
-        .map(|job| {
-            let start = Instant::now();
-            let (model, epochs, reused) =
-                train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
-            let took = start.elapsed();
-            on_trained(job, took, reused);
-            Ok(Trained {
-                model,
-                epochs,
-                seconds: took.as_secs_f64(),
-            })
+    let trained = train_all(&jobs, |job| {
+        let start = Instant::now();
+        let (model, epochs, reused) = train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
+        let took = start.elapsed();
+        on_trained(job, took, reused);
+        Ok(Trained {
+            model,
+            epochs,
+            seconds: took.as_secs_f64(),
         })
-        .collect::<Result<_>>()?;
+    })?;
     drop(sets);
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
     let mut baselines: Vec<SweepRow> = Vec::new();
