@@ -6,7 +6,7 @@ use rerun::{LineStrips2D, Points2D, RecordingStream};
 
 use super::blueprint::{Node, ViewBounds};
 use super::draw::{LABEL_ORDER, LogResult, PATH_ORDER, color, label_rgb, model_rgb, rgba, view_xy};
-use crate::engine::results::{LabelledScores, RunResults};
+use crate::engine::results::{LabelledScores, RunResults, Ties};
 
 /// When curves are logged: as static data (a run's), or at the stream's current time (a
 /// training's, on `epoch`).
@@ -45,7 +45,7 @@ pub(super) fn log_roc_curves(
     };
     let mut classes: Vec<(&'static str, Vec<LegendEntry>)> = Vec::new();
     for (i, (run, name)) in results.runs.iter().zip(names).enumerate() {
-        for (class, curve) in LabelledScores::of(&run.cases).roc_curves() {
+        for (class, curve) in LabelledScores::of(&run.cases, Ties::Keep).roc_curves() {
             let auc = planner::area_under(&curve);
             let strip: Vec<[f32; 2]> = curve
                 .iter()
@@ -136,7 +136,7 @@ pub(super) fn roc_views(prefix: &str, title: &str, classes: &[&str]) -> Vec<Node
 
 #[cfg(test)]
 mod tests {
-    use planner::{Accuracy, area_under, ovr_roc_curves};
+    use planner::{Accuracy, area_under};
 
     use super::*;
     use crate::engine::results::{CaseRecord, Metrics, PlanCaseRecord, WarningCaseRecord};
@@ -162,15 +162,18 @@ mod tests {
             true_utilities,
             predicted_utilities: scores,
             scores,
+            tied,
+            plan_progress_m: [8.0, 10.0, 12.0],
+            contested: label != 2,
             accuracy: Some(ZERO),
         })
     }
 
     #[test]
     fn the_drawn_curves_and_the_reported_auc_score_the_same_cases() {
-        // Two untied cases per class, each scored highest on its own class: every one-vs-rest
-        // curve and the one-vs-one AUC are perfect (area 1). A tied case labelled 0 (by the
-        // lowest index) but scored highest on class 2 would spoil both if it were kept.
+        // Two untied cases per class, each scored highest on its own class: without ties the
+        // one-vs-one AUC is perfect. A tied case labelled 0 (by the lowest index) but scored
+        // highest on class 2 stays in the headline AUC and in the drawn curves, and lowers both.
         let records = vec![
             plan(0, false, [0.8, 0.1, 0.1]),
             plan(0, false, [0.7, 0.2, 0.1]),
@@ -180,21 +183,27 @@ mod tests {
             plan(2, false, [0.1, 0.2, 0.7]),
             plan(0, true, [0.05, 0.05, 0.9]),
         ];
-        let reported = Metrics::of(&records).auc_roc.unwrap();
-        assert_eq!(reported, 1.0);
-        let curves = LabelledScores::of(&records).roc_curves();
-        assert_eq!(curves.len(), 3);
-        for (class, curve) in &curves {
-            assert_eq!(area_under(curve), reported, "{class}");
-        }
-        // Kept, the tied case would have lowered both.
-        let kept = |r: &CaseRecord| match r {
+        let metrics = Metrics::of(&records);
+        let plans = metrics.plans().unwrap();
+        assert_eq!(plans.auc_roc_untied, Some(1.0));
+        assert_eq!(plans.tied_cases, 1);
+        let reported = metrics.auc_roc.unwrap();
+        let all = |r: &CaseRecord| match r {
             CaseRecord::Plan(p) => (p.optimal_plan, p.scores),
             CaseRecord::Warning(_) => unreachable!(),
         };
-        let (labels, scores): (Vec<usize>, Vec<[f64; 3]>) = records.iter().map(kept).unzip();
-        assert!(planner::ovo_macro_auc(&labels, &scores).unwrap() < 1.0);
-        assert!(area_under(&ovr_roc_curves(&labels, &scores).unwrap()[0]) < 1.0);
+        let (labels, scores): (Vec<usize>, Vec<[f64; 3]>) = records.iter().map(all).unzip();
+        assert_eq!(reported, planner::ovo_macro_auc(&labels, &scores).unwrap());
+        assert!(reported < 1.0);
+        // The curves are those of the same seven cases: each area is that class's
+        // one-vs-rest AUC over them, and class 0's is below 1 because of the tied case.
+        let curves = LabelledScores::of(&records, Ties::Keep).roc_curves();
+        let ovr = planner::ovr_auc(&labels, &scores).unwrap();
+        assert_eq!(curves.len(), 3);
+        for ((class, curve), want) in curves.iter().zip(ovr) {
+            assert_eq!(area_under(curve), want, "{class}");
+        }
+        assert!(area_under(&curves[0].1) < 1.0);
 
         // Warning: the binary curve's area is the reported AUC (3 of 4 pairs ordered: 0.75).
         let warning: Vec<CaseRecord> = [(1, 0.9), (1, 0.4), (0, 0.5), (0, 0.1)]
@@ -210,7 +219,7 @@ mod tests {
             .collect();
         let reported = Metrics::of(&warning).auc_roc.unwrap();
         assert_eq!(reported, 0.75);
-        let curves = LabelledScores::of(&warning).roc_curves();
+        let curves = LabelledScores::of(&warning, Ties::Keep).roc_curves();
         assert_eq!(curves.len(), 1);
         assert_eq!(area_under(&curves[0].1), reported);
     }

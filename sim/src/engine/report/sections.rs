@@ -13,7 +13,7 @@ use super::input::{Input, runs};
 use crate::engine::plot::{
     Bin, HistogramPanel, XyPanel, XySeries, escape, histogram_svg, xy_chart_svg,
 };
-use crate::engine::results::{CASE_RECORDS_KEY, CaseRecord, LabelledScores};
+use crate::engine::results::{CASE_RECORDS_KEY, CaseRecord, LabelledScores, Ties};
 
 /// Panels per figure row: wider figures are split.
 const PANELS_PER_FIGURE: usize = 3;
@@ -201,7 +201,7 @@ fn predictor_names(json: &Value) -> Vec<String> {
 fn roc_figure(json: &Value, records: &[Vec<CaseRecord>]) -> String {
     let mut panels: Vec<(&str, XyPanel)> = Vec::new();
     for (name, run) in predictor_names(json).iter().zip(records) {
-        for (class, curve) in LabelledScores::of(run).roc_curves() {
+        for (class, curve) in LabelledScores::of(run, Ties::Keep).roc_curves() {
             let series = XySeries {
                 label: format!("{name} {:.3}", area_under(&curve)),
                 points: curve.iter().map(|p| (p.fpr, p.tpr)).collect(),

@@ -1,15 +1,24 @@
 //! `results.json`: what a run measured, per predictor and per case, and its printed table.
+//!
+//! - [`labels`]: the labels and scores of a predictor's cases (the AUC-ROC's, the average
+//!   precision's and the ROC curves');
+//! - [`metrics`]: every metric of a predictor, from its case records;
+//! - [`table`]: the printed summary.
+
+pub mod labels;
+pub mod metrics;
+pub mod table;
 
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use planner::{
-    Accuracy, AccuracyMean, RocPoint, Task, binary_auc, ovo_macro_auc, ovr_roc_curves, roc_curve,
-    top_is_tied,
-};
+use planner::{Accuracy, Task};
 use reactors::ReactorKind;
-use scenarios::case::{PlanKind, SkipReason};
+use scenarios::case::SkipReason;
 use serde::{Deserialize, Serialize};
+
+pub use labels::{LabelledScores, Ties};
+pub use metrics::{Metrics, PlanMetrics, SubsetMetrics, TaskMetrics, WarningMetrics};
 
 /// A planning-task case as one predictor saw it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -24,6 +33,14 @@ pub struct PlanCaseRecord {
     pub predicted_utilities: [f64; 3],
     /// Class scores (softmax of the predicted utilities) used for the AUC.
     pub scores: [f64; 3],
+    /// Whether the true utilities tie at the top (`optimal_plan` is then the tie rule's lowest
+    /// index): such cases are in `auc_roc`, not in `auc_roc_untied`.
+    pub tied: bool,
+    /// The ego's distance travelled under each plan (u_efficiency), m.
+    pub plan_progress_m: [f64; 3],
+    /// Whether the decision depends on the object ([`planner::is_contested`]): the blind
+    /// choice has a regret above 0, or the true utilities are not ordered by `plan_progress_m`.
+    pub contested: bool,
     /// Accuracy of the forecasts against the truth, averaged over the three plans (`None` for
     /// the blind baseline, which forecasts nothing).
     #[serde(skip)]
@@ -63,131 +80,10 @@ impl CaseRecord {
             CaseRecord::Warning(w) => w.accuracy.as_ref(),
         }
     }
-}
 
-/// The labels and scores of one predictor's cases: what its AUC-ROC and its ROC curves are
-/// computed from, the one place that picks them so that the two never disagree.
-#[derive(Debug, Clone, PartialEq)]
-pub enum LabelledScores {
-    /// Warning: near collision or not, scored by u_W(warn).
-    Warning {
-        /// True for a near collision.
-        labels: Vec<bool>,
-        /// u_W(warn), one per label.
-        scores: Vec<f64>,
-    },
-    /// Planning tasks: the optimal plan, scored by the class scores.
-    Plans {
-        /// The optimal plan's class (0 conservative, 1 normal, 2 aggressive).
-        labels: Vec<usize>,
-        /// Class scores, one row per label.
-        scores: Vec<[f64; 3]>,
-    },
-}
-
-impl LabelledScores {
-    /// The labels and scores of `records` (one predictor's cases, all of one task: warning
-    /// records make a warning set, anything else a planning one). Cases whose true utilities
-    /// tie at the top have no best plan and are left out ([`RunResults::tied_truths`]).
-    pub fn of(records: &[CaseRecord]) -> Self {
-        match records.first() {
-            Some(CaseRecord::Warning(_)) => {
-                let (labels, scores) = records
-                    .iter()
-                    .filter_map(|r| match r {
-                        CaseRecord::Warning(w) => Some((w.label == 1, w.score)),
-                        CaseRecord::Plan(_) => None,
-                    })
-                    .unzip();
-                LabelledScores::Warning { labels, scores }
-            }
-            _ => {
-                let (labels, scores) = records
-                    .iter()
-                    .filter_map(|r| match r {
-                        CaseRecord::Plan(p) if !top_is_tied(&p.true_utilities) => {
-                            Some((p.optimal_plan, p.scores))
-                        }
-                        _ => None,
-                    })
-                    .unzip();
-                LabelledScores::Plans { labels, scores }
-            }
-        }
-    }
-
-    /// The AUC-ROC: binary for warning, one-vs-one macro over the plan classes otherwise.
-    pub fn auc(&self) -> planner::Result<f64> {
-        match self {
-            LabelledScores::Warning { labels, scores } => binary_auc(labels, scores),
-            LabelledScores::Plans { labels, scores } => ovo_macro_auc(labels, scores),
-        }
-    }
-
-    /// Each class's ROC curve, named: one-vs-rest per plan class (planning tasks), the binary
-    /// curve (`warning`); none when undefined (a class without cases).
-    pub fn roc_curves(&self) -> Vec<(&'static str, Vec<RocPoint>)> {
-        match self {
-            LabelledScores::Warning { labels, scores } => roc_curve(labels, scores)
-                .map(|c| vec![("warning", c)])
-                .unwrap_or_default(),
-            LabelledScores::Plans { labels, scores } => ovr_roc_curves(labels, scores)
-                .map(|curves| {
-                    PlanKind::ALL
-                        .iter()
-                        .zip(curves)
-                        .map(|(k, c)| (k.name(), c))
-                        .collect()
-                })
-                .unwrap_or_default(),
-        }
-    }
-}
-
-/// A predictor's metrics over the run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Metrics {
-    /// Mean over cases of the best sample's average displacement, m.
-    pub min_ade_m: Option<f64>,
-    /// Mean over cases of the best sample's final displacement, m.
-    pub min_fde_m: Option<f64>,
-    /// Mean over cases of the weight-averaged displacement, m.
-    pub w_ade_m: Option<f64>,
-    /// Mean over cases of the weight-averaged final displacement, m.
-    pub w_fde_m: Option<f64>,
-    /// One-vs-one macro AUC-ROC (planning; over the cases whose true utilities do not tie at
-    /// the top, [`RunResults::tied_truths`]) or binary AUC-ROC (warning); null when undefined.
-    pub auc_roc: Option<f64>,
-    /// Why the AUC is undefined (a class without cases), when it is.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub auc_error: Option<String>,
-}
-
-impl Metrics {
-    /// The metrics of one predictor's `records`: the mean accuracy over every case, and the
-    /// AUC-ROC of [`LabelledScores::of`] them.
-    pub fn of(records: &[CaseRecord]) -> Self {
-        let mut mean = AccuracyMean::default();
-        for a in records.iter().filter_map(CaseRecord::accuracy) {
-            mean.push(a);
-        }
-        Metrics::new(mean.mean().ok(), LabelledScores::of(records).auc())
-    }
-
-    /// Metrics from a mean accuracy and an AUC.
-    pub fn new(accuracy: Option<Accuracy>, auc: planner::Result<f64>) -> Self {
-        let (auc_roc, auc_error) = match auc {
-            Ok(a) => (Some(a), None),
-            Err(e) => (None, Some(e.to_string())),
-        };
-        Self {
-            min_ade_m: accuracy.map(|a| a.min_ade_m),
-            min_fde_m: accuracy.map(|a| a.min_fde_m),
-            w_ade_m: accuracy.map(|a| a.w_ade_m),
-            w_fde_m: accuracy.map(|a| a.w_fde_m),
-            auc_roc,
-            auc_error,
-        }
+    /// Whether the case is contested (planning; never for warning).
+    pub fn is_contested(&self) -> bool {
+        matches!(self, CaseRecord::Plan(p) if p.contested)
     }
 }
 
@@ -219,12 +115,33 @@ pub struct RunResults {
     /// planning tasks, label (no near collision, near collision) for warning.
     pub class_counts: Vec<usize>,
     /// Planning tasks: cases whose true utilities tie at the top (labelled by the lowest index,
-    /// counted in `class_counts`, left out of the AUC-ROC: no plan is best). 0 for warning.
+    /// counted in `class_counts`, kept in `auc_roc`, left out of `auc_roc_untied`). 0 for
+    /// warning.
     pub tied_truths: usize,
+    /// Planning tasks: cases whose decision depends on the object ([`planner::is_contested`]).
+    /// 0 for warning.
+    pub contested: usize,
     /// Scenarios or cases not evaluated, by reason.
     pub skipped: BTreeMap<String, usize>,
     /// One run per predictor.
     pub runs: Vec<PredictorRun>,
+    /// `--stratify N`: the same predictors on N cases per optimal class drawn from a larger
+    /// generated pool, reported apart from (never instead of) the natural set above.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stratified: Option<Box<Stratified>>,
+}
+
+/// A stratified evaluation set's results (`--stratify N`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stratified {
+    /// Cases drawn per ground-truth class.
+    pub per_class: usize,
+    /// Where they were drawn from, in words (generator seed, pool size).
+    pub pool: String,
+    /// Cases per ground-truth class in the pool.
+    pub pool_class_counts: Vec<usize>,
+    /// The results on the drawn cases.
+    pub results: RunResults,
 }
 
 /// The snake-case name of a skip reason, as in `results.json`.
@@ -256,68 +173,7 @@ pub fn name_width<'a>(names: impl Iterator<Item = &'a str>) -> usize {
         .max(28)
 }
 
-fn cell(v: Option<f64>, digits: usize) -> String {
-    v.map_or("-".into(), |v| format!("{v:.digits$}"))
-}
-
 impl RunResults {
-    /// The printed summary: the set, the class shares, and one row per predictor.
-    pub fn table(&self) -> String {
-        let plans = PlanKind::ALL.map(PlanKind::name);
-        let names: &[&str] = if self.task == Task::Warning {
-            &["no warning", "warning"]
-        } else {
-            &plans
-        };
-        let total = self.cases.max(1) as f64;
-        let name = name_width(self.runs.iter().map(|r| r.predictor.as_str()));
-        let shares: Vec<String> = names
-            .iter()
-            .zip(&self.class_counts)
-            .map(|(n, c)| format!("{n} {c} ({:.1}%)", 100.0 * *c as f64 / total))
-            .collect();
-        let mut lines = vec![
-            format!(
-                "task {}, reactor {}, seed {}: {} cases from {}",
-                self.task, self.reactor, self.seed, self.cases, self.data
-            ),
-            skipped_line(&self.skipped),
-            format!(
-                "ground-truth classes: {}{}",
-                shares.join(", "),
-                if self.tied_truths > 0 {
-                    format!(
-                        "; {} tied at the top, left out of the AUC-ROC",
-                        self.tied_truths
-                    )
-                } else {
-                    String::new()
-                }
-            ),
-            format!(
-                "{:<name$}{:>9}{:>9}{:>9}{:>9}{:>9}",
-                "predictor", "minADE", "minFDE", "wADE", "wFDE", "AUC-ROC"
-            ),
-        ];
-        for run in &self.runs {
-            let m = &run.metrics;
-            let auc = m.auc_roc.map_or_else(
-                || format!("- ({})", m.auc_error.as_deref().unwrap_or("undefined")),
-                |a| format!("{a:.4}"),
-            );
-            lines.push(format!(
-                "{:<name$}{:>9}{:>9}{:>9}{:>9}  {:>7}",
-                run.predictor,
-                cell(m.min_ade_m, 3),
-                cell(m.min_fde_m, 3),
-                cell(m.w_ade_m, 3),
-                cell(m.w_fde_m, 3),
-                auc
-            ));
-        }
-        lines.join("\n")
-    }
-
     /// Writes `results.json` atomically (a temporary file renamed into place), its case
     /// records as `records` says.
     pub fn write_json(&mut self, path: &Path, records: CaseRecords) -> std::io::Result<()> {
@@ -497,56 +353,4 @@ pub fn write_atomic_with(
         .inspect_err(|_| {
             let _ = std::fs::remove_file(&tmp);
         })
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_printed_table_fits_long_names() {
-        let record = |id: &str| {
-            CaseRecord::Plan(PlanCaseRecord {
-                case_id: id.into(),
-                optimal_plan: 2,
-                true_utilities: [1.0, 2.0, 3.0],
-                predicted_utilities: [1.0, 2.0, 3.0],
-                scores: [0.1, 0.2, 0.7],
-                accuracy: Some(Accuracy {
-                    min_ade_m: 1.0,
-                    min_fde_m: 2.0,
-                    w_ade_m: 1.5,
-                    w_fde_m: 2.5,
-                }),
-            })
-        };
-        let runs = ["cv", "tap:./tap-planning-idm.safetensors"]
-            .iter()
-            .map(|name| PredictorRun {
-                predictor: name.to_string(),
-                metrics: Metrics::of(&[record("a")]),
-                cases: vec![record("a")],
-            })
-            .collect();
-        let results = RunResults {
-            task: Task::Planning,
-            reactor: ReactorKind::Idm,
-            seed: 0,
-            data: "test".into(),
-            cases: 1,
-            class_counts: vec![0, 0, 1],
-            tied_truths: 0,
-            skipped: BTreeMap::new(),
-            runs,
-        };
-        let table = results.table();
-        let lines: Vec<&str> = table.lines().skip(3).collect();
-        // The header and both rows end their minADE column at the same place: the 34-character
-        // name and two spaces, then 9 characters.
-        let end = |line: &str, word: &str| line.find(word).map(|i| i + word.len());
-        assert_eq!(end(lines[0], "minADE"), Some(36 + 9));
-        assert_eq!(end(lines[1], "1.000"), Some(36 + 9), "{table}");
-        assert_eq!(end(lines[2], "1.000"), Some(36 + 9), "{table}");
-        assert_eq!(name_width(["cv"].into_iter()), 28);
-    }
 }
