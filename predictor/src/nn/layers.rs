@@ -59,6 +59,25 @@ impl Linear {
         let x2 = x.reshape((x.elem_count() / in_dim.max(1), in_dim))?;
         affine_as(&x2, &self.weight, &self.bias, shape.into())
     }
+
+    /// `relu(x W^T + b)` of `x` [..., in]: [..., out], as one fused operation ([`affine_relu`]):
+    /// no separate ReLU node, whose forward and backward would each walk the whole result (and
+    /// from 64k elements hand it to candle's own thread pool).
+    pub fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
+        let in_dim = self.weight.dim(1)?;
+        let mut out = x.dims().to_vec();
+        out.pop();
+        out.push(self.weight.dim(0)?);
+        let x2 = x.reshape((x.elem_count() / in_dim.max(1), in_dim))?;
+        x2.contiguous()?.apply_op3(
+            &self.weight.contiguous()?,
+            &self.bias.contiguous()?,
+            Affine {
+                shape: out.into(),
+                relu: true,
+            },
+        )
+    }
 }
 
 /// `x W^T + b` for `x` [rows, in], `weight` [out, in], `bias` \[out\], as one graph node
@@ -73,8 +92,22 @@ pub fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
 
 /// [`affine`] with the [rows, out] result read as `shape` (the same number of elements).
 pub fn affine_as(x: &Tensor, weight: &Tensor, bias: &Tensor, shape: Shape) -> Result<Tensor> {
-    x.contiguous()?
-        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, Affine { shape })
+    x.contiguous()?.apply_op3(
+        &weight.contiguous()?,
+        &bias.contiguous()?,
+        Affine { shape, relu: false },
+    )
+}
+
+/// `relu(x W^T + b)` for `x` [rows, in] as one graph node (the fused [`affine`] with the ReLU
+/// applied in place; its backward masks the gradient where the result is 0).
+pub fn affine_relu(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
+    let shape = Shape::from((x.dim(0)?, weight.dim(0)?));
+    x.contiguous()?.apply_op3(
+        &weight.contiguous()?,
+        &bias.contiguous()?,
+        Affine { shape, relu: true },
+    )
 }
 
 /// [`affine`] in candle's own operations: the reference the fused operation is tested against.
@@ -82,11 +115,12 @@ pub fn affine_unfused(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tens
     x.matmul(&weight.t()?)?.broadcast_add(bias)
 }
 
-/// The fused `x W^T + b`: inputs x [R, I], W [O, I], b \[O\]; output [R, O] read as `shape`.
-/// Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows dy` (each only for an input that
-/// needs it).
+/// The fused `x W^T + b` (with `relu`, `relu(x W^T + b)`): inputs x [R, I], W [O, I], b
+/// \[O\]; output [R, O] read as `shape`. Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows
+/// dy` (each only for an input that needs it), with `dy` zeroed where a ReLU output is 0.
 struct Affine {
     shape: Shape,
+    relu: bool,
 }
 
 impl Affine {
@@ -133,6 +167,9 @@ impl CustomOp3 for Affine {
             Mat::new(w, out, input).t(),
             true,
         )?;
+        if self.relu {
+            y.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
         Ok((CpuStorage::F32(y), self.shape.clone()))
     }
 
@@ -141,11 +178,27 @@ impl CustomOp3 for Affine {
         x: &Tensor,
         w: &Tensor,
         b: &Tensor,
-        _res: &Tensor,
+        res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, input) = x.dims2()?;
         let out = w.dim(0)?;
+        let masked;
+        let grad = if self.relu {
+            masked = with_host(grad, |g| {
+                with_host(res, |y| {
+                    let m: Vec<f32> = g
+                        .iter()
+                        .zip(y)
+                        .map(|(&g, &y)| if y > 0.0 { g } else { 0.0 })
+                        .collect();
+                    Ok(Tensor::from_vec(m, grad.shape(), grad.device())?)
+                })
+            })?;
+            &masked
+        } else {
+            grad
+        };
         with_host(grad, |g| {
             let gx = if x.track_op() {
                 let mut gx = vec![0f32; rows * input];
@@ -276,6 +329,17 @@ mod tests {
         };
         for (fused, plain) in run(affine).iter().zip(run(affine_unfused).iter()) {
             assert_eq!(fused.len(), plain.len());
+            for (p, q) in fused.iter().zip(plain) {
+                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+            }
+        }
+        // The fused ReLU against candle's affine then relu: about half the outputs are cut.
+        fn relu_unfused(x: &Tensor, w: &Tensor, b: &Tensor) -> Result<Tensor> {
+            affine_unfused(x, w, b)?.relu()
+        }
+        let fused = run(affine_relu);
+        assert!(fused[0].iter().filter(|&&v| v == 0.0).count() > 10);
+        for (fused, plain) in fused.iter().zip(run(relu_unfused).iter()) {
             for (p, q) in fused.iter().zip(plain) {
                 assert!((p - q).abs() < 1e-5, "{p} vs {q}");
             }

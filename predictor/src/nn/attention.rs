@@ -1,0 +1,350 @@
+//! Multi-head scaled dot-product attention with a key mask (Vaswani et al. 2017), its core as
+//! one fused operation with a hand-written gradient: the scores, the masked softmax and the
+//! weighted values of every (example, head) in one node. In candle's operations that is two
+//! batched products, a scale, a mask and a softmax, each node of the [B, heads, Nq, Nk] size,
+//! and candle's batched product splits these tiny products over threads
+//! ([`crate::nn::matmul`]).
+//!
+//! ```text
+//! S = Q K^T / sqrt(d),  S[., j] = -inf for a masked key j,  P = softmax_j(S),  O = P V
+//! ```
+//!
+//! The projections to Q, K and V and back are ordinary (fused) linear layers around it. A
+//! query whose keys are all masked gets O = 0.
+
+use std::sync::Arc;
+
+use candle_core::{CpuStorage, CustomOp2, D, Layout, Result, Shape, Tensor};
+
+use crate::nn::host::{cpu_slice, with_host};
+
+/// `softmax(Q K^T / sqrt(d)) V` per head over the valid keys: `q` [B, Nq, H] (the heads side
+/// by side, H = heads d), `kv` [B, Nk, 2H] (keys in the first H columns, values in the last),
+/// `key_valid` B Nk flags (row-major [B, Nk]); result [B, Nq, H].
+pub fn attention(
+    q: &Tensor,
+    kv: &Tensor,
+    key_valid: &Arc<Vec<bool>>,
+    heads: usize,
+) -> Result<Tensor> {
+    q.contiguous()?.apply_op2(
+        &kv.contiguous()?,
+        Attention {
+            key_valid: Arc::clone(key_valid),
+            heads,
+        },
+    )
+}
+
+/// [`attention`] in candle's own operations (batched products, an additive mask of -1e9 and
+/// `candle_nn::ops::softmax`): the reference the fused operation is tested against.
+pub fn attention_unfused(
+    q: &Tensor,
+    kv: &Tensor,
+    key_valid: &[bool],
+    heads: usize,
+) -> Result<Tensor> {
+    let (b, nq, h) = q.dims3()?;
+    let nk = kv.dim(1)?;
+    let d = h / heads;
+    let split = |t: &Tensor, n: usize| -> Result<Tensor> {
+        t.reshape((b, n, heads, d))?.transpose(1, 2)?.contiguous()
+    };
+    let (qh, kh, vh) = (
+        split(q, nq)?,
+        split(&kv.narrow(2, 0, h)?, nk)?,
+        split(&kv.narrow(2, h, h)?, nk)?,
+    );
+    let bias: Vec<f32> = key_valid
+        .iter()
+        .map(|&v| if v { 0.0 } else { -1e9 })
+        .collect();
+    let bias = Tensor::from_vec(bias, (b, 1, 1, nk), q.device())?;
+    let s = (qh.matmul(&kh.t()?.contiguous()?)? / (d as f64).sqrt())?.broadcast_add(&bias)?;
+    let p = candle_nn::ops::softmax(&s, D::Minus1)?;
+    p.matmul(&vh)?
+        .transpose(1, 2)?
+        .contiguous()?
+        .reshape((b, nq, h))
+}
+
+struct Attention {
+    key_valid: Arc<Vec<bool>>,
+    heads: usize,
+}
+
+/// Sizes of one call: examples, queries, keys, heads, head width.
+#[derive(Clone, Copy)]
+struct Dims {
+    b: usize,
+    nq: usize,
+    nk: usize,
+    heads: usize,
+    d: usize,
+}
+
+impl Dims {
+    fn h(&self) -> usize {
+        self.heads * self.d
+    }
+}
+
+impl Attention {
+    fn dims(&self, q: &Shape, kv: &Shape) -> Result<Dims> {
+        let (b, nq, h) = q.dims3()?;
+        let (kb, nk, h2) = kv.dims3()?;
+        if kb != b
+            || h2 != 2 * h
+            || self.heads == 0
+            || !h.is_multiple_of(self.heads)
+            || self.key_valid.len() != b * nk
+        {
+            candle_core::bail!(
+                "attention: q {q:?}, kv {kv:?}, {} heads, {} key flags",
+                self.heads,
+                self.key_valid.len()
+            );
+        }
+        Ok(Dims {
+            b,
+            nq,
+            nk,
+            heads: self.heads,
+            d: h / self.heads,
+        })
+    }
+
+    /// The probabilities P [Nq, Nk] of example `bi`, head `hi` (0 for masked keys), with the
+    /// keys of that head transposed into `kt` [d, Nk] on the way.
+    fn probabilities(
+        &self,
+        dims: Dims,
+        q: &[f32],
+        kv: &[f32],
+        (bi, hi): (usize, usize),
+        kt: &mut [f32],
+        p: &mut [f32],
+    ) {
+        let Dims { nq, nk, d, .. } = dims;
+        let h = dims.h();
+        let valid = &self.key_valid[bi * nk..(bi + 1) * nk];
+        let scale = 1.0 / (d as f32).sqrt();
+        for j in 0..nk {
+            let row = &kv[(bi * nk + j) * 2 * h + hi * d..][..d];
+            for c in 0..d {
+                kt[c * nk + j] = row[c];
+            }
+        }
+        for i in 0..nq {
+            let qi = &q[(bi * nq + i) * h + hi * d..][..d];
+            let s = &mut p[i * nk..(i + 1) * nk];
+            s.fill(0.0);
+            for c in 0..d {
+                let (w, col) = (qi[c] * scale, &kt[c * nk..(c + 1) * nk]);
+                for (s, &k) in s.iter_mut().zip(col) {
+                    *s += w * k;
+                }
+            }
+            let max = s
+                .iter()
+                .zip(valid)
+                .filter(|(_, v)| **v)
+                .map(|(s, _)| *s)
+                .fold(f32::NEG_INFINITY, f32::max);
+            let mut sum = 0f32;
+            for (s, &v) in s.iter_mut().zip(valid) {
+                *s = if v { (*s - max).exp() } else { 0.0 };
+                sum += *s;
+            }
+            if sum > 0.0 {
+                let inv = 1.0 / sum;
+                s.iter_mut().for_each(|s| *s *= inv);
+            }
+        }
+    }
+}
+
+impl CustomOp2 for Attention {
+    fn name(&self) -> &'static str {
+        "tip-attention"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let dims = self.dims(l1.shape(), l2.shape())?;
+        let Dims { b, nq, nk, d, .. } = dims;
+        let h = dims.h();
+        let (q, kv) = (cpu_slice(s1, l1)?, cpu_slice(s2, l2)?);
+        let mut out = vec![0f32; b * nq * h];
+        let (mut kt, mut p) = (vec![0f32; d * nk], vec![0f32; nq * nk]);
+        for bi in 0..b {
+            for hi in 0..dims.heads {
+                self.probabilities(dims, q, kv, (bi, hi), &mut kt, &mut p);
+                for i in 0..nq {
+                    let o = &mut out[(bi * nq + i) * h + hi * d..][..d];
+                    for (j, &pij) in p[i * nk..(i + 1) * nk].iter().enumerate() {
+                        if pij != 0.0 {
+                            let v = &kv[(bi * nk + j) * 2 * h + h + hi * d..][..d];
+                            for (o, &v) in o.iter_mut().zip(v) {
+                                *o += pij * v;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        Ok((CpuStorage::F32(out), Shape::from((b, nq, h))))
+    }
+
+    fn bwd(
+        &self,
+        q: &Tensor,
+        kv: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let dims = self.dims(q.shape(), kv.shape())?;
+        let Dims { b, nq, nk, d, .. } = dims;
+        let h = dims.h();
+        let scale = 1.0 / (d as f32).sqrt();
+        let (gq, gkv) = with_host(q, |qs| {
+            with_host(kv, |kvs| {
+                with_host(grad, |g| {
+                    let mut gq = vec![0f32; qs.len()];
+                    let mut gkv = vec![0f32; kvs.len()];
+                    let (mut kt, mut p) = (vec![0f32; d * nk], vec![0f32; nq * nk]);
+                    let (mut vt, mut ds) = (vec![0f32; d * nk], vec![0f32; nk]);
+                    for bi in 0..b {
+                        for hi in 0..dims.heads {
+                            self.probabilities(dims, qs, kvs, (bi, hi), &mut kt, &mut p);
+                            for j in 0..nk {
+                                let v = &kvs[(bi * nk + j) * 2 * h + h + hi * d..][..d];
+                                for c in 0..d {
+                                    vt[c * nk + j] = v[c];
+                                }
+                            }
+                            for i in 0..nq {
+                                let go = &g[(bi * nq + i) * h + hi * d..][..d];
+                                let pi = &p[i * nk..(i + 1) * nk];
+                                // dP[i, j] = dO_i . V_j, as an axpy over the keys.
+                                ds.fill(0.0);
+                                for c in 0..d {
+                                    let (w, col) = (go[c], &vt[c * nk..(c + 1) * nk]);
+                                    for (s, &v) in ds.iter_mut().zip(col) {
+                                        *s += w * v;
+                                    }
+                                }
+                                // dS = P (dP - sum_j P dP), scaled for the scores' 1/sqrt(d).
+                                let dot: f32 = ds.iter().zip(pi).map(|(a, b)| a * b).sum();
+                                for (s, &pij) in ds.iter_mut().zip(pi) {
+                                    *s = pij * (*s - dot) * scale;
+                                }
+                                let qi = &qs[(bi * nq + i) * h + hi * d..][..d];
+                                for j in 0..nk {
+                                    let (pij, dsij) = (pi[j], ds[j]);
+                                    if pij == 0.0 {
+                                        continue;
+                                    }
+                                    let base = (bi * nk + j) * 2 * h + hi * d;
+                                    // dV_j += P[i, j] dO_i; dK_j += dS[i, j] Q_i.
+                                    for (gv, &go) in gkv[base + h..base + h + d].iter_mut().zip(go)
+                                    {
+                                        *gv += pij * go;
+                                    }
+                                    for (gk, &q) in gkv[base..base + d].iter_mut().zip(qi) {
+                                        *gk += dsij * q;
+                                    }
+                                    // dQ_i += dS[i, j] K_j.
+                                    let k = &kvs[base..base + d];
+                                    let gqi = &mut gq[(bi * nq + i) * h + hi * d..][..d];
+                                    for (gq, &k) in gqi.iter_mut().zip(k) {
+                                        *gq += dsij * k;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                    Ok((gq, gkv))
+                })
+            })
+        })?;
+        Ok((
+            Some(Tensor::from_vec(gq, q.shape(), q.device())?),
+            Some(Tensor::from_vec(gkv, kv.shape(), kv.device())?),
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{Device, Var};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn one_query_two_keys_by_hand() {
+        // One head of width 1: q = 1, keys 0 and ln 3 (scores 0 and ln 3), values 10 and 20:
+        // P = (1/4, 3/4), O = 2.5 + 15 = 17.5. Masking the second key leaves O = 10.
+        let dev = Device::Cpu;
+        let q = Tensor::new(&[[[1f32]]], &dev).unwrap();
+        let kv = Tensor::new(&[[[0f32, 10.0], [3f32.ln(), 20.0]]], &dev).unwrap();
+        let o = attention(&q, &kv, &Arc::new(vec![true, true]), 1).unwrap();
+        assert!((o.flatten_all().unwrap().to_vec1::<f32>().unwrap()[0] - 17.5).abs() < 1e-5);
+        let o = attention(&q, &kv, &Arc::new(vec![true, false]), 1).unwrap();
+        assert_eq!(o.flatten_all().unwrap().to_vec1::<f32>().unwrap(), [10.0]);
+    }
+
+    #[test]
+    fn fused_attention_matches_candle_values_and_gradients() {
+        let dev = Device::Cpu;
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let (b, nq, nk, heads, d) = (3, 4, 7, 2, 3);
+        let h = heads * d;
+        let mut var = |dims: &[usize]| {
+            let n = dims.iter().product();
+            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.5..1.5)).collect();
+            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
+        };
+        let (q, kv) = (var(&[b, nq, h]), var(&[b, nk, 2 * h]));
+        // Some keys masked in every example, never all.
+        let valid: Vec<bool> = (0..b * nk).map(|i| i % 3 != 1).collect();
+        let valid = Arc::new(valid);
+        let weights = Tensor::arange(0f32, (b * nq * h) as f32, &dev)
+            .unwrap()
+            .reshape((b, nq, h))
+            .unwrap()
+            .cos()
+            .unwrap();
+        let run = |fused: bool| {
+            let o = if fused {
+                attention(q.as_tensor(), kv.as_tensor(), &valid, heads).unwrap()
+            } else {
+                attention_unfused(q.as_tensor(), kv.as_tensor(), &valid, heads).unwrap()
+            };
+            let g = (&o * &weights)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            [
+                host(&o),
+                host(g.get(q.as_tensor()).unwrap()),
+                host(g.get(kv.as_tensor()).unwrap()),
+            ]
+        };
+        for (fused, plain) in run(true).iter().zip(run(false).iter()) {
+            assert_eq!(fused.len(), plain.len());
+            for (p, q) in fused.iter().zip(plain) {
+                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+            }
+        }
+    }
+}
