@@ -9,13 +9,15 @@
 //!   `object_start` [B, 2] (m), `optimal` \[B\] (u32 class index).
 //! - warning: `truths` [B, T_f, N, 2] (m; axis 2 is the agent: 0 ego, 1 object, then the
 //!   others), `starts` [B, N, 2] (m), `label` \[B\] (u32: 1 warn, 0 not).
+//! - the vector backbone's scenes, when the model has it ([`crate::scene::scene_input`]).
 
 use candle_core::{Device, Tensor};
 use planner::Plan;
 
 use crate::error::PredictorError;
 use crate::example::{Observed, PlanExample, WarningExample};
-use crate::model::ModelInput;
+use crate::model::{BackboneConfig, ModelConfig, ModelInput, SceneInput};
+use crate::scene::{Scene, scene_input};
 
 /// Observed steps of several examples as tensors: ([B, N, T_p, 2] positions, [B, N, T_p]
 /// mask), N the examples' agent count (one for all).
@@ -109,6 +111,8 @@ pub struct PlanBatch {
     pub truths: Tensor,
     /// The optimal plan's class index \[B\], u32.
     pub optimal: Tensor,
+    /// The vector backbone's scenes ([`PlanBatch::with_scenes`]); `None` for the paper's.
+    pub scene: Option<SceneInput>,
 }
 
 impl PlanBatch {
@@ -145,7 +149,27 @@ impl PlanBatch {
             object_start: points(examples.iter().map(|e| e.object_start_xy_m))?,
             truths: Tensor::from_vec(truths, (b, 3, steps, 2), &dev)?,
             optimal: Tensor::from_vec(optimal, b, &dev)?,
+            scene: None,
         })
+    }
+
+    /// The batch with the scenes of `examples` (the ones it was built from) when `model` has
+    /// the vector backbone; unchanged for the paper's. Errors naming the first example without
+    /// a scene.
+    pub fn with_scenes(
+        mut self,
+        examples: &[&PlanExample],
+        model: &ModelConfig,
+    ) -> Result<Self, PredictorError> {
+        if let BackboneConfig::Vector(v) = &model.backbone {
+            let scenes = scenes_of(examples.iter().map(|e| (e.case_id.as_str(), &e.scene)))?;
+            let plans: Vec<Vec<&[[f32; 2]]>> = examples
+                .iter()
+                .map(|e| e.plans.iter().map(Vec::as_slice).collect())
+                .collect();
+            self.scene = Some(scene_input(&scenes, Some(&plans), v, model.observed_steps)?);
+        }
+        Ok(self)
     }
 
     /// Number of examples B.
@@ -166,8 +190,23 @@ impl PlanBatch {
             observed_valid: self.observed_valid.clone(),
             plans: Some(self.plans.clone()),
             start_xy: self.object_start.reshape((b, 1, 2))?,
+            scene: self.scene.clone(),
         })
     }
+}
+
+/// The scenes of examples given as (case id, scene), or an error naming the first without.
+fn scenes_of<'a>(
+    examples: impl Iterator<Item = (&'a str, &'a Option<Scene>)>,
+) -> Result<Vec<&'a Scene>, PredictorError> {
+    examples
+        .map(|(id, scene)| {
+            scene.as_ref().ok_or_else(|| PredictorError::Input {
+                case: id.to_owned(),
+                reason: "the example has no scene, and the vector backbone reads one".into(),
+            })
+        })
+        .collect()
 }
 
 /// The model input for one case's three plans at inference: [1, 3, T_f, 2] plans.
@@ -194,6 +233,7 @@ pub fn plan_input(
         observed_valid,
         plans: Some(Tensor::from_vec(xy, (1, 3, steps, 2), &dev)?),
         start_xy: Tensor::from_vec(observed.object_current_xy_m().to_vec(), (1, 1, 2), &dev)?,
+        scene: None,
     })
 }
 
@@ -207,6 +247,7 @@ pub fn joint_input(case_id: &str, observed: &Observed) -> Result<ModelInput, Pre
         observed_valid,
         plans: None,
         start_xy: Tensor::from_vec(starts.concat(), (1, n, 2), &Device::Cpu)?,
+        scene: None,
     })
 }
 
@@ -223,6 +264,8 @@ pub struct WarningBatch {
     pub truths: Tensor,
     /// The labels \[B\], u32 (1 warn).
     pub label: Tensor,
+    /// The vector backbone's scenes ([`WarningBatch::with_scenes`]); `None` for the paper's.
+    pub scene: Option<SceneInput>,
 }
 
 impl WarningBatch {
@@ -265,7 +308,23 @@ impl WarningBatch {
             starts: Tensor::from_vec(starts, (b, agents, 2), &dev)?,
             truths: Tensor::from_vec(truths, (b, steps, agents, 2), &dev)?,
             label: Tensor::from_vec(label, b, &dev)?,
+            scene: None,
         })
+    }
+
+    /// The batch with the scenes of `examples` (the ones it was built from) when `model` has
+    /// the vector backbone; unchanged for the paper's. Errors naming the first example without
+    /// a scene.
+    pub fn with_scenes(
+        mut self,
+        examples: &[&WarningExample],
+        model: &ModelConfig,
+    ) -> Result<Self, PredictorError> {
+        if let BackboneConfig::Vector(v) = &model.backbone {
+            let scenes = scenes_of(examples.iter().map(|e| (e.case_id.as_str(), &e.scene)))?;
+            self.scene = Some(scene_input(&scenes, None, v, model.observed_steps)?);
+        }
+        Ok(self)
     }
 
     /// Number of examples B.
@@ -285,6 +344,7 @@ impl WarningBatch {
             observed_valid: self.observed_valid.clone(),
             plans: None,
             start_xy: self.starts.clone(),
+            scene: self.scene.clone(),
         })
     }
 }
@@ -341,8 +401,13 @@ pub trait TrainExample: Sync {
         2
     }
 
-    /// The examples as one batch of tensors. Errors when they are empty or differ in T_p or T_f.
-    fn batch(examples: &[&Self]) -> Result<Batch, PredictorError>;
+    /// Whether the example carries the vector backbone's scene.
+    fn has_scene(&self) -> bool;
+
+    /// The examples as one batch of tensors for `model` (with their scenes for the vector
+    /// backbone). Errors when they are empty, differ in T_p or T_f, or lack a scene the model
+    /// reads.
+    fn batch(examples: &[&Self], model: &ModelConfig) -> Result<Batch, PredictorError>;
 }
 
 impl TrainExample for PlanExample {
@@ -360,8 +425,14 @@ impl TrainExample for PlanExample {
         self.truths[0].len()
     }
 
-    fn batch(examples: &[&Self]) -> Result<Batch, PredictorError> {
-        PlanBatch::new(examples).map(Batch::Plan)
+    fn has_scene(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    fn batch(examples: &[&Self], model: &ModelConfig) -> Result<Batch, PredictorError> {
+        Ok(Batch::Plan(
+            PlanBatch::new(examples)?.with_scenes(examples, model)?,
+        ))
     }
 }
 
@@ -384,7 +455,13 @@ impl TrainExample for WarningExample {
         self.observed.agents()
     }
 
-    fn batch(examples: &[&Self]) -> Result<Batch, PredictorError> {
-        WarningBatch::new(examples).map(Batch::Warning)
+    fn has_scene(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    fn batch(examples: &[&Self], model: &ModelConfig) -> Result<Batch, PredictorError> {
+        Ok(Batch::Warning(
+            WarningBatch::new(examples)?.with_scenes(examples, model)?,
+        ))
     }
 }

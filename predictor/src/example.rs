@@ -11,6 +11,7 @@ use planner::{Plan, TaskUtility, WarningUtility};
 use scenarios::case::{Case, CaseAgent, PlanKind};
 
 use crate::error::PredictorError;
+use crate::scene::Scene;
 
 /// One further agent's observed positions, steps `0 ..= current`.
 #[derive(Debug, Clone, PartialEq)]
@@ -196,6 +197,9 @@ pub struct PlanExample {
     pub truths: [Vec<[f32; 2]>; 3],
     /// The optimal plan's class index (0 conservative, 1 normal, 2 aggressive).
     pub optimal: usize,
+    /// What the vector backbone reads of the case ([`PlanExample::with_scene`]); `None` for
+    /// the paper backbone.
+    pub scene: Option<Scene>,
 }
 
 impl PlanExample {
@@ -248,7 +252,14 @@ impl PlanExample {
             plan_start_xy_m: start,
             truths,
             optimal,
+            scene: None,
         })
+    }
+
+    /// The example with the scene of its case, for the vector backbone.
+    pub fn with_scene(mut self, scene: Scene) -> Self {
+        self.scene = Some(scene);
+        self
     }
 
     /// [`PlanExample::new`] with the optimal plan found by `utility` on the truths
@@ -287,6 +298,9 @@ pub struct WarningExample {
     pub others_truth: Vec<Vec<[f32; 2]>>,
     /// Whether the ego's true future comes closer than d_warn to any other's (1 = warn).
     pub label: bool,
+    /// What the vector backbone reads of the case ([`WarningExample::with_scene`]); `None`
+    /// for the paper backbone.
+    pub scene: Option<Scene>,
 }
 
 impl WarningExample {
@@ -314,7 +328,14 @@ impl WarningExample {
             object_truth,
             others_truth,
             label,
+            scene: None,
         })
+    }
+
+    /// The example with the scene of its case, for the vector backbone.
+    pub fn with_scene(mut self, scene: Scene) -> Self {
+        self.scene = Some(scene);
+        self
     }
 
     /// [`WarningExample::new`] of the pair alone, labelled by `utility`

@@ -13,10 +13,11 @@ use crate::batch::{joint_input, plan_input};
 use crate::checkpoint;
 use crate::error::PredictorError;
 use crate::example::Observed;
-use crate::model::{Head, ModelConfig, TipModel};
+use crate::model::{Backbone, BackboneConfig, Head, ModelConfig, ModelInput, TipModel};
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{Stream, rng};
 use crate::predictor::Predictor;
+use crate::scene::{Scene, SceneFlags, scene_input};
 
 /// A learned predictor.
 #[derive(Debug, Clone)]
@@ -71,6 +72,33 @@ impl LearnedPredictor {
     /// The model's shape.
     pub fn model_config(&self) -> &ModelConfig {
         self.model.config()
+    }
+
+    /// The model's backbone.
+    pub fn backbone(&self) -> Backbone {
+        self.model.config().backbone.kind()
+    }
+
+    /// `input` with the scene of `case` for the vector backbone (and the case-frame `plans`
+    /// for a plan head); unchanged for the paper backbone.
+    fn with_scene(
+        &self,
+        mut input: ModelInput,
+        case: &Case,
+        plans: Option<&[Plan; 3]>,
+    ) -> Result<ModelInput, PredictorError> {
+        let cfg = self.model.config();
+        if let BackboneConfig::Vector(v) = &cfg.backbone {
+            let scene = Scene::of_case(case, v)?;
+            let plans = plans.map(|p| vec![p.iter().map(|p| p.xy_m.as_slice()).collect()]);
+            input.scene = Some(scene_input(
+                &[&scene],
+                plans.as_deref(),
+                v,
+                cfg.observed_steps,
+            )?);
+        }
+        Ok(input)
     }
 
     /// The observed steps of the agents the model encodes: the pair, and for a joint model of
@@ -131,9 +159,10 @@ impl Predictor for LearnedPredictor {
             }
         }
         let observed = self.observed(case)?;
+        let input = plan_input(&case.id, &observed, plans)?;
         let out = self
             .model
-            .forward(&plan_input(&case.id, &observed, plans)?)?;
+            .forward(&self.with_scene(input, case, Some(plans))?)?;
         let cfg = self.model.config();
         let (k, t) = (cfg.k, cfg.future_steps);
         let xy = out.xy_m_vec()?;
@@ -158,7 +187,8 @@ impl Predictor for LearnedPredictor {
             });
         };
         let observed = self.observed(case)?;
-        let out = self.model.forward(&joint_input(&case.id, &observed)?)?;
+        let input = joint_input(&case.id, &observed)?;
+        let out = self.model.forward(&self.with_scene(input, case, None)?)?;
         let (k, t) = (cfg.k, cfg.future_steps);
         // [1, 1, K, T, N (ego, object, others), 2].
         let xy = out.xy_m_vec()?;
@@ -176,5 +206,16 @@ impl Predictor for LearnedPredictor {
         };
         let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
         Ok(JointForecast::new(agent(0), agent(1), w)?.with_others((2..n).map(agent).collect())?)
+    }
+
+    fn needs_map(&self) -> bool {
+        self.backbone().needs_map()
+    }
+
+    fn masked_inputs(&self, case: &Case) -> Option<SceneFlags> {
+        match &self.model.config().backbone {
+            BackboneConfig::Vector(v) => Scene::of_case(case, v).ok().map(|s| s.flags),
+            BackboneConfig::Paper => None,
+        }
     }
 }

@@ -47,6 +47,7 @@ pub mod loss;
 pub mod metrics;
 pub mod model;
 pub mod nn;
+pub mod scene;
 pub mod soft_utility;
 pub mod toy;
 pub mod train;
@@ -61,8 +62,12 @@ pub use example::{Observed, PlanExample, WarningExample};
 pub use learned::LearnedPredictor;
 pub use loss::{LossConfig, LossTerms, LossValues};
 pub use metrics::EpochMetrics;
-pub use model::{Head, ModelConfig, ModelInput, ModelOutput, TipModel};
+pub use model::{
+    Backbone, BackboneConfig, Head, ModelConfig, ModelInput, ModelOutput, SceneInput, TipModel,
+    VectorConfig,
+};
 pub use predictor::Predictor;
+pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};
 pub use train_config::TrainConfig;
 pub use validation::ValidationMetrics;

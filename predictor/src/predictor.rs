@@ -4,6 +4,7 @@ use planner::{Forecast, JointForecast, Plan};
 use scenarios::case::Case;
 
 use crate::error::PredictorError;
+use crate::scene::SceneFlags;
 
 /// A motion predictor.
 pub trait Predictor: Send + Sync {
@@ -23,4 +24,16 @@ pub trait Predictor: Send + Sync {
     /// pair). A learned model of N agents forecasts the ego, the object and the first N - 2
     /// others, and errors when the case has fewer.
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError>;
+
+    /// Whether the predictor reads the map around a case ([`Case::map`]): the case sets it
+    /// runs on must be built with maps. None of the built-in predictors does.
+    fn needs_map(&self) -> bool {
+        false
+    }
+
+    /// What the predictor masks of `case`'s input, for the run's output (the vector
+    /// backbone's [`SceneFlags`]); `None` for a predictor that reads all of what it needs.
+    fn masked_inputs(&self, _case: &Case) -> Option<SceneFlags> {
+        None
+    }
 }

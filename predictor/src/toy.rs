@@ -8,15 +8,22 @@
 //! mask. Under the aggressive plan the object slows to 0.6x its speed, under the conservative
 //! plan it speeds up to 1.2x, under the normal plan it keeps its speed (a crude stand-in for the
 //! engine's reactors). Not a data set for results: only for tests and timing.
+//!
+//! Every toy case carries its map ([`Case::map`], the default budget): the two roads' lane
+//! centres along the axes (world frame) and their edges 3.5 m either side, so the vector
+//! backbone can read it; [`vector_plan_examples`] attach the scenes.
 
 use planner::{TaskUtility, WarningUtility, plan_candidates};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use scenarios::case::{Case, CaseAgent, ObjectRelation, PlanKind};
-use scenarios::model::ObjectType;
+use scenarios::case_map::MapBudget;
+use scenarios::model::{LaneCenter, MapFeature, MapFeatureKind, ObjectType, RoadEdgeType, RoadMap};
 
 use crate::error::PredictorError;
 use crate::example::{PlanExample, WarningExample};
+use crate::model::config::VectorConfig;
+use crate::scene::Scene;
 
 const STEPS: usize = 91;
 const CURRENT: usize = 10;
@@ -43,6 +50,43 @@ fn object_y(start_y: f32, speed_mps: f32, i: usize, scale: f32) -> f32 {
         start_y + speed_mps * t
     } else {
         start_y + speed_mps * scale * t
+    }
+}
+
+/// The toy world's map: lanes along +x and +y through the origin, 160 m long, with road edges
+/// 3.5 m either side.
+pub fn road_map() -> RoadMap {
+    let line = |a: [f64; 2], b: [f64; 2]| vec![[a[0], a[1], 0.0], [b[0], b[1], 0.0]];
+    let mut features = vec![
+        MapFeatureKind::Lane(LaneCenter {
+            polyline_m: line([-80.0, 0.0], [80.0, 0.0]),
+            ..LaneCenter::default()
+        }),
+        MapFeatureKind::Lane(LaneCenter {
+            polyline_m: line([0.0, -80.0], [0.0, 80.0]),
+            ..LaneCenter::default()
+        }),
+    ];
+    for side in [-3.5, 3.5] {
+        for polyline_m in [
+            line([-80.0, side], [80.0, side]),
+            line([side, -80.0], [side, 80.0]),
+        ] {
+            features.push(MapFeatureKind::RoadEdge {
+                edge_type: RoadEdgeType::default(),
+                polyline_m,
+            });
+        }
+    }
+    RoadMap {
+        features: features
+            .into_iter()
+            .enumerate()
+            .map(|(id, kind)| MapFeature {
+                id: id as i64,
+                kind,
+            })
+            .collect(),
     }
 }
 
@@ -85,8 +129,32 @@ fn toy_case(id: String, rng: &mut ChaCha8Rng) -> (Case, f32, f32) {
         relation: ObjectRelation::None,
         origin_m: [f64::from(origin[0]), f64::from(origin[1])],
         map: None,
-    };
+    }
+    .with_map(&road_map(), &MapBudget::default());
     (case, obj_speed, obj_y0 - origin[1])
+}
+
+/// The planning example of a toy case (its object of `speed` m/s starting at `y0` m), with
+/// the toy reactions as truths.
+fn plan_example(
+    case: &Case,
+    speed: f32,
+    y0: f32,
+    utility: &dyn TaskUtility,
+) -> Result<PlanExample, PredictorError> {
+    let plans = plan_candidates(case)?;
+    let x = case.object.xy_m[CURRENT][0];
+    let truths = PlanKind::ALL.map(|kind| {
+        let scale = match kind {
+            PlanKind::Conservative => 1.2,
+            PlanKind::Normal => 1.0,
+            PlanKind::Aggressive => 0.6,
+        };
+        (CURRENT + 1..STEPS)
+            .map(|s| [x, object_y(y0, speed, s, scale)])
+            .collect::<Vec<_>>()
+    });
+    PlanExample::labelled(case, &plans, truths, utility)
 }
 
 /// `n` planning examples from `seed`, labelled by `utility` on the toy reactions. Errors only
@@ -100,19 +168,23 @@ pub fn plan_examples(
     (0..n)
         .map(|i| {
             let (case, speed, y0) = toy_case(format!("toy-{seed}-{i}"), &mut rng);
-            let plans = plan_candidates(&case)?;
-            let x = case.object.xy_m[CURRENT][0];
-            let truths = PlanKind::ALL.map(|kind| {
-                let scale = match kind {
-                    PlanKind::Conservative => 1.2,
-                    PlanKind::Normal => 1.0,
-                    PlanKind::Aggressive => 0.6,
-                };
-                (CURRENT + 1..STEPS)
-                    .map(|s| [x, object_y(y0, speed, s, scale)])
-                    .collect::<Vec<_>>()
-            });
-            PlanExample::labelled(&case, &plans, truths, utility)
+            plan_example(&case, speed, y0, utility)
+        })
+        .collect()
+}
+
+/// [`plan_examples`] with the scene of each case for a vector backbone of sizes `v`.
+pub fn vector_plan_examples(
+    n: usize,
+    seed: u64,
+    utility: &dyn TaskUtility,
+    v: &VectorConfig,
+) -> Result<Vec<PlanExample>, PredictorError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let (case, speed, y0) = toy_case(format!("toy-{seed}-{i}"), &mut rng);
+            Ok(plan_example(&case, speed, y0, utility)?.with_scene(Scene::of_case(&case, v)?))
         })
         .collect()
 }
@@ -136,4 +208,20 @@ pub fn warning_examples(
 /// One toy case (for predictor tests that need a [`Case`]).
 pub fn case(seed: u64) -> Case {
     toy_case(format!("toy-{seed}"), &mut ChaCha8Rng::seed_from_u64(seed)).0
+}
+
+/// [`warning_examples`] with the scene of each case for a vector backbone of sizes `v`.
+pub fn vector_warning_examples(
+    n: usize,
+    seed: u64,
+    utility: &WarningUtility,
+    v: &VectorConfig,
+) -> Result<Vec<WarningExample>, PredictorError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|i| {
+            let (case, _, _) = toy_case(format!("toy-{seed}-{i}"), &mut rng);
+            Ok(WarningExample::from_log(&case, utility)?.with_scene(Scene::of_case(&case, v)?))
+        })
+        .collect()
 }

@@ -37,7 +37,7 @@ use crate::error::PredictorError;
 use crate::learned::LearnedPredictor;
 use crate::loss::{LossConfig, LossValues, loss};
 use crate::metrics::EpochMetrics;
-use crate::model::{Head, ModelConfig, TipModel};
+use crate::model::{Backbone, Head, ModelConfig, TipModel};
 use crate::nn::adam::{Adam, AdamConfig};
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{self, Stream};
@@ -72,14 +72,19 @@ impl Trainer {
     pub fn new(config: TrainConfig, model: ModelConfig) -> Result<Self, PredictorError> {
         config.validate()?;
         model.validate()?;
-        if model.k != config.k || !model.head.serves(config.task) {
+        if model.k != config.k
+            || !model.head.serves(config.task)
+            || model.backbone.kind() != config.backbone
+        {
             return Err(PredictorError::Config {
                 reason: format!(
-                    "model (k {}, {} head) does not fit training (k {}, task {})",
+                    "model (k {}, {} head, {} backbone) does not fit training (k {}, task {}, {} backbone)",
                     model.k,
                     model.head.name(),
+                    model.backbone.kind(),
                     config.k,
-                    config.task
+                    config.task,
+                    config.backbone
                 ),
             });
         }
@@ -110,14 +115,16 @@ impl Trainer {
         })
     }
 
-    /// A fresh paper-shaped model ([`ModelConfig::paper`]) sized for `examples` (their T_p,
-    /// T_f and, for a joint model, agent count). Errors when there are no examples or they are of the wrong kind for the task.
+    /// A fresh model of the configured backbone ([`ModelConfig::of_backbone`]) sized for
+    /// `examples` (their T_p, T_f and, for a joint model, agent count). Errors when there are
+    /// no examples or they are of the wrong kind for the task.
     pub fn for_examples<E: TrainExample>(
         config: TrainConfig,
         examples: &[E],
     ) -> Result<Self, PredictorError> {
         let first = check_kind(&config, examples)?;
-        let mut model = ModelConfig::paper(
+        let mut model = ModelConfig::of_backbone(
+            config.backbone,
             config.task,
             config.k,
             first.observed_steps(),
@@ -174,6 +181,23 @@ impl Trainer {
         trainer.history = meta.history;
         trainer.checkpoint = Some(path.to_path_buf());
         Ok(trainer)
+    }
+
+    /// [`Trainer::resume`] of a checkpoint that must be of `backbone`: one of the other backbone
+    /// is refused, naming both and the file.
+    pub fn resume_as(path: impl AsRef<Path>, backbone: Backbone) -> Result<Self, PredictorError> {
+        let path = path.as_ref();
+        let meta = checkpoint::read_meta(path)?;
+        let stored = meta.model.backbone.kind();
+        if stored != backbone {
+            return Err(PredictorError::Checkpoint {
+                path: path.to_path_buf(),
+                reason: format!(
+                    "a model of the {stored} backbone cannot go on as the {backbone} backbone"
+                ),
+            });
+        }
+        Self::resume(path)
     }
 
     /// The training configuration.
@@ -321,7 +345,7 @@ impl Trainer {
                     shard: s as u64,
                 },
             );
-            let batch = E::batch(&refs)?;
+            let batch = E::batch(&refs, &self.model_config)?;
             let out = self
                 .model
                 .forward_t(&batch.input()?, true, Some(&mut rng))?;
@@ -358,7 +382,7 @@ impl Trainer {
         let refs: Vec<&E> = examples.iter().collect();
         let mut sum = LossValues::default();
         for chunk in refs.chunks(self.config.batch) {
-            let batch: Batch = E::batch(chunk)?;
+            let batch: Batch = E::batch(chunk, &self.model_config)?;
             let out = self.model.forward(&batch.input()?)?;
             let values = loss(&loss_cfg, &out, &batch, None)?.values()?;
             accumulate(&mut sum, &values, chunk.len());
@@ -409,9 +433,18 @@ impl Trainer {
         checkpoint::write(path.as_ref(), &meta, tensors)
     }
 
-    /// Checks that `examples` are of the task's kind and fit the model's T_p and T_f.
+    /// Checks that `examples` are of the task's kind, fit the model's T_p and T_f, and carry
+    /// the scene the vector backbone reads.
     fn check_examples<E: TrainExample>(&self, examples: &[E]) -> Result<(), PredictorError> {
         check_kind(&self.config, examples)?;
+        if self.model_config.backbone.kind().needs_map()
+            && let Some(e) = examples.iter().find(|e| !e.has_scene())
+        {
+            return Err(PredictorError::Input {
+                case: e.case_id().to_owned(),
+                reason: "the example has no scene, and the vector backbone reads one".into(),
+            });
+        }
         if let Some(e) = examples.iter().find(|e| {
             e.observed_steps() != self.model_config.observed_steps
                 || e.future_steps() != self.model_config.future_steps

@@ -1,11 +1,12 @@
 //! What to train: [`TrainConfig`], the training settings (task, alpha, K, epochs, batch,
-//! learning rate, seed, shards and threads) that a trainer runs and a checkpoint records.
+//! learning rate, seed, shards, threads and backbone) that a trainer runs and a checkpoint records.
 
 use planner::Task;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
 use crate::loss::LossConfig;
+use crate::model::Backbone;
 use crate::soft_utility::UtilityParams;
 
 /// The most threads a trainer takes ([`TrainConfig::threads`]).
@@ -47,6 +48,8 @@ pub struct TrainConfig {
     /// Threads the shards of a batch run on (default 1; candle is fastest single-threaded on
     /// each of these small graphs, so parallelism comes from shards). Does not change results.
     pub threads: usize,
+    /// The scene encoder (default: the paper's; `paper` in sidecars written before the field).
+    pub backbone: Backbone,
 }
 
 impl Default for TrainConfig {
@@ -63,6 +66,7 @@ impl Default for TrainConfig {
             utility_noise: 0.0,
             shard: 16,
             threads: 1,
+            backbone: Backbone::Paper,
         }
     }
 }

@@ -2,6 +2,8 @@
 //! (`predictor::toy`): resumption is exact, one seed gives one model, checkpoints load back into
 //! the same forecasts, and bad checkpoints are errors that name their file.
 
+mod backbone;
+
 use std::collections::HashMap;
 
 use planner::{

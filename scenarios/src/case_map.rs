@@ -81,6 +81,9 @@ impl Default for MapBudget {
 pub struct CaseMap {
     /// The kept elements, nearest first (ties: feature order, then along the feature).
     pub elements: Vec<MapElement>,
+    /// Vehicle-lane features in the whole road map the elements were cut from, in range or not
+    /// (0: a map without lanes, which a model can tell from one whose lanes are out of range).
+    pub map_lanes: usize,
 }
 
 impl CaseMap {
@@ -94,10 +97,12 @@ impl CaseMap {
         budget: &MapBudget,
     ) -> Self {
         let mut elements = Vec::new();
+        let mut map_lanes = 0;
         for (feature, f) in map.features.iter().enumerate() {
             let Some((kind, points, closed)) = element_geometry(&f.kind) else {
                 continue;
             };
+            map_lanes += usize::from(kind == MapElementKind::Lane);
             let to_case = |p: &Point3| [(p[0] - origin_m[0]) as f32, (p[1] - origin_m[1]) as f32];
             let mut local: Vec<[f32; 2]> = points.iter().map(to_case).collect();
             if closed {
@@ -111,7 +116,10 @@ impl CaseMap {
                 .then(a.feature.cmp(&b.feature))
         });
         elements.truncate(budget.elements);
-        Self { elements }
+        Self {
+            elements,
+            map_lanes,
+        }
     }
 
     /// The same map in a frame whose origin moved by `-shift_m`: every point plus `shift_m`
@@ -127,6 +135,7 @@ impl CaseMap {
                     ..e.clone()
                 })
                 .collect(),
+            map_lanes: self.map_lanes,
         }
     }
 
@@ -263,6 +272,7 @@ mod tests {
         assert_eq!(m.elements[1].xy_m[0], [19.0, 0.0]);
         assert_eq!(m.elements[1].xy_m[19], [38.0, 0.0]);
         assert_eq!(m.lanes().count(), 3);
+        assert_eq!(m.map_lanes, 2, "two lane features, whatever was kept");
         // A radius of 25 m drops lane 2 and the far piece.
         let near = CaseMap::near(
             &map,
@@ -300,6 +310,8 @@ mod tests {
         assert_eq!(m.elements.len(), 1);
         let e = &m.elements[0];
         assert_eq!(e.kind, MapElementKind::Crosswalk);
+        // The degenerate lane is still a lane of the map, though no element.
+        assert_eq!((m.lanes().count(), m.map_lanes), (0, 1));
         assert_eq!(e.xy_m.len(), 15);
         assert_eq!(e.xy_m[14], [0.0, 0.0]);
     }
