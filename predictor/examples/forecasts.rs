@@ -1,20 +1,32 @@
 //! Runs planning forecasts (`LearnedPredictor::forecast_plans`, one case and its three plans)
-//! for profilers, as `train_steps` does for training: `forecasts [CALLS]` (default 20,000)
-//! trains the paper's model for one epoch on 64 toy crossings, makes 100 warm-up calls, then
-//! CALLS timed ones, and prints the wall time per call and per (case, plan).
+//! for profilers, as `train_steps` does for training: `forecasts [CALLS] [BACKBONE]` (default
+//! 20,000, paper) trains the model for one epoch on 64 toy crossings, makes 100 warm-up calls,
+//! then CALLS timed ones, and prints the wall time per call and per (case, plan).
 
 use std::error::Error;
 
 use planner::{PlanningUtility, plan_candidates};
-use predictor::{Predictor, TrainConfig, Trainer, toy};
+use predictor::{Backbone, Predictor, TrainConfig, Trainer, VectorConfig, toy};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let calls: usize = match std::env::args().nth(1) {
         Some(s) => s.parse().map_err(|e| format!("CALLS ({s:?}): {e}"))?,
         None => 20_000,
     };
-    let examples = toy::plan_examples(64, 3, &PlanningUtility::default())?;
-    let mut trainer = Trainer::for_examples(TrainConfig::default(), &examples)?;
+    let backbone: Backbone = match std::env::args().nth(2) {
+        Some(s) => s.parse()?,
+        None => Backbone::Paper,
+    };
+    let utility = PlanningUtility::default();
+    let examples = match backbone {
+        Backbone::Paper => toy::plan_examples(64, 3, &utility)?,
+        Backbone::Vector => toy::vector_plan_examples(64, 3, &utility, &VectorConfig::default())?,
+    };
+    let config = TrainConfig {
+        backbone,
+        ..TrainConfig::default()
+    };
+    let mut trainer = Trainer::for_examples(config, &examples)?;
     trainer.train_epoch(&examples)?;
     let predictor = trainer.predictor("tip")?;
     let case = toy::case(5);
@@ -28,7 +40,7 @@ fn main() -> Result<(), Box<dyn Error>> {
     }
     let per_call = start.elapsed().as_secs_f64() / calls.max(1) as f64;
     println!(
-        "{calls} calls: {:.2} us per call, {:.2} us per (case, plan)",
+        "{backbone}: {calls} calls: {:.2} us per call, {:.2} us per (case, plan)",
         per_call * 1e6,
         per_call * 1e6 / 3.0
     );

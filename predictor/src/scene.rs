@@ -26,6 +26,7 @@ use crate::model::config::VectorConfig;
 use crate::model::input::{
     AGENT_FEATURES, BOX_SCALE_M, MAP_FEATURES, POS_SCALE_M, SPEED_SCALE_MPS, SceneInput,
 };
+use crate::nn::attention::AttentionMask;
 use crate::nn::segment::Segments;
 
 /// Who an agent of a scene is.
@@ -285,19 +286,22 @@ fn push_agent(scene: &Scene, agent: &SceneAgent, out: &mut Vec<f32>) -> usize {
     n
 }
 
-/// Appends the points of map element `xy_m` (at most `max_points`) of `kind` to `out`;
-/// returns how many.
+/// Appends the points of map element `xy_m` of `kind` to `out`: of its first `max_points`,
+/// every `stride`-th and the last. Returns how many.
 fn push_element(
     scene: &Scene,
     kind: MapElementKind,
     xy_m: &[[f32; 2]],
-    max_points: usize,
+    (max_points, stride): (usize, usize),
     out: &mut Vec<f32>,
 ) -> usize {
-    let points: Vec<[f32; 2]> = xy_m
+    let read = &xy_m[..xy_m.len().min(max_points)];
+    let last = read.len().saturating_sub(1);
+    let points: Vec<[f32; 2]> = read
         .iter()
-        .take(max_points)
-        .map(|&p| scene.local(p))
+        .enumerate()
+        .filter(|(i, _)| i % stride.max(1) == 0 || *i == last)
+        .map(|(_, &p)| scene.local(p))
         .collect();
     let kind = MapElementKind::ALL
         .iter()
@@ -331,12 +335,23 @@ pub fn scene_input(
     observed_steps: usize,
 ) -> Result<SceneInput, PredictorError> {
     let b = scenes.len();
-    let (na, nm) = (v.agents, v.map_elements);
+    // The most agents and map elements of any example (at least the pair and one element).
+    let na = scenes
+        .iter()
+        .map(|s| s.agents.len())
+        .fold(2, usize::max)
+        .min(v.agents.max(2));
+    let nm = scenes
+        .iter()
+        .map(|s| s.map.elements.len())
+        .fold(1, usize::max)
+        .min(v.map_elements.max(1));
     let mut agent_points = Vec::new();
     let mut map_points = Vec::new();
     let mut agent_segments = Segments::new(b * na);
     let mut map_segments = Segments::new(b * nm);
-    let mut key_valid = Vec::with_capacity(b * (na + nm));
+    let mut keys = Vec::with_capacity(b * (na + nm));
+    let mut queries = Vec::with_capacity(b * na);
     for (i, scene) in scenes.iter().enumerate() {
         if scene.agents.iter().any(|a| a.xy_m.len() != observed_steps) {
             return Err(PredictorError::Config {
@@ -353,16 +368,23 @@ pub fn scene_input(
             if n > 0 {
                 agent_segments.push(i * na + slot, n)?;
             }
-            key_valid.push(n > 0);
+            keys.push(n > 0);
+            queries.push(n > 0);
         }
         for slot in 0..nm {
             let n = scene.map.elements.get(slot).map_or(0, |e| {
-                push_element(scene, e.kind, &e.xy_m, v.map_points, &mut map_points)
+                push_element(
+                    scene,
+                    e.kind,
+                    &e.xy_m,
+                    (v.map_points, v.map_stride),
+                    &mut map_points,
+                )
             });
             if n > 0 {
                 map_segments.push(i * nm + slot, n)?;
             }
-            key_valid.push(n > 0);
+            keys.push(n > 0);
         }
     }
     let dev = Device::Cpu;
@@ -392,11 +414,16 @@ pub fn scene_input(
         map_points.len() / MAP_FEATURES,
     );
     Ok(SceneInput {
+        agents: na,
+        map_elements: nm,
         agent_points: Tensor::from_vec(agent_points, (agent_rows, AGENT_FEATURES), &dev)?,
         agent_segments: Arc::new(agent_segments),
         map_points: Tensor::from_vec(map_points, (map_rows, MAP_FEATURES), &dev)?,
         map_segments: Arc::new(map_segments),
-        key_valid: Arc::new(key_valid),
+        mask: AttentionMask {
+            keys: Arc::new(keys),
+            queries: Arc::new(queries),
+        },
         plans,
         rotations: Arc::new(scenes.iter().map(|s| s.rotation()).collect()),
     })

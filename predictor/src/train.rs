@@ -39,6 +39,7 @@ use crate::loss::{LossConfig, LossValues, loss};
 use crate::metrics::EpochMetrics;
 use crate::model::{Backbone, Head, ModelConfig, TipModel};
 use crate::nn::adam::{Adam, AdamConfig};
+use crate::nn::host::with_host;
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{self, Stream};
 use crate::train_config::TrainConfig;
@@ -504,6 +505,9 @@ fn mean(sum: &LossValues, n: usize) -> LossValues {
 }
 
 /// `total` plus the gradients of `more`, variable by variable (the variables of `varmap`).
+/// The sums are taken on the host: candle's addition hands a tensor of 64k elements or more
+/// (the vector backbone's output layer) to its own thread pool, whose barrier costs more than
+/// the sum on a busy machine; the result is the same element by element.
 fn add_gradients(
     mut total: GradStore,
     more: &GradStore,
@@ -514,7 +518,12 @@ fn add_gradients(
             continue;
         };
         let sum = match total.get(var.as_tensor()) {
-            Some(t) => (t + g)?,
+            Some(t) => {
+                let v = with_host(t, |a| {
+                    with_host(g, |b| Ok(a.iter().zip(b).map(|(a, b)| a + b).collect()))
+                })?;
+                Tensor::from_vec(v, t.shape(), t.device())?
+            }
             None => g.clone(),
         };
         total.insert(var.as_tensor(), sum);

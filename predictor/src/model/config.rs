@@ -128,8 +128,11 @@ pub struct VectorConfig {
     pub agents: usize,
     /// Map elements encoded, nearest first, at most ([`scenarios::case_map::MapBudget`]).
     pub map_elements: usize,
-    /// Points per map element, at most.
+    /// Points read of each map element, at most (the map budget's 20).
     pub map_points: usize,
+    /// Of those, every `map_stride`-th is a point of the encoder, and the last (the element's
+    /// end): 2 turns 20 points 1 m apart into 11, halving the encoder's largest cost.
+    pub map_stride: usize,
     /// Width of the first per-point layer of both polyline encoders.
     pub point_hidden: usize,
     /// Attention layers (agents attending to agents and map elements).
@@ -141,13 +144,14 @@ pub struct VectorConfig {
 }
 
 impl Default for VectorConfig {
-    /// 8 agents, the map budget's 64 elements of 20 points, 3 layers of 4 heads, decoder 128:
-    /// about 300k parameters with 64-wide tokens at K = 6.
+    /// 8 agents, the map budget's 64 elements of 20 points read every 2 m, 3 layers of 4
+    /// heads, decoder 128: about 300k parameters with 64-wide tokens at K = 6.
     fn default() -> Self {
         Self {
             agents: 8,
             map_elements: 64,
             map_points: 20,
+            map_stride: 2,
             point_hidden: 32,
             layers: 3,
             heads: 4,
@@ -350,6 +354,7 @@ impl ModelConfig {
         if let BackboneConfig::Vector(v) = &self.backbone {
             if v.map_elements == 0
                 || v.map_points == 0
+                || v.map_stride == 0
                 || v.point_hidden == 0
                 || v.layers == 0
                 || v.heads == 0
@@ -422,7 +427,7 @@ mod tests {
         let json = serde_json::to_string(&cfg).unwrap();
         assert_eq!(
             json,
-            r#"{"k":6,"hidden":64,"observed_steps":11,"future_steps":80,"joint":false,"dropout":0.1,"joint_agents":2,"backbone":"vector","vector":{"agents":8,"map_elements":64,"map_points":20,"point_hidden":32,"layers":3,"heads":4,"decoder_hidden":128}}"#
+            r#"{"k":6,"hidden":64,"observed_steps":11,"future_steps":80,"joint":false,"dropout":0.1,"joint_agents":2,"backbone":"vector","vector":{"agents":8,"map_elements":64,"map_points":20,"map_stride":2,"point_hidden":32,"layers":3,"heads":4,"decoder_hidden":128}}"#
         );
         assert_eq!(serde_json::from_str::<ModelConfig>(&json).unwrap(), cfg);
         let no_sizes = json.split(r#","vector""#).next().unwrap().to_owned() + "}";

@@ -22,6 +22,7 @@ use std::sync::Arc;
 
 use candle_core::Tensor;
 
+use crate::nn::attention::AttentionMask;
 use crate::nn::segment::Segments;
 
 /// Positions and plans are divided by this in the vector backbone's frame, m.
@@ -54,10 +55,16 @@ pub struct ModelInput {
 
 /// The scenes of a batch in the vector backbone's frame: every valid agent point and map point,
 /// packed (only real points; [`Segments`] say whose they are), the plans, and each example's
-/// rotation back to the case frame. Slot `b A + a` is agent a of example b (A the backbone's
-/// agents), slot `b M + e` its map element e (M its map elements).
+/// rotation back to the case frame. Slot `b A + a` is agent a of example b, slot `b M + e` its
+/// map element e, with A and M the most any example of the batch has (at most the backbone's
+/// [`crate::model::VectorConfig`] sizes): padding slots are masked, so how many there are
+/// changes no real token.
 #[derive(Debug, Clone)]
 pub struct SceneInput {
+    /// Agent slots per example, A.
+    pub agents: usize,
+    /// Map-element slots per example, M.
+    pub map_elements: usize,
     /// Agent points [N_a, [`AGENT_FEATURES`]].
     pub agent_points: Tensor,
     /// Which agent slot each run of agent points belongs to (B A slots).
@@ -66,9 +73,9 @@ pub struct SceneInput {
     pub map_points: Tensor,
     /// Which map slot each run of map points belongs to (B M slots).
     pub map_segments: Arc<Segments>,
-    /// Whether each token is present, [B, A + M] row-major (per example its agents, then its
-    /// map elements): what attention may look at.
-    pub key_valid: Arc<Vec<bool>>,
+    /// Which tokens attention may look at and which agents it computes: keys [B, A + M]
+    /// row-major (per example its agents, then its map elements), queries the agents [B, A].
+    pub mask: AttentionMask,
     /// The plans in the frame [B, P, T_f 2] (planning model; `None` for the joint model).
     pub plans: Option<Tensor>,
     /// Each example's (cos, sin) of the object's heading: the rotation from the frame back to

@@ -33,17 +33,18 @@ use super::ModelOutput;
 use super::config::{Head, ModelConfig, VectorConfig};
 use super::input::{AGENT_FEATURES, MAP_FEATURES, ModelInput, OUTPUT_SCALE_M, SceneInput};
 use crate::error::PredictorError;
-use crate::nn::attention::attention;
+use crate::nn::attention::{AttentionMask, projected_attention};
 use crate::nn::frame::rotate_scale;
 use crate::nn::layers::{Linear, dropout};
 use crate::nn::norm::LayerNorm;
-use crate::nn::segment::{Segments, segment_max};
+use crate::nn::pointnet::PointNet;
+use crate::nn::segment::Segments;
 
-/// A PointNet encoder of polylines: per point two layers, max over the polyline, one layer.
+/// A PointNet encoder of polylines: per point two layers, max over the polyline (one fused
+/// operation, [`PointNet`]), then one layer.
 #[derive(Debug, Clone)]
 struct PolylineEncoder {
-    point1: Linear,
-    point2: Linear,
+    points: PointNet,
     out: Linear,
 }
 
@@ -55,17 +56,14 @@ impl PolylineEncoder {
         vb: VarBuilder,
     ) -> candle_core::Result<Self> {
         Ok(Self {
-            point1: Linear::new(features, point_hidden, vb.pp("point1"))?,
-            point2: Linear::new(point_hidden, h, vb.pp("point2"))?,
+            points: PointNet::new(features, point_hidden, h, vb.clone())?,
             out: Linear::new(h, h, vb.pp("out"))?,
         })
     }
 
     /// One token per slot [slots, H] from the packed points [N, F].
     fn forward(&self, points: &Tensor, segments: &Arc<Segments>) -> candle_core::Result<Tensor> {
-        let p = self.point1.forward_relu(points)?;
-        let p = self.point2.forward_relu(&p)?;
-        self.out.forward(&segment_max(&p, segments)?)
+        self.out.forward(&self.points.forward(points, segments)?)
     }
 }
 
@@ -101,13 +99,14 @@ impl AttentionLayer {
         &self,
         x: &Tensor,
         map: &Tensor,
-        key_valid: &Arc<Vec<bool>>,
+        mask: &AttentionMask,
         heads: usize,
     ) -> candle_core::Result<Tensor> {
         let tokens = Tensor::cat(&[x, map], 1)?;
         let q = self.q.forward(&self.norm_q.forward(x)?)?;
-        let kv = self.kv.forward(&self.norm_kv.forward(&tokens)?)?;
-        let x = (x + self.out.forward(&attention(&q, &kv, key_valid, heads)?)?)?;
+        let kv = (self.kv.weight(), self.kv.bias());
+        let att = projected_attention(&q, &self.norm_kv.forward(&tokens)?, kv, mask, heads)?;
+        let x = (x + self.out.forward(&att)?)?;
         let f = self.ff1.forward_relu(&self.norm_ff.forward(&x)?)?;
         &x + self.ff2.forward(&f)?
     }
@@ -179,7 +178,7 @@ impl VectorNet {
     ) -> Result<ModelOutput, PredictorError> {
         let scene = self.check_scene(input, b, p)?;
         let cfg = &self.cfg;
-        let (h, na, nm) = (cfg.hidden, self.v.agents, self.v.map_elements);
+        let (h, na, nm) = (cfg.hidden, scene.agents, scene.map_elements);
         let (k, tf, a) = (cfg.k, cfg.future_steps, cfg.agents());
         let agents = self
             .agents
@@ -191,7 +190,7 @@ impl VectorNet {
             .reshape((b, nm, h))?;
         let mut x = agents;
         for layer in &self.layers {
-            x = layer.forward(&x, &map, &scene.key_valid, self.v.heads)?;
+            x = layer.forward(&x, &map, &scene.mask, self.v.heads)?;
         }
         let x = self.norm.forward(&x)?;
         let context = match (&self.task, &scene.plans) {
@@ -231,7 +230,28 @@ impl VectorNet {
                 "no scene (the examples or cases were built without one)".into(),
             ));
         };
-        let (na, nm) = (self.v.agents, self.v.map_elements);
+        let (na, nm) = (scene.agents, scene.map_elements);
+        if na > self.v.agents.max(2)
+            || na < self.cfg.encoded_agents()
+            || nm > self.v.map_elements.max(1)
+            || scene.agent_segments.slots() != b * na
+            || scene.map_segments.slots() != b * nm
+            || scene.mask.keys.len() != b * (na + nm)
+            || scene.mask.queries.len() != b * na
+            || scene.rotations.len() != b
+        {
+            return Err(bad(format!(
+                "{na} agent and {nm} map slots per example ({} and {} in all), {} key and {} query flags and {} rotations for {b} examples; the backbone takes {} to {} agents and at most {} map elements",
+                scene.agent_segments.slots(),
+                scene.map_segments.slots(),
+                scene.mask.keys.len(),
+                scene.mask.queries.len(),
+                scene.rotations.len(),
+                self.cfg.encoded_agents(),
+                self.v.agents,
+                self.v.map_elements
+            )));
+        }
         let points = |t: &Tensor, s: &Segments, f: usize, what: &str| {
             if t.dims() != [s.rows(), f] {
                 return Err(bad(format!(
@@ -242,19 +262,6 @@ impl VectorNet {
             }
             Ok(())
         };
-        if scene.agent_segments.slots() != b * na
-            || scene.map_segments.slots() != b * nm
-            || scene.key_valid.len() != b * (na + nm)
-            || scene.rotations.len() != b
-        {
-            return Err(bad(format!(
-                "{} agent slots, {} map slots, {} key flags and {} rotations for {b} examples of {na} agents and {nm} map elements",
-                scene.agent_segments.slots(),
-                scene.map_segments.slots(),
-                scene.key_valid.len(),
-                scene.rotations.len()
-            )));
-        }
         points(
             &scene.agent_points,
             &scene.agent_segments,

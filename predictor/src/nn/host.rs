@@ -1,5 +1,6 @@
 //! Reading f32 tensor memory on the CPU, for the fused operations ([`crate::nn::distance_ops`],
-//! [`crate::nn::lstm`]) that work on raw buffers instead of chains of small tensor operations.
+//! [`crate::nn::lstm`]) that work on raw buffers instead of chains of small tensor operations,
+//! and running their loops vectorised for the CPU at hand ([`vectorized`]).
 
 use candle_core::{CpuStorage, Layout, Result, Storage, Tensor};
 
@@ -22,4 +23,16 @@ pub fn with_host<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> Result<R>) -> Result<R
         Storage::Cpu(cpu) => f(cpu_slice(cpu, layout)?),
         _ => candle_core::bail!("fused op runs on the CPU only"),
     }
+}
+
+/// Runs `op` compiled for the widest instruction set the CPU has (AVX2 with FMA, or the
+/// baseline), through `pulp`'s runtime dispatch (the crate `gemm` dispatches with): the loops
+/// of `op.with_simd`, and the `#[inline(always)]` functions they call, vectorise 8 lanes wide
+/// with fused multiply-adds instead of baseline x86-64's 4 lanes. `op` is a type whose
+/// `with_simd` is `#[inline(always)]` (a closure would be compiled apart, for the baseline).
+/// Results do not depend on the instruction set: the loops compute lane by lane in a fixed
+/// order (the compiler never reorders float arithmetic), and `mul_add` is one exactly rounded
+/// operation on every path.
+pub fn vectorized<Op: pulp::WithSimd>(op: Op) -> Op::Output {
+    pulp::Arch::new().dispatch(op)
 }

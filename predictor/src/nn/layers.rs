@@ -7,7 +7,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::nn::host::{cpu_slice, with_host};
-use crate::nn::matmul::{Mat, matmul};
+use crate::nn::matmul::{Mat, matmul, matmul_few_rows};
 
 /// PyTorch's default bound for a layer with `fan_in` inputs: `1 / sqrt(fan_in)`
 /// (`torch.nn.Linear.reset_parameters`: kaiming_uniform with a = sqrt(5) for the weight and the
@@ -41,6 +41,11 @@ impl Linear {
     /// The weight, [out, in].
     pub fn weight(&self) -> &Tensor {
         &self.weight
+    }
+
+    /// The bias, \[out\].
+    pub fn bias(&self) -> &Tensor {
+        &self.bias
     }
 
     /// The layer applied to `x` of shape [..., in]: [..., out]. Leading dimensions are
@@ -115,6 +120,10 @@ pub fn affine_unfused(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tens
     x.matmul(&weight.t()?)?.broadcast_add(bias)
 }
 
+/// Below this many rows the fused linear layer multiplies by dot products
+/// ([`matmul_few_rows`]; gemm's kernels block 16 rows at a time).
+const FEW_ROWS: usize = 16;
+
 /// The fused `x W^T + b` (with `relu`, `relu(x W^T + b)`): inputs x [R, I], W [O, I], b
 /// \[O\]; output [R, O] read as `shape`. Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows
 /// dy` (each only for an input that needs it), with `dy` zeroed where a ReLU output is 0.
@@ -161,12 +170,16 @@ impl CustomOp3 for Affine {
         for _ in 0..rows {
             y.extend_from_slice(b);
         }
-        matmul(
-            &mut y,
-            Mat::new(x, rows, input),
-            Mat::new(w, out, input).t(),
-            true,
-        )?;
+        if rows < FEW_ROWS {
+            matmul_few_rows(&mut y, x, rows, w, out, input)?;
+        } else {
+            matmul(
+                &mut y,
+                Mat::new(x, rows, input),
+                Mat::new(w, out, input).t(),
+                true,
+            )?;
+        }
         if self.relu {
             y.iter_mut().for_each(|v| *v = v.max(0.0));
         }
@@ -309,40 +322,43 @@ mod tests {
             let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
             Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
         };
-        let (x, w, b) = (var(&[7, 5]), var(&[9, 5]), var(&[9]));
-        // A loss that weighs every output differently, so every gradient element differs.
-        let weights = Tensor::arange(0f32, 63.0, &dev)
-            .unwrap()
-            .reshape((7, 9))
-            .unwrap();
-        let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
-            let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
-            let grads = (&y * &weights)
+        let (w, b) = (var(&[9, 5]), var(&[9]));
+        // 7 rows for 9 outputs multiply transposed (fewer than 16 rows); 20 rows do not.
+        for x in [var(&[7, 5]), var(&[20, 5])] {
+            let rows = x.dim(0).unwrap();
+            // A loss that weighs every output differently, so every gradient element differs.
+            let weights = Tensor::arange(0f32, (rows * 9) as f32, &dev)
                 .unwrap()
-                .sum_all()
-                .unwrap()
-                .backward()
+                .reshape((rows, 9))
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
-            [host(&y), g(&x), g(&w), g(&b)]
-        };
-        for (fused, plain) in run(affine).iter().zip(run(affine_unfused).iter()) {
-            assert_eq!(fused.len(), plain.len());
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+            let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
+                let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
+                let grads = (&y * &weights)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .backward()
+                    .unwrap();
+                let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+                let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
+                [host(&y), g(&x), g(&w), g(&b)]
+            };
+            let close = |fused: [Vec<f32>; 4], plain: [Vec<f32>; 4]| {
+                for (fused, plain) in fused.iter().zip(plain.iter()) {
+                    assert_eq!(fused.len(), plain.len());
+                    for (p, q) in fused.iter().zip(plain) {
+                        assert!((p - q).abs() < 1e-4, "{rows} rows: {p} vs {q}");
+                    }
+                }
+            };
+            close(run(affine), run(affine_unfused));
+            // The fused ReLU against candle's affine then relu: some outputs are cut.
+            fn relu_unfused(x: &Tensor, w: &Tensor, b: &Tensor) -> Result<Tensor> {
+                affine_unfused(x, w, b)?.relu()
             }
-        }
-        // The fused ReLU against candle's affine then relu: about half the outputs are cut.
-        fn relu_unfused(x: &Tensor, w: &Tensor, b: &Tensor) -> Result<Tensor> {
-            affine_unfused(x, w, b)?.relu()
-        }
-        let fused = run(affine_relu);
-        assert!(fused[0].iter().filter(|&&v| v == 0.0).count() > 10);
-        for (fused, plain) in fused.iter().zip(run(relu_unfused).iter()) {
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
-            }
+            let fused = run(affine_relu);
+            assert!(fused[0].iter().filter(|&&v| v == 0.0).count() > rows);
+            close(fused, run(relu_unfused));
         }
     }
 

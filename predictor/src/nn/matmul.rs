@@ -8,6 +8,8 @@
 
 use candle_core::Result;
 
+use crate::nn::host::vectorized;
+
 /// A row-major matrix buffer of `rows` x `cols`, read as itself or as its transpose.
 #[derive(Debug, Clone, Copy)]
 pub struct Mat<'a> {
@@ -56,6 +58,101 @@ impl<'a> Mat<'a> {
             (cols, 1)
         } else {
             (1, cols)
+        }
+    }
+}
+
+/// `out[r, o] += sum_i x[r, i] w[o, i]` for `x` [rows, k] and `w` [n, k], both row-major: the
+/// product by a transposed weight for few rows (one case's decoder at inference, its few
+/// agents), which `gemm` pads to 16-row register blocks. Rows of dot products over eight lanes,
+/// up to four rows per pass over `w`. Errors when the buffer lengths disagree.
+pub fn matmul_few_rows(
+    out: &mut [f32],
+    x: &[f32],
+    rows: usize,
+    w: &[f32],
+    n: usize,
+    k: usize,
+) -> Result<()> {
+    if x.len() != rows * k || w.len() != n * k || out.len() != rows * n {
+        candle_core::bail!(
+            "few-row matmul: x {} for [{rows}, {k}], w {} for [{n}, {k}], out {}",
+            x.len(),
+            w.len(),
+            out.len()
+        );
+    }
+    vectorized(FewRows {
+        out,
+        x,
+        rows,
+        w,
+        n,
+        k,
+    });
+    Ok(())
+}
+
+/// The work of [`matmul_few_rows`], run by [`vectorized`].
+struct FewRows<'a> {
+    out: &'a mut [f32],
+    x: &'a [f32],
+    rows: usize,
+    w: &'a [f32],
+    n: usize,
+    k: usize,
+}
+
+impl pulp::WithSimd for FewRows<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            out,
+            x,
+            rows,
+            w,
+            n,
+            k,
+        } = self;
+        let mut r = 0;
+        while r < rows {
+            let take = (rows - r).min(4);
+            let (xs, os) = (&x[r * k..(r + take) * k], &mut out[r * n..(r + take) * n]);
+            match take {
+                4 => dots::<4>(os, xs, w, n, k),
+                3 => dots::<3>(os, xs, w, n, k),
+                2 => dots::<2>(os, xs, w, n, k),
+                _ => dots::<1>(os, xs, w, n, k),
+            }
+            r += take;
+        }
+    }
+}
+
+/// [`matmul_few_rows`] for exactly `R` rows: each row's dot product with each weight row in
+/// eight lanes (fused multiply-adds), the lanes then summed in order.
+#[inline(always)]
+fn dots<const R: usize>(out: &mut [f32], x: &[f32], w: &[f32], n: usize, k: usize) {
+    for (o, wrow) in w.chunks_exact(k).enumerate().take(n) {
+        let (wl, wrest) = wrow.as_chunks::<8>();
+        let mut acc = [[0f32; 8]; R];
+        for (r, a) in acc.iter_mut().enumerate() {
+            let (xl, _) = x[r * k..(r + 1) * k].as_chunks::<8>();
+            for (xc, wc) in xl.iter().zip(wl) {
+                for l in 0..8 {
+                    a[l] = xc[l].mul_add(wc[l], a[l]);
+                }
+            }
+        }
+        for (r, a) in acc.iter().enumerate() {
+            let mut sum: f32 = a.iter().sum();
+            let xrest = &x[r * k + 8 * wl.len()..(r + 1) * k];
+            for (a, b) in xrest.iter().zip(wrest) {
+                sum = a.mul_add(*b, sum);
+            }
+            out[r * n + o] += sum;
         }
     }
 }
@@ -172,6 +269,35 @@ mod tests {
         assert_eq!(btb, [2.0, 1.0, 1.0, 2.0]);
         // Mismatched inner sizes are an error, not a panic.
         assert!(matmul(&mut out, Mat::new(&a, 2, 3), Mat::new(&a, 2, 3), false).is_err());
+    }
+
+    #[test]
+    fn few_rows_multiply_as_gemm_does() {
+        // 1 to 7 rows (a pass of four plus the rest) of k = 21 (two lanes of eight and five
+        // more) against 13 outputs: the same sums as gemm's, to rounding.
+        let k = 21;
+        let w: Vec<f32> = (0..13 * k)
+            .map(|i| ((i * 7 % 11) as f32 - 5.0) / 3.0)
+            .collect();
+        for rows in 1..8 {
+            let x: Vec<f32> = (0..rows * k)
+                .map(|i| ((i * 5 % 9) as f32 - 4.0) / 2.0)
+                .collect();
+            let mut fast = vec![1f32; rows * 13];
+            matmul_few_rows(&mut fast, &x, rows, &w, 13, k).unwrap();
+            let mut slow = vec![1f32; rows * 13];
+            matmul(
+                &mut slow,
+                Mat::new(&x, rows, k),
+                Mat::new(&w, 13, k).t(),
+                true,
+            )
+            .unwrap();
+            for (a, b) in fast.iter().zip(&slow) {
+                assert!((a - b).abs() < 1e-4, "{rows} rows: {a} vs {b}");
+            }
+        }
+        assert!(matmul_few_rows(&mut [0.0; 3], &[0.0; 4], 2, &[0.0; 6], 3, 2).is_err());
     }
 
     #[test]

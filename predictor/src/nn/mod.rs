@@ -7,9 +7,10 @@
 //! - [`layers`]: a fused linear layer (PyTorch's initialisation; with or without a ReLU) and
 //!   seeded dropout;
 //! - [`lstm`]: a single-layer LSTM over a whole sequence as one operation;
-//! - [`segment`], [`norm`], [`attention`], [`frame`]: the vector backbone's pieces, one
-//!   operation each: max-pooling over the packed points of each polyline, layer normalisation,
-//!   masked multi-head attention, and the per-example rotation back to the case frame;
+//! - [`pointnet`], [`segment`], [`norm`], [`attention`], [`frame`]: the vector backbone's
+//!   pieces, one operation each: a PointNet polyline encoder (two point layers and the max over
+//!   each polyline's packed points), the max alone, layer normalisation, masked multi-head
+//!   attention, and the per-example rotation back to the case frame;
 //! - [`distance_ops`]: the distance reductions of the losses and utilities as one operation
 //!   each;
 //! - [`adam`]: Adam with its state open for checkpoints;
@@ -25,5 +26,6 @@ pub mod layers;
 pub mod lstm;
 pub mod matmul;
 pub mod norm;
+pub mod pointnet;
 pub mod seed;
 pub mod segment;
