@@ -95,6 +95,12 @@ pub enum Error {
          chooses no plan for the ego to drive"
     )]
     NotPlanning(Task),
+    /// `--backbone` given beside named predictors, whose checkpoints carry their own.
+    #[error(
+        "--backbone {0} chooses the backbone of the models a run trains briefly; the named \
+         predictors' checkpoints carry their own (drop --backbone, or name no predictor)"
+    )]
+    BackboneOfNamed(predictor::Backbone),
     /// The replan interval is not a positive number of seconds.
     #[error("replan interval {0} s is not a positive number")]
     ReplanInterval(f32),

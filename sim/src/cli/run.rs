@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use planner::Task;
+use predictor::Backbone;
 use reactors::ReactorKind;
 use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan};
 
@@ -17,7 +18,7 @@ use super::train::AgentArgs;
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
-    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`).
+    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `backbone`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
@@ -53,6 +54,10 @@ pub struct RunArgs {
     /// Time between replans of a closed-loop rollout, s [default: 1].
     #[arg(long)]
     replan_s: Option<f32>,
+    /// Backbone of the TAP and TIP trained briefly when no predictor is named: paper or vector
+    /// [default: paper]; named checkpoints carry their own.
+    #[arg(long)]
+    backbone: Option<Backbone>,
     /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
     /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
     /// curves, and the brief trainings' curves when TAP and TIP are trained here.
@@ -89,6 +94,7 @@ impl RunArgs {
             default_cases: self.default_cases,
             closed_loop: self.closed_loop.then_some(true),
             replan_s: self.replan_s,
+            backbone: self.backbone,
         }
     }
 

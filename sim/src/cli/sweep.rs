@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 use planner::Task;
-use predictor::TrainConfig;
+use predictor::{Backbone, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::sweep::{SweepAxis, SweepSpec, run_sweep};
 
@@ -53,6 +53,9 @@ pub struct SweepArgs {
     /// Gaussian noise on the task loss's estimated utilities, as a fraction of their magnitude.
     #[arg(long, default_value_t = 0.0)]
     utility_noise: f64,
+    /// The scene encoder of every model: `paper` or `vector` (its sets are built with maps).
+    #[arg(long, default_value = "paper")]
+    backbone: Backbone,
     /// Output folder: tables.md, summary.csv, runs.csv, sweep.json, one SVG per reactor, and
     /// the checkpoints under models/ (reused when the sweep runs again).
     #[arg(long, default_value = "sweep")]
@@ -78,6 +81,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
             k: args.k_fixed,
             epochs: args.epochs,
             utility_noise: args.utility_noise,
+            backbone: args.backbone,
             ..TrainConfig::default()
         },
         train_cases: args.train_cases,

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use planner::Task;
-use predictor::TrainConfig;
+use predictor::{Backbone, TrainConfig};
 use reactors::ReactorKind;
 use sim::engine::training::{Watch, training_sets};
 use sim::engine::{Agents, EvalSettings, Layout, Recorder, train_model};
@@ -73,6 +73,10 @@ pub struct TrainArgs {
     /// (the paper's robustness study: 0.25).
     #[arg(long, default_value_t = 0.0)]
     utility_noise: f64,
+    /// The scene encoder: `paper` (the pair's past positions) or `vector` (every agent's state
+    /// and the map around the pair; its sets are built with maps).
+    #[arg(long, default_value = "paper")]
+    backbone: Backbone,
     #[command(flatten)]
     agents: AgentArgs,
     /// Write a Rerun recording of the training to this `.rrd` file: loss terms, validation
@@ -95,9 +99,11 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         args.validation_cases,
         args.seed,
         &agents,
-    )?;
+    )?
+    .for_backbone(args.backbone)?;
     eprintln!(
-        "training on {} cases ({}), validating on {} ({})",
+        "training the {} backbone on {} cases ({}), validating on {} ({})",
+        args.backbone,
         sets.train.cases.len(),
         sets.train.source,
         sets.validation.cases.len(),
@@ -111,6 +117,7 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         seed: args.seed,
         temperature: args.temperature,
         utility_noise: args.utility_noise,
+        backbone: args.backbone,
         ..TrainConfig::default()
     };
     let mut recorder = args

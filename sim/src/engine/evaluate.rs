@@ -9,7 +9,7 @@ use planner::{
     WarningDecision, WarningUtility, accuracy, decide_warning, is_parked, joint_accuracy,
     optimal_plan, plan_candidates, plan_utilities,
 };
-use predictor::Predictor;
+use predictor::{Predictor, SceneCounts, SceneFlags};
 use rayon::prelude::*;
 use reactors::ReactorKind;
 use scenarios::case::{Case, PlanKind, SkipReason};
@@ -77,6 +77,22 @@ impl Scorer {
         match self {
             Scorer::Predictor(p) => p.name(),
             Scorer::Blind => "blind".into(),
+        }
+    }
+
+    /// Whether it reads the map around a case ([`Predictor::needs_map`]).
+    pub fn needs_map(&self) -> bool {
+        match self {
+            Scorer::Predictor(p) => p.needs_map(),
+            Scorer::Blind => false,
+        }
+    }
+
+    /// What it masks of `case`'s input ([`Predictor::masked_inputs`]).
+    pub fn masked_inputs(&self, case: &Case) -> Option<SceneFlags> {
+        match self {
+            Scorer::Predictor(p) => p.masked_inputs(case),
+            Scorer::Blind => None,
         }
     }
 }
@@ -285,9 +301,13 @@ pub fn evaluate(
     evaluate_detailed(set, settings, predictors, &[]).map(|(results, _)| results)
 }
 
-/// One case through the loop: its truth and each predictor's record, with the details kept when
-/// `keep` (a recorded case).
-type CaseOutcome = Option<(Truth, Vec<CaseRecord>, Option<CaseDetail>)>;
+/// One case through the loop: its truth, each predictor's record and what it masked, with the
+/// details kept when `keep` (a recorded case).
+type CaseOutcome = Option<(
+    Truth,
+    Vec<(CaseRecord, Option<SceneFlags>)>,
+    Option<CaseDetail>,
+)>;
 
 /// [`evaluate`], also returning the details of the cases at `recorded` (indices into
 /// `set.cases`, ascending), in case order; parked egos give no detail. The other cases cost
@@ -316,6 +336,11 @@ pub fn evaluate_detailed(
             let keep = recorded.binary_search(&index).is_ok();
             let (records, forecasts): (Vec<CaseRecord>, Vec<CaseForecast>) =
                 scored.into_iter().unzip();
+            let records = records
+                .into_iter()
+                .zip(predictors)
+                .map(|(r, p)| (r, p.masked_inputs(case)))
+                .collect();
             let detail = keep.then(|| CaseDetail {
                 index,
                 truth: truth.clone(),
@@ -339,6 +364,7 @@ fn gather(
         .iter()
         .map(|_| Vec::with_capacity(per_case.len()))
         .collect();
+    let mut masked: Vec<Option<SceneCounts>> = vec![None; predictors.len()];
     let mut details = Vec::new();
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
     let mut tied_truths = 0;
@@ -354,8 +380,11 @@ fn gather(
             }
             Truth::Warning { label, .. } => class_counts[usize::from(label)] += 1,
         }
-        for (run, r) in runs.iter_mut().zip(records) {
+        for ((run, counts), (r, flags)) in runs.iter_mut().zip(&mut masked).zip(records) {
             run.push(r);
+            if let Some(flags) = flags {
+                counts.get_or_insert_with(SceneCounts::default).add(&flags);
+            }
         }
         details.extend(detail);
     }
@@ -375,9 +404,11 @@ fn gather(
         runs: predictors
             .iter()
             .zip(runs)
-            .map(|(p, cases)| PredictorRun {
+            .zip(masked)
+            .map(|((p, cases), masked_inputs)| PredictorRun {
                 predictor: p.name(),
                 metrics: Metrics::of(&cases),
+                masked_inputs,
                 cases,
             })
             .collect(),

@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 use planner::Task;
+use predictor::Backbone;
 use reactors::ReactorKind;
 use serde::Deserialize;
 
@@ -14,7 +15,7 @@ use super::dataset::DEFAULT_SET_CASES;
 use super::evaluate::EvalSettings;
 use super::predictors::PredictorSpec;
 use super::rollout::settings::{DEFAULT_REPLAN_S, RolloutSettings};
-use crate::Result;
+use crate::{Error, Result};
 
 /// The options of a run as given, each optional: the keys of the TOML experiment file
 /// (`--config`), and what the flags set. Unknown keys are errors.
@@ -41,6 +42,9 @@ pub struct RunOptions {
     pub closed_loop: Option<bool>,
     /// Time between replans of a closed loop, s [default: [`DEFAULT_REPLAN_S`]].
     pub replan_s: Option<f32>,
+    /// The backbone of the models trained briefly when no predictor is named [default:
+    /// paper].
+    pub backbone: Option<Backbone>,
 }
 
 impl RunOptions {
@@ -59,6 +63,7 @@ impl RunOptions {
             default_cases: self.default_cases.or(base.default_cases),
             closed_loop: self.closed_loop.or(base.closed_loop),
             replan_s: self.replan_s.or(base.replan_s),
+            backbone: self.backbone.or(base.backbone),
         }
     }
 }
@@ -80,9 +85,9 @@ pub enum RunData {
 pub enum Predictors {
     /// The ones named.
     Named(Vec<PredictorSpec>),
-    /// None named: the built-in ones ([`PredictorSpec::BUILT_IN`]) and TAP and TIP trained
-    /// briefly beside the results file.
-    BuiltInAndBrief,
+    /// None named: the built-in ones ([`PredictorSpec::BUILT_IN`]) and TAP and TIP of this
+    /// backbone trained briefly beside the results file.
+    BuiltInAndBrief(Backbone),
 }
 
 /// Open-loop scoring or closed-loop rollouts.
@@ -121,8 +126,9 @@ impl RunPlan {
     /// The plan of `options` (the flags already laid over the file: [`RunOptions::over`]) with
     /// the defaults, for `agents` agents per case and `background_agents` background vehicles
     /// per synthetic scenario ([`Agents::new`]), recorded as `record` asks. Errors when the
-    /// agents do not fit the task, or a closed loop is asked for a task that chooses no plan or
-    /// with a replan interval that is not positive.
+    /// agents do not fit the task, a closed loop is asked for a task that chooses no plan or
+    /// with a replan interval that is not positive, or a backbone is given beside named
+    /// predictors (whose checkpoints carry theirs).
     pub fn new(
         options: RunOptions,
         agents: usize,
@@ -145,13 +151,14 @@ impl RunPlan {
         } else {
             Mode::OpenLoop
         };
+        let predictors = match (options.predictors.is_empty(), options.backbone) {
+            (true, backbone) => Predictors::BuiltInAndBrief(backbone.unwrap_or_default()),
+            (false, None) => Predictors::Named(options.predictors),
+            (false, Some(backbone)) => return Err(Error::BackboneOfNamed(backbone)),
+        };
         Ok(Self {
             settings,
-            predictors: if options.predictors.is_empty() {
-                Predictors::BuiltInAndBrief
-            } else {
-                Predictors::Named(options.predictors)
-            },
+            predictors,
             data: if options.data.is_empty() {
                 RunData::DefaultSet {
                     cases: options.default_cases.unwrap_or(DEFAULT_SET_CASES),
@@ -190,7 +197,6 @@ impl RunPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Error;
 
     #[test]
     fn flags_override_the_file_and_the_file_the_defaults() {
@@ -245,5 +251,25 @@ mod tests {
             RunPlan::new(RunOptions::default(), 4, None, None),
             Err(Error::Agents { agents: 4 })
         ));
+        // The backbone picks the brief models; named checkpoints carry their own.
+        let vector = RunOptions {
+            backbone: Some(Backbone::Vector),
+            ..RunOptions::default()
+        };
+        let plan = RunPlan::new(vector.clone(), 2, None, None).unwrap();
+        assert_eq!(
+            plan.predictors,
+            Predictors::BuiltInAndBrief(Backbone::Vector)
+        );
+        let named = RunOptions {
+            predictors: vec![PredictorSpec::Cv],
+            ..vector
+        };
+        assert!(matches!(
+            RunPlan::new(named, 2, None, None),
+            Err(Error::BackboneOfNamed(Backbone::Vector))
+        ));
+        let file: RunOptions = toml::from_str("backbone = \"vector\"\n").unwrap();
+        assert_eq!(file.backbone, Some(Backbone::Vector));
     }
 }

@@ -4,6 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use planner::{Accuracy, AccuracyMean, Task, binary_auc, ovo_macro_auc, top_is_tied};
+use predictor::SceneCounts;
 use reactors::ReactorKind;
 use scenarios::case::{PlanKind, SkipReason};
 use serde::Serialize;
@@ -176,6 +177,10 @@ pub struct PredictorRun {
     pub predictor: String,
     /// Its metrics.
     pub metrics: Metrics,
+    /// What it masked of the evaluated cases' inputs (the vector backbone: no lane in range,
+    /// a map without lanes, agents with gaps); absent for a predictor that masks nothing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub masked_inputs: Option<SceneCounts>,
     /// Every evaluated case, in case order.
     pub cases: Vec<CaseRecord>,
 }
@@ -280,6 +285,11 @@ impl RunResults {
                 cell(m.w_fde_m, 3),
                 auc
             ));
+        }
+        for run in &self.runs {
+            if let Some(counts) = &run.masked_inputs {
+                lines.push(format!("{}: {counts}", run.predictor));
+            }
         }
         lines.join("\n")
     }

@@ -1,10 +1,12 @@
 //! Running a [`RunPlan`]: the case set, the predictors (TAP and TIP trained briefly when none
 //! is named), the open-loop scoring or the closed-loop rollouts, and the recording of the cases
-//! asked for, kept in the same pass.
+//! asked for, kept in the same pass. The cases carry their maps only when a predictor reads
+//! them (the vector backbone), so runs of the paper's models are as fast as before.
 
 use std::path::Path;
 
 use predictor::LearnedPredictor;
+use scenarios::case_map::MapBudget;
 
 use super::agents::Agents;
 use super::dataset::{CaseSet, DEFAULT_SET_SEED, load_case_set};
@@ -102,9 +104,10 @@ fn brief_models(
 ) -> Result<Vec<LearnedPredictor>> {
     match plan.predictors {
         Predictors::Named(_) => Ok(Vec::new()),
-        Predictors::BuiltInAndBrief => train_brief(
+        Predictors::BuiltInAndBrief(backbone) => train_brief(
             &plan.settings,
             agents,
+            backbone,
             results_dir(&plan.out),
             recorder,
             progress,
@@ -116,7 +119,7 @@ fn brief_models(
 /// briefly first, reported to `progress`), scores them in the open or the closed loop, and
 /// records the cases asked for. Writes no results file ([`RunOutcome::write_json`]).
 pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcome> {
-    let set = case_set(plan)?;
+    let mut set = case_set(plan)?;
     let mut recorder = plan
         .record
         .as_ref()
@@ -125,7 +128,7 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
     let recorded = recorded_cases(&set, plan.record.as_ref());
     let named = match &plan.predictors {
         Predictors::Named(specs) => specs.as_slice(),
-        Predictors::BuiltInAndBrief => &PredictorSpec::BUILT_IN,
+        Predictors::BuiltInAndBrief(_) => &PredictorSpec::BUILT_IN,
     };
     let outcome = match &plan.mode {
         Mode::OpenLoop => {
@@ -135,6 +138,9 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
                 .collect::<Result<Vec<_>>>()?;
             for model in brief_models(plan, &plan.agents, recorder.as_mut(), progress)? {
                 predictors.push(Scorer::Predictor(Box::new(model)));
+            }
+            if predictors.iter().any(Scorer::needs_map) {
+                set = set.with_maps(&MapBudget::default())?;
             }
             let (results, details) =
                 evaluate_detailed(&set, &plan.settings, &predictors, &recorded)?;
@@ -155,6 +161,9 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             let pair = Agents::pair(plan.settings.task);
             for model in brief_models(plan, &pair, None, progress)? {
                 forecasters.push(Forecaster::Model(Box::new(model)));
+            }
+            if forecasters.iter().any(Forecaster::needs_map) {
+                set = set.with_maps(&MapBudget::default())?;
             }
             let (results, details) =
                 run_closed_loop_detailed(&set, rollout, &forecasters, &recorded)?;

@@ -7,12 +7,12 @@ use std::process::Output;
 
 use crate::common::{sim, text};
 
-fn read(dir: &Path, name: &str) -> String {
+pub(crate) fn read(dir: &Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 /// A tiny sweep (one epoch on a few hundred cases) into `out`, with `extra` arguments.
-fn tiny_sweep(out: &Path, axis: &[&str], extra: &[&str]) -> Output {
+pub(crate) fn tiny_sweep(out: &Path, axis: &[&str], extra: &[&str]) -> Output {
     let mut args = vec!["sweep"];
     args.extend_from_slice(axis);
     args.extend_from_slice(&[

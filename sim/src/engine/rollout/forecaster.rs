@@ -37,4 +37,10 @@ impl Forecaster {
             Forecaster::Blind => "blind".into(),
         }
     }
+
+    /// Whether it reads the map around a case (a model of the vector backbone): the rollouts'
+    /// cases must carry maps (their views carry them re-centred).
+    pub fn needs_map(&self) -> bool {
+        matches!(self, Forecaster::Model(p) if p.needs_map())
+    }
 }

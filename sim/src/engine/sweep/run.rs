@@ -9,6 +9,7 @@ use planner::Task;
 use predictor::{LearnedPredictor, TrainConfig, checkpoint};
 use rayon::prelude::*;
 use reactors::ReactorKind;
+use scenarios::case_map::MapBudget;
 
 use super::report::{SweepResults, SweepRow};
 use super::spec::{AucTask, SweepJob, SweepSpec, jobs};
@@ -78,7 +79,8 @@ pub fn run_sweep(
             spec.validation_cases,
             seed,
             &spec.agents,
-        )?;
+        )?
+        .for_backbone(spec.train.backbone)?;
         sets.insert(seed, seed_sets);
     }
     let trained: Vec<(LearnedPredictor, f64)> = jobs
@@ -94,9 +96,12 @@ pub fn run_sweep(
     drop(sets);
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
     for &seed in &spec.seeds {
-        let eval = spec
+        let mut eval = spec
             .agents
             .synthetic_set(DEFAULT_SET_SEED, spec.eval_cases, seed)?;
+        if spec.train.backbone.needs_map() {
+            eval = eval.with_maps(&MapBudget::default())?;
+        }
         for &reactor in &spec.reactors {
             score(spec, &eval, (reactor, seed), &jobs, &trained, &mut rows)?;
         }
@@ -106,7 +111,8 @@ pub fn run_sweep(
         values: spec.axis.values(),
         family: spec.family,
         protocol: format!(
-            "trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for {} epochs, batch {}; scored on {} cases of the default set (generator seed {}); seeds {:?}",
+            "{} backbone, trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for {} epochs, batch {}; scored on {} cases of the default set (generator seed {}); seeds {:?}",
+            spec.train.backbone,
             spec.train_cases,
             spec.validation_cases,
             spec.train.epochs,

@@ -4,7 +4,7 @@
 use std::fmt;
 
 use planner::Task;
-use predictor::TrainConfig;
+use predictor::{Backbone, TrainConfig};
 use reactors::ReactorKind;
 use serde::Serialize;
 
@@ -188,7 +188,7 @@ pub struct SweepSpec {
     /// Seeds; each trains and scores every model once.
     pub seeds: Vec<u64>,
     /// Everything else of the training (epochs, batch, K or alpha outside its own sweep, utility
-    /// noise); its `task`, `seed` and the swept value are set per model.
+    /// noise, the backbone); its `task`, `seed` and the swept value are set per model.
     pub train: TrainConfig,
     /// Synthetic training cases per model.
     pub train_cases: u64,
@@ -217,11 +217,16 @@ pub struct SweepJob {
 }
 
 impl SweepJob {
-    /// Checkpoint file name: reactor, model, alpha, K, seed, the training set's sizes and
-    /// agents (so a sweep on other data never reuses it).
+    /// Checkpoint file name: reactor, model, backbone (the vector backbone's only, so the
+    /// paper's keep their names), alpha, K, seed, the training set's sizes and agents (so a
+    /// sweep on other data never reuses it).
     pub fn file_name(&self, spec: &SweepSpec) -> String {
+        let backbone = match self.config.backbone {
+            Backbone::Paper => String::new(),
+            other => format!("-{other}"),
+        };
         format!(
-            "{}-{}-alpha{}-k{}-s{}-n{}v{}b{}a{}.safetensors",
+            "{}-{}{backbone}-alpha{}-k{}-s{}-n{}v{}b{}a{}.safetensors",
             self.reactor,
             self.kind.name(),
             self.config.alpha,
@@ -347,6 +352,23 @@ mod tests {
         let s = spec(SweepAxis::K(vec![1, 4]), Task::Warning);
         let names: std::collections::BTreeSet<String> = k.iter().map(|j| j.file_name(&s)).collect();
         assert_eq!(names.len(), k.len(), "every model has its own file");
+        // The paper backbone's names are those of every sweep before the backbone existed;
+        // the vector backbone's say so.
+        assert_eq!(
+            k[0].file_name(&s),
+            "idm-TAP-alpha0-k1-s0-n10v10b0a2.safetensors"
+        );
+        let vector = SweepJob {
+            config: TrainConfig {
+                backbone: Backbone::Vector,
+                ..k[0].config.clone()
+            },
+            ..k[0].clone()
+        };
+        assert_eq!(
+            vector.file_name(&s),
+            "idm-TAP-vector-alpha0-k1-s0-n10v10b0a2.safetensors"
+        );
         assert!(jobs(&spec(SweepAxis::K(vec![0]), Task::Warning)).is_err());
         assert!(jobs(&spec(SweepAxis::Alpha(vec![]), Task::Warning)).is_err());
         assert!(jobs(&spec(SweepAxis::Alpha(vec![1.0]), Task::Altruistic)).is_err());

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use predictor::{LearnedPredictor, TrainConfig};
+use predictor::{Backbone, LearnedPredictor, TrainConfig};
 
 use super::model::{TrainProgress, Watch, train_model};
 use super::sets::training_sets;
@@ -19,12 +19,14 @@ pub const BRIEF_VALIDATION_CASES: u64 = 2_000;
 /// Epochs of that training (the paper trains 20; `sim train` does by default).
 pub const BRIEF_EPOCHS: usize = 8;
 
-/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) briefly on the default training set,
-/// saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors`, so that a run without named
+/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) of `backbone` briefly on the default
+/// training set, saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors` (the paper's
+/// backbone) or `{tap,tip}-vector-TASK-REACTOR.safetensors`, so that a run without named
 /// predictors shows both beside log and cv. Their epochs go to `recorder` when there is one.
 pub fn train_brief(
     settings: &EvalSettings,
     agents: &Agents,
+    backbone: Backbone,
     dir: &Path,
     mut recorder: Option<&mut Recorder>,
     progress: &mut dyn TrainProgress,
@@ -35,15 +37,20 @@ pub fn train_brief(
         BRIEF_VALIDATION_CASES,
         settings.seed,
         agents,
-    )?;
+    )?
+    .for_backbone(backbone)?;
+    let tag = match backbone {
+        Backbone::Paper => String::new(),
+        Backbone::Vector => format!("{backbone}-"),
+    };
     let mut models = Vec::new();
     for (name, alpha) in [("tap", 0.0), ("tip", TrainConfig::default().alpha)] {
         let path = dir.join(format!(
-            "{name}-{}-{}.safetensors",
+            "{name}-{tag}{}-{}.safetensors",
             settings.task, settings.reactor
         ));
         progress.note(&format!(
-            "training {name} briefly ({BRIEF_TRAIN_CASES} cases, {BRIEF_EPOCHS} epochs) into {}",
+            "training {name} ({backbone} backbone) briefly ({BRIEF_TRAIN_CASES} cases, {BRIEF_EPOCHS} epochs) into {}",
             path.display()
         ));
         let config = TrainConfig {
@@ -51,6 +58,7 @@ pub fn train_brief(
             alpha,
             epochs: BRIEF_EPOCHS,
             seed: settings.seed,
+            backbone,
             ..TrainConfig::default()
         };
         let watch = Watch {

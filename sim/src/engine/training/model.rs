@@ -110,7 +110,7 @@ fn fit<E: TrainExample>(
     } = target;
     let epochs = config.epochs;
     let mut trainer = if resume {
-        let mut t = Trainer::resume(out)?.with_checkpoint(out);
+        let mut t = Trainer::resume_as(out, config.backbone)?.with_checkpoint(out);
         t.set_epochs(epochs)?;
         t
     } else {
@@ -145,6 +145,7 @@ pub fn train_model(
     mut watch: Watch,
 ) -> Result<LearnedPredictor> {
     let name = model_name(config.alpha, out);
+    let backbone = config.backbone;
     let validation = &sets.validation;
     watch.progress.start(&name, config.epochs);
     let target = Target {
@@ -153,10 +154,16 @@ pub fn train_model(
         resume,
         label: &name,
     };
-    let trainer = match (
-        build_examples(&sets.train, settings, out)?,
-        build_examples(validation, settings, out)?,
-    ) {
+    let (train, checked) = (
+        build_examples(&sets.train, settings, backbone, out)?,
+        build_examples(validation, settings, backbone, out)?,
+    );
+    if let (Some(t), Some(v)) = (train.masked_inputs(), checked.masked_inputs()) {
+        watch
+            .progress
+            .note(&format!("{name}: training set {t}; validation set {v}"));
+    }
+    let trainer = match (train, checked) {
         (Examples::Plan(t), Examples::Plan(v)) => fit(
             &t,
             Validation {

@@ -3,6 +3,9 @@
 
 use std::path::PathBuf;
 
+use predictor::Backbone;
+use scenarios::case_map::MapBudget;
+
 use crate::Result;
 use crate::engine::agents::Agents;
 use crate::engine::dataset::{
@@ -19,6 +22,22 @@ pub struct TrainingSets {
     pub train: CaseSet,
     /// The cases scored after every epoch.
     pub validation: CaseSet,
+}
+
+impl TrainingSets {
+    /// The sets a model of `backbone` trains on: with every case's map around the pair
+    /// ([`CaseSet::with_maps`], the default budget) when the backbone reads maps; unchanged
+    /// (and no slower) for the paper's.
+    pub fn for_backbone(self, backbone: Backbone) -> Result<Self> {
+        if !backbone.needs_map() {
+            return Ok(self);
+        }
+        let budget = MapBudget::default();
+        Ok(Self {
+            train: self.train.with_maps(&budget)?,
+            validation: self.validation.with_maps(&budget)?,
+        })
+    }
 }
 
 /// Training and validation sets for `agents`' task: the files of `data` split by id hash (one
