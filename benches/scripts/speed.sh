@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Training and inference speed of the candle model against the PyTorch reference of the same
-# model (issue: predictor speed past PyTorch), in one sitting: the criterion benches of
-# predictor (train_step, inference) and benches/pytorch/tip_train_step.py, interleaved, ROUNDS
-# times (default 2), each preceded by the machine's load. Needs `pip install torch`.
+# Training and inference speed of the candle models against the PyTorch references of the same
+# models (the paper's and the vector backbone), in one sitting: the criterion benches of
+# predictor (train_step, inference) and benches/pytorch/{tip,vector}_train_step.py,
+# interleaved, ROUNDS times (default 2), each preceded by the machine's load. Needs
+# `pip install torch`.
 #
 # usage: benches/scripts/speed.sh [ROUNDS] > speed.log
 set -euo pipefail
@@ -16,5 +17,7 @@ for round in $(seq "$rounds"); do
   python3 benches/pytorch/tip_train_step.py --batch 32 --threads 1 --steps 200 --repeats 2
   python3 benches/pytorch/tip_train_step.py --batch 96 --threads 1 --steps 100 --repeats 2
   python3 benches/pytorch/tip_train_step.py --batch 96 --threads 2 --steps 100 --repeats 2
+  python3 benches/pytorch/vector_train_step.py --batch 32 --threads 1 --steps 50 --repeats 2
+  python3 benches/pytorch/vector_train_step.py --batch 96 --threads 2 --steps 30 --repeats 2
 done
 echo "=== end, $(date -u +%FT%TZ), $(load)"

@@ -12,9 +12,12 @@
 //!    (fused linear layers and seeded dropout, the LSTM, the distance reductions, single-threaded
 //!    products into caller-owned buffers), Adam, seeded initialisation and random streams.
 //! 2. The model and what it reads: [`model`] ([`TipModel`], the encoder-decoder of the paper,
-//!    shaped by [`ModelConfig`] and its [`Head`]: the object under a plan, or N agents jointly);
-//!    [`soft_utility`] (the differentiable task utilities); [`example`] ([`PlanExample`] /
-//!    [`WarningExample`], built from a [`Case`] plus the plans and the reactor's truths).
+//!    shaped by [`ModelConfig`]: its [`Backbone`], the paper's or the vector backbone, and its
+//!    [`Head`]: the object under a plan, or N agents jointly); [`soft_utility`] (the
+//!    differentiable task utilities); [`scene`] (what the vector backbone reads of a case: its
+//!    agents and map, in the object's frame, and what was masked); [`example`]
+//!    ([`PlanExample`] / [`WarningExample`], built from a [`Case`] plus the plans and the
+//!    reactor's truths, with the case's [`Scene`] for the vector backbone).
 //! 3. [`batch`] (a slice of examples as tensors, the model's input; [`TrainExample`] is what a
 //!    trainer can batch) and, on it, [`loss`] (L = L_acc + alpha L_task of an output against a
 //!    batch).

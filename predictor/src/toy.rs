@@ -11,14 +11,18 @@
 //!
 //! Every toy case carries its map ([`Case::map`], the default budget): the two roads' lane
 //! centres along the axes (world frame) and their edges 3.5 m either side, so the vector
-//! backbone can read it; [`vector_plan_examples`] attach the scenes.
+//! backbone can read it; [`vector_plan_examples`] attach the scenes. For timing on maps as full
+//! as the default set's (about 61 elements of 64), [`synthetic_plan_examples`] builds examples
+//! from the procedural generator's scenarios, with the object's logged future as the truth
+//! under every plan (no reactor: this crate has none).
 
 use planner::{TaskUtility, WarningUtility, plan_candidates};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use scenarios::case::{Case, CaseAgent, ObjectRelation, PlanKind};
+use scenarios::case::{Case, CaseAgent, ObjectRelation, PlanKind, build_case};
 use scenarios::case_map::MapBudget;
 use scenarios::model::{LaneCenter, MapFeature, MapFeatureKind, ObjectType, RoadEdgeType, RoadMap};
+use scenarios::synth::{GenerateConfig, Generator, MapSource};
 
 use crate::error::PredictorError;
 use crate::example::{PlanExample, WarningExample};
@@ -224,4 +228,66 @@ pub fn vector_warning_examples(
             Ok(WarningExample::from_log(&case, utility)?.with_scene(Scene::of_case(&case, v)?))
         })
         .collect()
+}
+
+/// Up to `n` planning examples from the procedural generator's scenarios of `seed` (cases
+/// built with their maps in the default budget; scenarios without a usable pair or with a
+/// parked ego are passed over), the object's logged future as the truth under every plan,
+/// labelled by `utility`; with their scenes for a vector backbone of sizes `v`. For timing
+/// only.
+pub fn synthetic_plan_examples(
+    n: usize,
+    seed: u64,
+    utility: &dyn TaskUtility,
+    v: Option<&VectorConfig>,
+) -> Result<Vec<PlanExample>, PredictorError> {
+    let config = GenerateConfig {
+        seed,
+        maps: MapSource::Procedural,
+        background_agents: 0,
+    };
+    let generator = Generator::new(config, &[]).map_err(|e| PredictorError::Config {
+        reason: e.to_string(),
+    })?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut examples = Vec::with_capacity(n);
+    for index in 0..(20 * n as u64) {
+        if examples.len() == n {
+            break;
+        }
+        let scenario = generator.scenario(index);
+        let Ok(case) = build_case(&scenario, &mut rng) else {
+            continue;
+        };
+        let case = case.with_map(&scenario.map, &MapBudget::default());
+        let plans = plan_candidates(&case)?;
+        if planner::is_parked(&plans) {
+            continue;
+        }
+        let log = case.object.xy_m[case.current + 1..].to_vec();
+        let example =
+            PlanExample::labelled(&case, &plans, [log.clone(), log.clone(), log], utility)?;
+        examples.push(match v {
+            Some(v) => example.with_scene(Scene::of_case(&case, v)?),
+            None => example,
+        });
+    }
+    Ok(examples)
+}
+
+/// The first usable case of the procedural generator's scenarios of `seed`, with its map.
+pub fn synthetic_case(seed: u64) -> Option<Case> {
+    let config = GenerateConfig {
+        seed,
+        maps: MapSource::Procedural,
+        background_agents: 0,
+    };
+    let generator = Generator::new(config, &[]).ok()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..100).find_map(|index| {
+        let scenario = generator.scenario(index);
+        let case = build_case(&scenario, &mut rng).ok()?;
+        let plans = plan_candidates(&case).ok()?;
+        (!planner::is_parked(&plans)).then(|| case.with_map(&scenario.map, &MapBudget::default()))
+    })
 }
