@@ -217,9 +217,9 @@ fn scene_agent(case: &Case, role: Role, agent: &CaseAgent) -> Result<SceneAgent,
     let valid = agent.valid[..steps].to_vec();
     let mut xy_m = Vec::with_capacity(steps);
     let mut heading_rad = Vec::with_capacity(steps);
-    for t in 0..steps {
+    for (t, &ok) in valid.iter().enumerate() {
         let (p, h) = (agent.xy_m[t], agent.heading_rad[t]);
-        if valid[t] {
+        if ok {
             if !(p[0].is_finite() && p[1].is_finite() && h.is_finite()) {
                 return Err(bad(format!("non-finite state at observed step {t}")));
             }

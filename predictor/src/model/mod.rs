@@ -96,7 +96,7 @@ pub struct TipModel {
 
 #[derive(Debug, Clone)]
 enum Net {
-    Paper(PaperNet),
+    Paper(Box<PaperNet>),
     Vector(Box<VectorNet>),
 }
 
@@ -106,7 +106,7 @@ impl TipModel {
     pub fn new(cfg: &ModelConfig, vb: VarBuilder) -> Result<Self, PredictorError> {
         cfg.validate()?;
         let net = match &cfg.backbone {
-            BackboneConfig::Paper => Net::Paper(PaperNet::new(cfg, vb)?),
+            BackboneConfig::Paper => Net::Paper(Box::new(PaperNet::new(cfg, vb)?)),
             BackboneConfig::Vector(v) => Net::Vector(Box::new(VectorNet::new(cfg, v, vb)?)),
         };
         Ok(Self {

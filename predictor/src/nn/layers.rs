@@ -205,7 +205,7 @@ impl CustomOp3 for Affine {
                         .zip(y)
                         .map(|(&g, &y)| if y > 0.0 { g } else { 0.0 })
                         .collect();
-                    Ok(Tensor::from_vec(m, grad.shape(), grad.device())?)
+                    Tensor::from_vec(m, grad.shape(), grad.device())
                 })
             })?;
             &masked

@@ -346,7 +346,7 @@ mod tests {
         let (fused, plain) = (run(true), run(false));
         assert_eq!(fused.len(), 6);
         // Some pooled maxima are off (0) and some on: both paths are exercised.
-        assert!(fused[0].iter().any(|&v| v == 0.0) && fused[0].iter().any(|&v| v > 0.0));
+        assert!(fused[0].contains(&0.0) && fused[0].iter().any(|&v| v > 0.0));
         for (f, q) in fused.iter().zip(&plain) {
             assert_eq!(f.len(), q.len());
             for (a, b) in f.iter().zip(q) {
