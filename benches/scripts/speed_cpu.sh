@@ -19,4 +19,13 @@ for round in $(seq "$rounds"); do
   echo "candle forecasts (20,100 calls):"; cpu "$bin/forecasts" 20000
   python3 benches/pytorch/tip_train_step.py --batch 32 --threads 1 --steps 200 --repeats 2
   python3 benches/pytorch/tip_train_step.py --batch 96 --threads 1 --steps 100 --repeats 2
+  # The vector backbone: the setup alone (0 steps, 100 calls) is measured too, to be
+  # subtracted.
+  echo "candle vector setup (0 steps):"; cpu "$bin/train_steps" 0 32 16 1 vector
+  echo "candle vector batch 32 (45 steps):"; cpu "$bin/train_steps" 40 32 16 1 vector
+  echo "candle vector batch 96 (25 steps):"; cpu "$bin/train_steps" 20 96 16 1 vector
+  echo "candle vector forecasts (100 calls):"; cpu "$bin/forecasts" 0 vector
+  echo "candle vector forecasts (3,100 calls):"; cpu "$bin/forecasts" 3000 vector
+  python3 benches/pytorch/vector_train_step.py --batch 32 --threads 1 --steps 40 --repeats 2
+  python3 benches/pytorch/vector_train_step.py --batch 96 --threads 1 --steps 20 --repeats 2
 done

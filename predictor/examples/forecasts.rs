@@ -1,7 +1,9 @@
 //! Runs planning forecasts (`LearnedPredictor::forecast_plans`, one case and its three plans)
 //! for profilers, as `train_steps` does for training: `forecasts [CALLS] [BACKBONE]` (default
-//! 20,000, paper) trains the model for one epoch on 64 toy crossings, makes 100 warm-up calls,
-//! then CALLS timed ones, and prints the wall time per call and per (case, plan).
+//! 20,000, paper) trains the model for one epoch on 64 toy crossings (the vector backbone: on
+//! 64 cases of the procedural generator, forecasting one with its map, as the criterion bench),
+//! makes 100 warm-up calls, then CALLS timed ones, and prints the wall time per call and per
+//! (case, plan).
 
 use std::error::Error;
 
@@ -20,7 +22,9 @@ fn main() -> Result<(), Box<dyn Error>> {
     let utility = PlanningUtility::default();
     let examples = match backbone {
         Backbone::Paper => toy::plan_examples(64, 3, &utility)?,
-        Backbone::Vector => toy::vector_plan_examples(64, 3, &utility, &VectorConfig::default())?,
+        Backbone::Vector => {
+            toy::synthetic_plan_examples(64, 2024, &utility, Some(&VectorConfig::default()))?
+        }
     };
     let config = TrainConfig {
         backbone,
@@ -29,7 +33,10 @@ fn main() -> Result<(), Box<dyn Error>> {
     let mut trainer = Trainer::for_examples(config, &examples)?;
     trainer.train_epoch(&examples)?;
     let predictor = trainer.predictor("tip")?;
-    let case = toy::case(5);
+    let case = match backbone {
+        Backbone::Paper => toy::case(5),
+        Backbone::Vector => toy::synthetic_case(2023).ok_or("no synthetic case")?,
+    };
     let plans = plan_candidates(&case)?;
     for _ in 0..100 {
         predictor.forecast_plans(&case, &plans)?;

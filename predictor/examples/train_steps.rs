@@ -1,8 +1,9 @@
 //! Runs training steps on toy crossings for profilers (`valgrind --tool=callgrind`,
 //! `perf stat -e task-clock`), which need a fixed amount of work rather than criterion's
 //! adaptive loop: `train_steps [STEPS] [BATCH] [SHARD] [THREADS] [BACKBONE]` (defaults 200,
-//! 32, 16, 1, paper; `vector` for the vector backbone on the toy maps) runs 5 warm-up steps,
-//! then STEPS timed ones, and prints the wall time per step.
+//! 32, 16, 1, paper; `vector` for the vector backbone on cases of the procedural generator with
+//! their maps, as the criterion bench) runs 5 warm-up steps, then STEPS timed ones, and prints
+//! the wall time per step.
 
 use std::error::Error;
 

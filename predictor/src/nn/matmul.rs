@@ -132,28 +132,40 @@ impl pulp::WithSimd for FewRows<'_> {
 }
 
 /// [`matmul_few_rows`] for exactly `R` rows: each row's dot product with each weight row in
-/// eight lanes (fused multiply-adds), the lanes then summed in order.
+/// eight lanes (fused multiply-adds), the lanes then summed in order. Four weight rows at a
+/// time, so that 4 R independent accumulators hide the multiply-adds' latency.
 #[inline(always)]
 fn dots<const R: usize>(out: &mut [f32], x: &[f32], w: &[f32], n: usize, k: usize) {
-    for (o, wrow) in w.chunks_exact(k).enumerate().take(n) {
-        let (wl, wrest) = wrow.as_chunks::<8>();
-        let mut acc = [[0f32; 8]; R];
-        for (r, a) in acc.iter_mut().enumerate() {
-            let (xl, _) = x[r * k..(r + 1) * k].as_chunks::<8>();
-            for (xc, wc) in xl.iter().zip(wl) {
-                for l in 0..8 {
-                    a[l] = xc[l].mul_add(wc[l], a[l]);
+    let body = k - k % 8;
+    let mut o = 0;
+    while o < n {
+        let take = (n - o).min(4);
+        let mut acc = [[[0f32; 8]; 4]; R];
+        for i in (0..body).step_by(8) {
+            let mut wl = [[0f32; 8]; 4];
+            for (j, wl) in wl.iter_mut().enumerate().take(take) {
+                wl.copy_from_slice(&w[(o + j) * k + i..(o + j) * k + i + 8]);
+            }
+            for (r, a) in acc.iter_mut().enumerate() {
+                let xl: &[f32] = &x[r * k + i..r * k + i + 8];
+                for (a, wl) in a.iter_mut().zip(&wl) {
+                    for l in 0..8 {
+                        a[l] = xl[l].mul_add(wl[l], a[l]);
+                    }
                 }
             }
         }
         for (r, a) in acc.iter().enumerate() {
-            let mut sum: f32 = a.iter().sum();
-            let xrest = &x[r * k + 8 * wl.len()..(r + 1) * k];
-            for (a, b) in xrest.iter().zip(wrest) {
-                sum = a.mul_add(*b, sum);
+            for (j, a) in a.iter().enumerate().take(take) {
+                let mut sum: f32 = a.iter().sum();
+                let wrow = &w[(o + j) * k..(o + j + 1) * k];
+                for i in body..k {
+                    sum = x[r * k + i].mul_add(wrow[i], sum);
+                }
+                out[r * n + o + j] += sum;
             }
-            out[r * n + o] += sum;
         }
+        o += take;
     }
 }
 

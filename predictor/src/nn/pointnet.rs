@@ -20,7 +20,7 @@ use std::sync::{Arc, Mutex};
 use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
-use crate::nn::host::{cpu_slice, with_host};
+use crate::nn::host::{cpu_slice, vectorized, with_host};
 use crate::nn::layers::{Linear, affine_unfused};
 use crate::nn::matmul::{Mat, matmul};
 use crate::nn::segment::{Segments, segment_max_unfused};
@@ -95,6 +95,57 @@ struct PointOp {
     trace: Mutex<Option<Trace>>,
 }
 
+/// `v = max(v, 0)` in place, run by [`vectorized`].
+struct Relu<'a>(&'a mut [f32]);
+
+impl pulp::WithSimd for Relu<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for v in self.0.iter_mut() {
+            *v = if *v > 0.0 { *v } else { 0.0 };
+        }
+    }
+}
+
+/// The first arg-max row of every (slot, column) of `h2` [N, h], run by [`vectorized`].
+struct ArgMax<'a> {
+    h2: &'a [f32],
+    h: usize,
+    groups: &'a [(usize, usize, usize)],
+    argmax: &'a mut [u32],
+}
+
+impl pulp::WithSimd for ArgMax<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            h2,
+            h,
+            groups,
+            argmax,
+        } = self;
+        let mut best = vec![0f32; h];
+        for &(slot, start, end) in groups {
+            let arg = &mut argmax[slot * h..(slot + 1) * h];
+            best.copy_from_slice(&h2[start * h..(start + 1) * h]);
+            arg.fill(start as u32);
+            for r in start + 1..end {
+                // Branch-free, so that the columns vectorise: the first row of the maximum.
+                let row = r as u32;
+                for ((b, a), &v) in best.iter_mut().zip(arg.iter_mut()).zip(&h2[r * h..][..h]) {
+                    let better = v > *b;
+                    *b = if better { v } else { *b };
+                    *a = if better { row } else { *a };
+                }
+            }
+        }
+    }
+}
+
 /// The four blocks of the packed weights.
 struct Weights<'a> {
     w1: &'a [f32],
@@ -135,7 +186,7 @@ impl PointOp {
                 Mat::new(weight, bias.len(), cols).t(),
                 true,
             )?;
-            y.iter_mut().for_each(|v| *v = v.max(0.0));
+            vectorized(Relu(&mut y));
             Ok(y)
         };
         let h1 = layer(x, n, f, w.w1, w.b1)?;
@@ -144,21 +195,12 @@ impl PointOp {
             candle_core::bail!("pointnet: {n} points do not fit u32 indices");
         }
         let mut argmax = vec![NONE; self.segments.slots() * h];
-        let mut best = vec![0f32; h];
-        for &(slot, start, end) in self.segments.groups() {
-            let arg = &mut argmax[slot * h..(slot + 1) * h];
-            best.copy_from_slice(&h2[start * h..(start + 1) * h]);
-            arg.fill(start as u32);
-            for r in start + 1..end {
-                // Branch-free, so that the columns vectorise: the first row of the maximum.
-                let row = r as u32;
-                for ((b, a), &v) in best.iter_mut().zip(arg.iter_mut()).zip(&h2[r * h..][..h]) {
-                    let better = v > *b;
-                    *b = if better { v } else { *b };
-                    *a = if better { row } else { *a };
-                }
-            }
-        }
+        vectorized(ArgMax {
+            h2: &h2,
+            h,
+            groups: self.segments.groups(),
+            argmax: &mut argmax,
+        });
         Ok(Trace { h1, h2, argmax })
     }
 
