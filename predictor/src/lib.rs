@@ -12,9 +12,12 @@
 //!    (fused linear layers and seeded dropout, the LSTM, the distance reductions, single-threaded
 //!    products into caller-owned buffers), Adam, seeded initialisation and random streams.
 //! 2. The model and what it reads: [`model`] ([`TipModel`], the encoder-decoder of the paper,
-//!    shaped by [`ModelConfig`] and its [`Head`]: the object under a plan, or N agents jointly);
-//!    [`soft_utility`] (the differentiable task utilities); [`example`] ([`PlanExample`] /
-//!    [`WarningExample`], built from a [`Case`] plus the plans and the reactor's truths).
+//!    shaped by [`ModelConfig`]: its [`Backbone`], the paper's or the vector backbone, and its
+//!    [`Head`]: the object under a plan, or N agents jointly); [`soft_utility`] (the
+//!    differentiable task utilities); [`scene`] (what the vector backbone reads of a case: its
+//!    agents and map, in the object's frame, and what was masked); [`example`]
+//!    ([`PlanExample`] / [`WarningExample`], built from a [`Case`] plus the plans and the
+//!    reactor's truths, with the case's [`Scene`] for the vector backbone).
 //! 3. [`batch`] (a slice of examples as tensors, the model's input; [`TrainExample`] is what a
 //!    trainer can batch) and, on it, [`loss`] (L = L_acc + alpha L_task of an output against a
 //!    batch).
@@ -47,6 +50,7 @@ pub mod loss;
 pub mod metrics;
 pub mod model;
 pub mod nn;
+pub mod scene;
 pub mod soft_utility;
 pub mod toy;
 pub mod train;
@@ -61,8 +65,12 @@ pub use example::{Observed, PlanExample, WarningExample};
 pub use learned::LearnedPredictor;
 pub use loss::{AccNorm, LossConfig, LossTerms, LossValues};
 pub use metrics::EpochMetrics;
-pub use model::{Head, ModelConfig, ModelInput, ModelOutput, TipModel};
+pub use model::{
+    Backbone, BackboneConfig, Head, ModelConfig, ModelInput, ModelOutput, SceneInput, TipModel,
+    VectorConfig,
+};
 pub use predictor::Predictor;
+pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};
 pub use train_config::{DEFAULT_PATIENCE, TrainConfig};
 pub use validation::ValidationMetrics;

@@ -1,12 +1,13 @@
 //! What to train: [`TrainConfig`], the training settings (task, alpha, K, L_acc's norm, epochs
-//! and early stopping, batch, learning rate, seed, shards and threads) that a trainer runs and
-//! a checkpoint records.
+//! and early stopping, batch, learning rate, seed, shards, threads and backbone) that a trainer
+//! runs and a checkpoint records.
 
 use planner::Task;
 use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
 use crate::loss::{AccNorm, LossConfig};
+use crate::model::Backbone;
 use crate::soft_utility::UtilityParams;
 
 /// The most threads a trainer takes ([`TrainConfig::threads`]).
@@ -65,6 +66,8 @@ pub struct TrainConfig {
     /// Threads the shards of a batch run on (default 1; candle is fastest single-threaded on
     /// each of these small graphs, so parallelism comes from shards). Does not change results.
     pub threads: usize,
+    /// The scene encoder (default: the paper's; `paper` in sidecars written before the field).
+    pub backbone: Backbone,
 }
 
 impl Default for TrainConfig {
@@ -83,6 +86,7 @@ impl Default for TrainConfig {
             utility_noise: 0.0,
             shard: 16,
             threads: 1,
+            backbone: Backbone::Paper,
         }
     }
 }

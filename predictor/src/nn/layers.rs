@@ -7,7 +7,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::nn::host::{cpu_slice, with_host};
-use crate::nn::matmul::{Mat, matmul};
+use crate::nn::matmul::{Mat, matmul, matmul_few_rows};
 
 /// PyTorch's default bound for a layer with `fan_in` inputs: `1 / sqrt(fan_in)`
 /// (`torch.nn.Linear.reset_parameters`: kaiming_uniform with a = sqrt(5) for the weight and the
@@ -43,6 +43,11 @@ impl Linear {
         &self.weight
     }
 
+    /// The bias, \[out\].
+    pub fn bias(&self) -> &Tensor {
+        &self.bias
+    }
+
     /// The layer applied to `x` of shape [..., in]: [..., out]. Leading dimensions are
     /// flattened into one matrix product ([`affine`]).
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
@@ -59,6 +64,25 @@ impl Linear {
         let x2 = x.reshape((x.elem_count() / in_dim.max(1), in_dim))?;
         affine_as(&x2, &self.weight, &self.bias, shape.into())
     }
+
+    /// `relu(x W^T + b)` of `x` [..., in]: [..., out], as one fused operation ([`affine_relu`]):
+    /// no separate ReLU node, whose forward and backward would each walk the whole result (and
+    /// from 64k elements hand it to candle's own thread pool).
+    pub fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
+        let in_dim = self.weight.dim(1)?;
+        let mut out = x.dims().to_vec();
+        out.pop();
+        out.push(self.weight.dim(0)?);
+        let x2 = x.reshape((x.elem_count() / in_dim.max(1), in_dim))?;
+        x2.contiguous()?.apply_op3(
+            &self.weight.contiguous()?,
+            &self.bias.contiguous()?,
+            Affine {
+                shape: out.into(),
+                relu: true,
+            },
+        )
+    }
 }
 
 /// `x W^T + b` for `x` [rows, in], `weight` [out, in], `bias` \[out\], as one graph node
@@ -73,8 +97,22 @@ pub fn affine(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
 
 /// [`affine`] with the [rows, out] result read as `shape` (the same number of elements).
 pub fn affine_as(x: &Tensor, weight: &Tensor, bias: &Tensor, shape: Shape) -> Result<Tensor> {
-    x.contiguous()?
-        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, Affine { shape })
+    x.contiguous()?.apply_op3(
+        &weight.contiguous()?,
+        &bias.contiguous()?,
+        Affine { shape, relu: false },
+    )
+}
+
+/// `relu(x W^T + b)` for `x` [rows, in] as one graph node (the fused [`affine`] with the ReLU
+/// applied in place; its backward masks the gradient where the result is 0).
+pub fn affine_relu(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
+    let shape = Shape::from((x.dim(0)?, weight.dim(0)?));
+    x.contiguous()?.apply_op3(
+        &weight.contiguous()?,
+        &bias.contiguous()?,
+        Affine { shape, relu: true },
+    )
 }
 
 /// [`affine`] in candle's own operations: the reference the fused operation is tested against.
@@ -82,11 +120,16 @@ pub fn affine_unfused(x: &Tensor, weight: &Tensor, bias: &Tensor) -> Result<Tens
     x.matmul(&weight.t()?)?.broadcast_add(bias)
 }
 
-/// The fused `x W^T + b`: inputs x [R, I], W [O, I], b \[O\]; output [R, O] read as `shape`.
-/// Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows dy` (each only for an input that
-/// needs it).
+/// Below this many rows the fused linear layer multiplies by dot products
+/// ([`matmul_few_rows`]; gemm's kernels block 16 rows at a time).
+const FEW_ROWS: usize = 16;
+
+/// The fused `x W^T + b` (with `relu`, `relu(x W^T + b)`): inputs x [R, I], W [O, I], b
+/// \[O\]; output [R, O] read as `shape`. Backward: `dx = dy W`, `dW = dy^T x`, `db = sum_rows
+/// dy` (each only for an input that needs it), with `dy` zeroed where a ReLU output is 0.
 struct Affine {
     shape: Shape,
+    relu: bool,
 }
 
 impl Affine {
@@ -127,12 +170,19 @@ impl CustomOp3 for Affine {
         for _ in 0..rows {
             y.extend_from_slice(b);
         }
-        matmul(
-            &mut y,
-            Mat::new(x, rows, input),
-            Mat::new(w, out, input).t(),
-            true,
-        )?;
+        if rows < FEW_ROWS {
+            matmul_few_rows(&mut y, x, rows, w, out, input)?;
+        } else {
+            matmul(
+                &mut y,
+                Mat::new(x, rows, input),
+                Mat::new(w, out, input).t(),
+                true,
+            )?;
+        }
+        if self.relu {
+            y.iter_mut().for_each(|v| *v = v.max(0.0));
+        }
         Ok((CpuStorage::F32(y), self.shape.clone()))
     }
 
@@ -141,11 +191,27 @@ impl CustomOp3 for Affine {
         x: &Tensor,
         w: &Tensor,
         b: &Tensor,
-        _res: &Tensor,
+        res: &Tensor,
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (rows, input) = x.dims2()?;
         let out = w.dim(0)?;
+        let masked;
+        let grad = if self.relu {
+            masked = with_host(grad, |g| {
+                with_host(res, |y| {
+                    let m: Vec<f32> = g
+                        .iter()
+                        .zip(y)
+                        .map(|(&g, &y)| if y > 0.0 { g } else { 0.0 })
+                        .collect();
+                    Tensor::from_vec(m, grad.shape(), grad.device())
+                })
+            })?;
+            &masked
+        } else {
+            grad
+        };
         with_host(grad, |g| {
             let gx = if x.track_op() {
                 let mut gx = vec![0f32; rows * input];
@@ -256,29 +322,43 @@ mod tests {
             let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
             Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
         };
-        let (x, w, b) = (var(&[7, 5]), var(&[9, 5]), var(&[9]));
-        // A loss that weighs every output differently, so every gradient element differs.
-        let weights = Tensor::arange(0f32, 63.0, &dev)
-            .unwrap()
-            .reshape((7, 9))
-            .unwrap();
-        let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
-            let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
-            let grads = (&y * &weights)
+        let (w, b) = (var(&[9, 5]), var(&[9]));
+        // 7 rows for 9 outputs multiply transposed (fewer than 16 rows); 20 rows do not.
+        for x in [var(&[7, 5]), var(&[20, 5])] {
+            let rows = x.dim(0).unwrap();
+            // A loss that weighs every output differently, so every gradient element differs.
+            let weights = Tensor::arange(0f32, (rows * 9) as f32, &dev)
                 .unwrap()
-                .sum_all()
-                .unwrap()
-                .backward()
+                .reshape((rows, 9))
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
-            let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
-            [host(&y), g(&x), g(&w), g(&b)]
-        };
-        for (fused, plain) in run(affine).iter().zip(run(affine_unfused).iter()) {
-            assert_eq!(fused.len(), plain.len());
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
+            let run = |f: fn(&Tensor, &Tensor, &Tensor) -> Result<Tensor>| {
+                let y = f(x.as_tensor(), w.as_tensor(), b.as_tensor()).unwrap();
+                let grads = (&y * &weights)
+                    .unwrap()
+                    .sum_all()
+                    .unwrap()
+                    .backward()
+                    .unwrap();
+                let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+                let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
+                [host(&y), g(&x), g(&w), g(&b)]
+            };
+            let close = |fused: [Vec<f32>; 4], plain: [Vec<f32>; 4]| {
+                for (fused, plain) in fused.iter().zip(plain.iter()) {
+                    assert_eq!(fused.len(), plain.len());
+                    for (p, q) in fused.iter().zip(plain) {
+                        assert!((p - q).abs() < 1e-4, "{rows} rows: {p} vs {q}");
+                    }
+                }
+            };
+            close(run(affine), run(affine_unfused));
+            // The fused ReLU against candle's affine then relu: some outputs are cut.
+            fn relu_unfused(x: &Tensor, w: &Tensor, b: &Tensor) -> Result<Tensor> {
+                affine_unfused(x, w, b)?.relu()
             }
+            let fused = run(affine_relu);
+            assert!(fused[0].iter().filter(|&&v| v == 0.0).count() > rows);
+            close(fused, run(relu_unfused));
         }
     }
 

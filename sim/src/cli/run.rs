@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use planner::Task;
+use predictor::Backbone;
 use reactors::ReactorKind;
 use sim::engine::results::{CaseRecords, case_lines_path};
 use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan};
@@ -19,7 +20,7 @@ use super::train::AgentArgs;
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
     /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `case_records`, `train_cases`,
-    /// `validation_cases`, `epochs`, `stratify`, `stratify_pool`).
+    /// `validation_cases`, `epochs`, `stratify`, `stratify_pool`, `backbone`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
@@ -78,6 +79,10 @@ pub struct RunArgs {
     /// Pairs in the stratified set's pool (generator seed 2026) [default: 200000].
     #[arg(long, requires = "stratify")]
     stratify_pool: Option<u64>,
+    /// Backbone of the TAP and TIP trained when no predictor is named: paper or vector
+    /// [default: paper]; named checkpoints carry their own.
+    #[arg(long)]
+    backbone: Option<Backbone>,
     /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
     /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
     /// curves, and the trainings' curves when TAP and TIP are trained here.
@@ -120,6 +125,7 @@ impl RunArgs {
             epochs: self.epochs,
             stratify: self.stratify,
             stratify_pool: self.stratify_pool,
+            backbone: self.backbone,
         }
     }
 

@@ -6,6 +6,7 @@
 use std::path::PathBuf;
 
 use planner::Task;
+use predictor::Backbone;
 use reactors::ReactorKind;
 use serde::Deserialize;
 
@@ -58,6 +59,9 @@ pub struct RunOptions {
     pub stratify: Option<usize>,
     /// Pairs in the stratified set's pool [default: [`DEFAULT_STRATIFY_POOL`]].
     pub stratify_pool: Option<u64>,
+    /// The backbone of the models trained when no predictor is named [default:
+    /// paper].
+    pub backbone: Option<Backbone>,
 }
 
 impl RunOptions {
@@ -82,6 +86,7 @@ impl RunOptions {
             epochs: self.epochs.or(base.epochs),
             stratify: self.stratify.or(base.stratify),
             stratify_pool: self.stratify_pool.or(base.stratify_pool),
+            backbone: self.backbone.or(base.backbone),
         }
     }
 }
@@ -103,9 +108,9 @@ pub enum RunData {
 pub enum Predictors {
     /// The ones named.
     Named(Vec<PredictorSpec>),
-    /// None named: the built-in ones ([`PredictorSpec::BUILT_IN`]) and TAP and TIP trained
-    /// beside the results file as [`RunPlan::training`] says.
-    BuiltInAndTrained,
+    /// None named: the built-in ones ([`PredictorSpec::BUILT_IN`]) and TAP and TIP of this
+    /// backbone trained beside the results file as [`RunPlan::training`] says.
+    BuiltInAndTrained(Backbone),
 }
 
 /// Open-loop scoring or closed-loop rollouts.
@@ -148,9 +153,9 @@ impl RunPlan {
     /// the defaults, for `agents` agents per case and `background_agents` background vehicles
     /// per synthetic scenario ([`Agents::new`]), recorded as `record` asks. Errors when the
     /// agents do not fit the task, a closed loop is asked for a task that chooses no plan or
-    /// with a replan interval that is not positive, the training sizes are 0, or `--stratify`
+    /// with a replan interval that is not positive, the training sizes are 0, `--stratify`
     /// is 0 or asked with files or a closed loop (it draws from a generated pool of one-shot
-    /// cases).
+    /// cases), or a backbone is given beside named predictors (whose checkpoints carry theirs).
     pub fn new(
         options: RunOptions,
         agents: usize,
@@ -208,15 +213,16 @@ impl RunPlan {
                 })
             }
         };
+        let predictors = match (options.predictors.is_empty(), options.backbone) {
+            (true, backbone) => Predictors::BuiltInAndTrained(backbone.unwrap_or_default()),
+            (false, None) => Predictors::Named(options.predictors),
+            (false, Some(backbone)) => return Err(Error::BackboneOfNamed(backbone)),
+        };
         Ok(Self {
             settings,
             training,
             stratify,
-            predictors: if options.predictors.is_empty() {
-                Predictors::BuiltInAndTrained
-            } else {
-                Predictors::Named(options.predictors)
-            },
+            predictors,
             data: if options.data.is_empty() {
                 RunData::DefaultSet {
                     cases: options.default_cases.unwrap_or(DEFAULT_SET_CASES),
@@ -261,7 +267,6 @@ impl RunPlan {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::Error;
 
     #[test]
     fn flags_override_the_file_and_the_file_the_defaults() {
@@ -356,5 +361,25 @@ mod tests {
                 .training,
             RunTraining::default()
         );
+        // The backbone picks the trained models; named checkpoints carry their own.
+        let vector = RunOptions {
+            backbone: Some(Backbone::Vector),
+            ..RunOptions::default()
+        };
+        let plan = RunPlan::new(vector.clone(), 2, None, None).unwrap();
+        assert_eq!(
+            plan.predictors,
+            Predictors::BuiltInAndTrained(Backbone::Vector)
+        );
+        let named = RunOptions {
+            predictors: vec![PredictorSpec::Cv],
+            ..vector
+        };
+        assert!(matches!(
+            RunPlan::new(named, 2, None, None),
+            Err(Error::BackboneOfNamed(Backbone::Vector))
+        ));
+        let file: RunOptions = toml::from_str("backbone = \"vector\"\n").unwrap();
+        assert_eq!(file.backbone, Some(Backbone::Vector));
     }
 }

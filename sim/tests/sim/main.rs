@@ -2,8 +2,10 @@
 //! rerun, so one binary links once): the command line end to end on the real WOMD fixtures
 //! ([`cli`]), the decision metrics recomputed by scikit-learn ([`metrics`]), Rerun recordings
 //! read back ([`recording`]), the HTML report in headless Chromium ([`report`]), closed-loop
-//! rollouts ([`rollout`]) and the paper's studies ([`studies`]).
+//! rollouts ([`rollout`]), the paper's studies ([`studies`]) and the vector backbone through all
+//! of them ([`backbone`]).
 
+mod backbone;
 mod cli;
 mod common;
 mod metrics;

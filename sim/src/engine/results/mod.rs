@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use planner::{Accuracy, Task};
+use predictor::SceneCounts;
 use reactors::ReactorKind;
 use scenarios::case::SkipReason;
 use serde::{Deserialize, Serialize};
@@ -94,6 +95,10 @@ pub struct PredictorRun {
     pub predictor: String,
     /// Its metrics.
     pub metrics: Metrics,
+    /// What it masked of the evaluated cases' inputs (the vector backbone: no lane in range,
+    /// a map without lanes, agents with gaps); absent for a predictor that masks nothing.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub masked_inputs: Option<SceneCounts>,
     /// Every evaluated case, in case order.
     pub cases: Vec<CaseRecord>,
 }

@@ -230,6 +230,11 @@ impl RunResults {
             ));
             lines.extend(self.contested_rows());
         }
+        for run in &self.runs {
+            if let Some(counts) = &run.masked_inputs {
+                lines.push(format!("{}: {counts}", run.predictor));
+            }
+        }
         if let Some(s) = &self.stratified {
             lines.push(String::new());
             lines.push(format!(

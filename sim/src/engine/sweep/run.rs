@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 use planner::Task;
 use predictor::{LearnedPredictor, TrainConfig, checkpoint};
 use reactors::ReactorKind;
+use scenarios::case_map::MapBudget;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
@@ -143,7 +144,8 @@ pub fn run_sweep(
             spec.validation_cases,
             seed,
             &spec.agents,
-        )?;
+        )?
+        .for_backbone(spec.train.backbone)?;
         sets.insert(seed, seed_sets);
     }
     let trained = train_all(&jobs, |job| {
@@ -161,9 +163,12 @@ pub fn run_sweep(
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
     let mut baselines: Vec<SweepRow> = Vec::new();
     for &seed in &spec.seeds {
-        let eval = spec
+        let mut eval = spec
             .agents
             .synthetic_set(DEFAULT_SET_SEED, spec.eval_cases, seed)?;
+        if spec.train.backbone.needs_map() {
+            eval = eval.with_maps(&MapBudget::default())?;
+        }
         for &reactor in &spec.reactors {
             score(
                 spec,
@@ -181,7 +186,8 @@ pub fn run_sweep(
         family: spec.family,
         agents: spec.agents.count(),
         protocol: format!(
-            "trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for at most {} epochs ({}), batch {}, L_acc norm `{}`; scored on {} cases of the default set (generator seed {}); seeds {:?}",
+            "{} backbone, trained on {} synthetic cases (generator seed {DEFAULT_TRAIN_SEED}, validated on {} of seed {DEFAULT_VALIDATION_SEED}) for at most {} epochs ({}), batch {}, L_acc norm `{}`; scored on {} cases of the default set (generator seed {}); seeds {:?}",
+            spec.train.backbone,
             spec.train_cases,
             spec.validation_cases,
             spec.train.epochs,

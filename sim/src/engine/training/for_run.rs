@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use predictor::{LearnedPredictor, TrainConfig};
+use predictor::{Backbone, LearnedPredictor, TrainConfig};
 
 use super::model::{TrainProgress, Watch, train_model};
 use super::sets::training_sets;
@@ -43,14 +43,16 @@ impl Default for RunTraining {
     }
 }
 
-/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) as `training` says on the default
-/// training set, saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors`, so that a run
-/// without named predictors shows both beside log, blind and cv. Their epochs go to `recorder`
+/// Trains TAP (alpha 0) and TIP (the paper's alpha 20) of `backbone` as `training` says on the
+/// default training set, saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors` (the
+/// paper's backbone) or `{tap,tip}-vector-TASK-REACTOR.safetensors`, so that a run without
+/// named predictors shows both beside log, blind and cv. Their epochs go to `recorder`
 /// when there is one.
 pub fn train_for_run(
     settings: &EvalSettings,
     agents: &Agents,
     training: RunTraining,
+    backbone: Backbone,
     dir: &Path,
     mut recorder: Option<&mut Recorder>,
     progress: &mut dyn TrainProgress,
@@ -61,15 +63,20 @@ pub fn train_for_run(
         training.validation_cases,
         settings.seed,
         agents,
-    )?;
+    )?
+    .for_backbone(backbone)?;
+    let tag = match backbone {
+        Backbone::Paper => String::new(),
+        Backbone::Vector => format!("{backbone}-"),
+    };
     let mut models = Vec::new();
     for (name, alpha) in [("tap", 0.0), ("tip", TrainConfig::default().alpha)] {
         let path = dir.join(format!(
-            "{name}-{}-{}.safetensors",
+            "{name}-{tag}{}-{}.safetensors",
             settings.task, settings.reactor
         ));
         progress.note(&format!(
-            "training {name} ({} cases, up to {} epochs, early stopping) into {}",
+            "training {name} ({backbone} backbone, {} cases, up to {} epochs, early stopping) into {}",
             training.train_cases,
             training.epochs,
             path.display()
@@ -79,6 +86,7 @@ pub fn train_for_run(
             alpha,
             epochs: training.epochs,
             seed: settings.seed,
+            backbone,
             ..TrainConfig::default()
         };
         let watch = Watch {
