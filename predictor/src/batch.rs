@@ -170,15 +170,22 @@ impl PlanBatch {
     }
 }
 
-/// The model input for one case's three plans at inference: [1, 3, T_f, 2] plans.
+/// The model input for one case's plans at inference: [1, P, T_f, 2] plans (P = `plans.len()`,
+/// at least one, all of one length).
 pub fn plan_input(
     case_id: &str,
     observed: &Observed,
-    plans: &[Plan; 3],
+    plans: &[Plan],
 ) -> Result<ModelInput, PredictorError> {
+    let Some(first) = plans.first() else {
+        return Err(PredictorError::Input {
+            case: case_id.to_owned(),
+            reason: "no plan to forecast under".into(),
+        });
+    };
     let (observed_xy, observed_valid) = observed_tensors(&[(case_id, observed)])?;
-    let steps = plans[0].xy_m.len();
-    let mut xy = Vec::with_capacity(3 * steps * 2);
+    let steps = first.xy_m.len();
+    let mut xy = Vec::with_capacity(plans.len() * steps * 2);
     for (i, plan) in plans.iter().enumerate() {
         push_points(&mut xy, case_id, &format!("plan {i}"), &plan.xy_m, steps)?;
     }
@@ -192,7 +199,7 @@ pub fn plan_input(
     Ok(ModelInput {
         observed_xy,
         observed_valid,
-        plans: Some(Tensor::from_vec(xy, (1, 3, steps, 2), &dev)?),
+        plans: Some(Tensor::from_vec(xy, (1, plans.len(), steps, 2), &dev)?),
         start_xy: Tensor::from_vec(observed.object_current_xy_m().to_vec(), (1, 1, 2), &dev)?,
     })
 }

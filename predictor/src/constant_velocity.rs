@@ -40,13 +40,13 @@ impl Predictor for ConstantVelocity {
         "cv".into()
     }
 
-    fn forecast_plans(
-        &self,
-        case: &Case,
-        _plans: &[Plan; 3],
-    ) -> Result<[Forecast; 3], PredictorError> {
+    fn conditions_on_plan(&self) -> bool {
+        false
+    }
+
+    fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
         let forecast = Forecast::certain(extrapolate(case, &case.object)?)?;
-        Ok([forecast.clone(), forecast.clone(), forecast])
+        Ok(vec![forecast; plans.len()])
     }
 
     /// The ego, the object and every one of `case.others`, each extrapolated.

@@ -1,5 +1,5 @@
 //! A trained TIP/TAP model behind the [`Predictor`] interface: planning models forecast the
-//! object under the three plans as one batch of 3; the joint (warning) model forecasts ego and
+//! object under every plan asked for as one batch; the joint (warning) model forecasts ego and
 //! object together. Inference runs without dropout.
 
 use std::path::Path;
@@ -7,7 +7,7 @@ use std::path::Path;
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
 use planner::{Forecast, JointForecast, Plan, Task};
-use scenarios::case::{Case, PlanKind};
+use scenarios::case::Case;
 
 use crate::batch::{joint_input, plan_input};
 use crate::checkpoint;
@@ -111,24 +111,12 @@ impl Predictor for LearnedPredictor {
         self.name.clone()
     }
 
-    fn forecast_plans(
-        &self,
-        case: &Case,
-        plans: &[Plan; 3],
-    ) -> Result<[Forecast; 3], PredictorError> {
+    /// All the plans in one forward pass: a batch of one case with P plans.
+    fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
         if let Head::Joint { .. } = self.model.config().head {
             return Err(PredictorError::Config {
                 reason: format!("{}: a joint (warning) model has no plan input", self.name),
             });
-        }
-        for (i, (plan, kind)) in plans.iter().zip(PlanKind::ALL).enumerate() {
-            if plan.kind != kind {
-                return Err(planner::Error::PlanOrder {
-                    index: i,
-                    found: plan.kind,
-                }
-                .into());
-            }
         }
         let observed = self.observed(case)?;
         let out = self
@@ -138,16 +126,17 @@ impl Predictor for LearnedPredictor {
         let (k, t) = (cfg.k, cfg.future_steps);
         let xy = out.xy_m_vec()?;
         let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
-        let forecast = |p: usize| -> Result<Forecast, PredictorError> {
-            let samples = (0..k)
-                .map(|s| {
-                    let at = (p * k + s) * t * 2;
-                    points(&xy[at..at + t * 2])
-                })
-                .collect();
-            Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
-        };
-        Ok([forecast(0)?, forecast(1)?, forecast(2)?])
+        (0..plans.len())
+            .map(|p| {
+                let samples = (0..k)
+                    .map(|s| {
+                        let at = (p * k + s) * t * 2;
+                        points(&xy[at..at + t * 2])
+                    })
+                    .collect();
+                Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
+            })
+            .collect()
     }
 
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {

@@ -62,7 +62,7 @@ pub use learned::LearnedPredictor;
 pub use loss::{LossConfig, LossTerms, LossValues};
 pub use metrics::EpochMetrics;
 pub use model::{Head, ModelConfig, ModelInput, ModelOutput, TipModel};
-pub use predictor::Predictor;
+pub use predictor::{Predictor, forecasts_for, forecasts_for_three};
 pub use train::{Hook, Trainer};
 pub use train_config::TrainConfig;
 pub use validation::ValidationMetrics;

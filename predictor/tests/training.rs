@@ -360,11 +360,12 @@ fn examples_check_their_inputs() {
     // The forecast of a learned model is a valid planner forecast (weights sum to 1).
     let examples = toy::plan_examples(8, 2, &PlanningUtility::default()).unwrap();
     let trainer = Trainer::for_examples(small(Task::Planning, 1), &examples).unwrap();
-    let f: [Forecast; 3] = trainer
+    let f: Vec<Forecast> = trainer
         .predictor("p")
         .unwrap()
         .forecast_plans(&case, &plans)
         .unwrap();
+    assert_eq!(f.len(), 3);
     let sum: f32 = f[1].weights().iter().sum();
     assert!((sum - 1.0).abs() < 1e-5);
 }

@@ -9,7 +9,7 @@ use planner::{
     WarningDecision, WarningUtility, accuracy, decide_warning, is_parked, joint_accuracy,
     optimal_plan, plan_candidates, plan_utilities,
 };
-use predictor::Predictor;
+use predictor::{Predictor, forecasts_for_three};
 use rayon::prelude::*;
 use reactors::ReactorKind;
 use scenarios::case::{Case, PlanKind, SkipReason};
@@ -209,8 +209,7 @@ fn record(
             };
             let (utilities, forecasts, accuracy) = match scorer {
                 Scorer::Predictor(p) => {
-                    let forecasts = p
-                        .forecast_plans(case, plans)
+                    let forecasts = forecasts_for_three(p.as_ref(), case, plans)
                         .map_err(Error::predictor(case, p.as_ref()))?;
                     let utilities =
                         plan_utilities(utility, plans, case.object.xy_m[case.current], &forecasts)

@@ -58,17 +58,16 @@ impl Predictor for Oracle {
         "log".into()
     }
 
-    fn forecast_plans(
-        &self,
-        case: &Case,
-        plans: &[Plan; 3],
-    ) -> Result<[Forecast; 3], PredictorError> {
-        let one = |p: &Plan| -> Result<Forecast, PredictorError> {
-            let t = truth(self.reactor.as_ref(), self.run_seed, case, p.kind, &p.xy_m)
-                .map_err(|e| reactor_failed(case, e))?;
-            Ok(Forecast::certain(t)?)
-        };
-        Ok([one(&plans[0])?, one(&plans[1])?, one(&plans[2])?])
+    /// The reactor's answer to each plan (the heuristic answers by the plan's kind).
+    fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
+        plans
+            .iter()
+            .map(|p| {
+                let t = truth(self.reactor.as_ref(), self.run_seed, case, p.kind, &p.xy_m)
+                    .map_err(|e| reactor_failed(case, e))?;
+                Ok(Forecast::certain(t)?)
+            })
+            .collect()
     }
 
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {

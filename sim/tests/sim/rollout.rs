@@ -23,9 +23,9 @@ impl Predictor for Blind {
         "blind".into()
     }
 
-    fn forecast_plans(&self, case: &Case, _: &[Plan; 3]) -> Result<[Forecast; 3], PredictorError> {
+    fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
         let far = Forecast::certain(vec![[1000.0, 1000.0]; case.future_steps()])?;
-        Ok([far.clone(), far.clone(), far])
+        Ok(vec![far; plans.len()])
     }
 
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {

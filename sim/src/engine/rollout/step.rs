@@ -43,8 +43,7 @@ fn forecasts(
 ) -> Result<Option<[Forecast; 3]>> {
     let case = world.case;
     match forecaster {
-        Forecaster::Model(p) => p
-            .forecast_plans(view, plans)
+        Forecaster::Model(p) => predictor::forecasts_for_three(p.as_ref(), view, plans)
             .map(Some)
             .map_err(Error::predictor(case, p.as_ref())),
         Forecaster::Oracle => {
