@@ -9,6 +9,8 @@
 //! - [`task`]: the [`Task`] picked from the command line or a config; [`task_utility`]: its
 //!   plan utility.
 //! - [`decision`]: argmax plans, softmax class scores, ground-truth optimal plans, warnings.
+//! - [`cls`]: nuPlan's closed-loop score and its pieces (at-fault collisions, drivable area and
+//!   driving direction from the case map, progress, time to collision, comfort).
 //! - [`metrics`]: minADE / minFDE / wADE / wFDE; [`auc`]: binary and one-vs-one macro AUC-ROC
 //!   (scikit-learn's numbers), ROC curves and average precision; [`regret`]: what a decision
 //!   costs in true utility (regret, its tail, wrong decisions, plan KL).
@@ -17,6 +19,7 @@
 
 pub mod altruistic;
 pub mod auc;
+pub mod cls;
 pub mod decision;
 pub mod error;
 pub mod forecast;

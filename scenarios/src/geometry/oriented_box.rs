@@ -2,8 +2,8 @@
 //! parry2d.
 
 use parry2d::math::{Pose, Vector};
-use parry2d::query::{ShapeCastOptions, cast_shapes, distance, intersection_test};
-use parry2d::shape::Cuboid;
+use parry2d::query::{ShapeCastOptions, cast_shapes, contact, distance, intersection_test};
+use parry2d::shape::{Cuboid, Segment};
 
 use super::float::Real;
 use super::vector::{Vec2, dist, sub};
@@ -65,6 +65,49 @@ impl<F: Real> OrientedBox<F> {
     pub fn distance_m(&self, other: &Self) -> F {
         let ((pa, sa), (pb, sb)) = self.parry_pair(other);
         F::from_f32(distance(&pa, &sa, &pb, &sb).map_or(0.0, |d| d.distance.max(0.0)))
+    }
+
+    /// The signed distance between the two boxes, m: the gap between them when they are apart,
+    /// minus the depth of their penetration when they overlap (0 when they just touch), so it
+    /// is `<= 0` exactly when [`OrientedBox::overlaps`] holds (a gap that parry2d rounds to 0
+    /// without an overlap is reported as the smallest positive f32).
+    pub fn signed_distance_m(&self, other: &Self) -> F {
+        if !self.overlaps(other) {
+            let d = self.distance_m(other).to_f32();
+            return F::from_f32(if d > 0.0 { d } else { f32::MIN_POSITIVE });
+        }
+        let ((pa, sa), (pb, sb)) = self.parry_pair(other);
+        let depth = contact(&pa, &sa, &pb, &sb, 0.0)
+            .ok()
+            .flatten()
+            .map_or(0.0, |c| c.dist.min(0.0));
+        F::from_f32(depth)
+    }
+
+    /// The corners, counter-clockwise from the front left (front left, rear left, rear right,
+    /// front right), m.
+    pub fn corners_m(&self) -> [Vec2<F>; 4] {
+        let [hl, hw] = self.half_m;
+        let (s, c) = (self.heading_rad.sin(), self.heading_rad.cos());
+        [[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]].map(|[a, b]| {
+            [
+                self.centre_m[0] + c * a - s * b,
+                self.centre_m[1] + s * a + c * b,
+            ]
+        })
+    }
+
+    /// Whether the segment from `a_m` to `b_m` touches the box (crosses an edge or lies
+    /// inside it): nuPlan's test of an ego's front bumper against another footprint.
+    pub fn touches_segment(&self, a_m: Vec2<F>, b_m: Vec2<F>) -> bool {
+        let origin_m = F::parry_origin(self.centre_m);
+        let point = |p: Vec2<F>| {
+            let q = sub(p, origin_m);
+            Vector::new(q[0].to_f32(), q[1].to_f32())
+        };
+        let (pb, sb) = self.parry(origin_m);
+        let segment = Segment::new(point(a_m), point(b_m));
+        intersection_test(&Pose::IDENTITY, &segment, &pb, &sb).is_ok_and(|r| r.intersecting)
     }
 
     /// When the two boxes, moving at constant velocities `vel_mps` and `other_vel_mps` (headings
@@ -213,5 +256,37 @@ mod tests {
             .time_to_collision_s([4.0, 0.0], &b, [0.0, -4.0], 10.0)
             .unwrap();
         assert!((t - 2.25).abs() < 1e-3, "{t}");
+    }
+
+    #[test]
+    fn signed_distance_is_the_gap_or_minus_the_penetration() {
+        let a = car([0.0, 0.0], 0.0);
+        // Side by side 2.5 m apart: a 0.5 m gap (widths 1 + 1).
+        assert!((a.signed_distance_m(&car([0.0, 2.5], 0.0)) - 0.5).abs() < 1e-5);
+        // Nose to tail 3.9 m apart: the lengths (2 + 2) overlap by 0.1 m.
+        let d = a.signed_distance_m(&car([3.9, 0.0], 0.0));
+        assert!((d + 0.1).abs() < 1e-5, "{d}");
+        // Side by side 1.5 m apart: 0.5 m deep across the widths.
+        let d = a.signed_distance_m(&car([0.0, 1.5], 0.0));
+        assert!((d + 0.5).abs() < 1e-5, "{d}");
+        // Exactly touching (4 m nose to tail) overlaps and is at 0.
+        let touching = car([4.0, 0.0], 0.0);
+        assert!(a.overlaps(&touching));
+        assert!(a.signed_distance_m(&touching) <= 0.0);
+    }
+
+    #[test]
+    fn corners_and_segments_by_hand() {
+        // Heading +y: the front left corner is at (-1, 2), the front right at (1, 2).
+        let a = car([0.0, 0.0], std::f32::consts::FRAC_PI_2);
+        let c = a.corners_m();
+        let expected = [[-1.0, 2.0], [-1.0, -2.0], [1.0, -2.0], [1.0, 2.0]];
+        for (p, q) in c.iter().zip(expected) {
+            assert!(dist(*p, q) < 1e-6, "{p:?} vs {q:?}");
+        }
+        // A segment across the box, one inside it, and one beside it.
+        assert!(a.touches_segment([-3.0, 0.0], [3.0, 0.0]));
+        assert!(a.touches_segment([0.0, 0.0], [0.5, 0.5]));
+        assert!(!a.touches_segment([1.5, -3.0], [1.5, 3.0]));
     }
 }

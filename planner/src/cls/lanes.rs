@@ -1,0 +1,348 @@
+//! Where the ego is on the road, from a case's map ([`CaseMap`]): on the drivable area or off
+//! it, in one lane or across several, with the traffic or against it; and nuPlan's multipliers
+//! built on that (`drivable_area_compliance`, `driving_direction_compliance`).
+//!
+//! WOMD maps give lane centres, not lane polygons, so a lane is the band within
+//! [`LANE_HALF_WIDTH_M`] of its centre line; the drivable area is the union of the bands, with
+//! nuPlan's 0.3 m tolerance. A case's map keeps only the elements nearest the pair within a
+//! budget, so a pose is judged only where that budget is complete: within the map's coverage
+//! (the distance of the farthest element kept when the budget is full, its radius otherwise)
+//! of the pair's starting positions, less the reach of a lane band. Elsewhere, and without a
+//! map or lanes, nothing is judged (every test passes), which is what "where the map has
+//! lanes" means in the results.
+
+use scenarios::case_map::{CaseMap, MapBudget};
+use scenarios::geometry::{OrientedBox, dist, dot, point_segment_distance2, sub};
+
+/// Half a lane's width, m: US lanes are 12 ft (3.66 m) wide on freeways and arterials (FHWA,
+/// "Lane Width", Mitigation Strategies for Design Exceptions); the synthetic maps' lanes are
+/// 3.0 to 4.0 m wide.
+pub const LANE_HALF_WIDTH_M: f32 = 1.83;
+/// How far outside the drivable area a corner may be, m (`max_violation_threshold: 0.3`,
+/// `drivable_area_compliance_statistics.yaml`).
+pub const DRIVABLE_TOLERANCE_M: f32 = 0.3;
+/// Driving against traffic for less than this is compliant, m
+/// (`driving_direction_compliance_threshold: 2`).
+pub const DIRECTION_COMPLIANCE_M: f64 = 2.0;
+/// Against traffic for this or more gives 0, in between 0.5, m
+/// (`driving_direction_violation_threshold: 6`).
+pub const DIRECTION_VIOLATION_M: f64 = 6.0;
+/// The window over which progress against traffic adds up, s (`time_horizon: 1`).
+pub const DIRECTION_WINDOW_S: f64 = 1.0;
+
+/// Side of a grid cell of the segment index, m.
+const CELL_M: f32 = 4.0;
+
+/// Where a footprint is on the road at one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct EgoArea {
+    /// The map covers it (the other flags are judged; all false otherwise).
+    pub covered: bool,
+    /// A corner lies more than [`DRIVABLE_TOLERANCE_M`] outside every lane band.
+    pub off_road: bool,
+    /// Its corners lie in more than one lane and no lane holds them all (PDM-Closed's
+    /// `MULTIPLE_LANES`, `pdm_scorer.py`).
+    pub multiple_lanes: bool,
+    /// Its centre lies in no lane band that runs its way (within 90 degrees of its heading):
+    /// against traffic, or off every lane (PDM-Closed's `ONCOMING_TRAFFIC`).
+    pub oncoming: bool,
+}
+
+impl EgoArea {
+    /// In several lanes or off the road: where nuPlan holds a side collision against the ego.
+    pub fn off_lane(&self) -> bool {
+        self.multiple_lanes || self.off_road
+    }
+}
+
+/// One lane segment.
+#[derive(Debug, Clone, Copy)]
+struct LaneSegment {
+    a: [f32; 2],
+    b: [f32; 2],
+    /// The map feature it belongs to.
+    feature: usize,
+}
+
+/// The lanes of a case's map, indexed for point queries (see the module docs).
+#[derive(Debug, Clone)]
+pub struct LaneArea {
+    segments: Vec<LaneSegment>,
+    /// Segment indices per cell, row-major from `origin_m`.
+    cells: Vec<Vec<u32>>,
+    origin_m: [f32; 2],
+    columns: usize,
+    rows: usize,
+    /// The pair's starting positions, case frame, m.
+    anchors_m: Vec<[f32; 2]>,
+    /// The map is complete within this distance of an anchor, m.
+    coverage_m: f32,
+}
+
+impl LaneArea {
+    /// The lanes of `map`, kept within `budget` around `anchors_m` (the pair's positions the
+    /// map was taken around, in the frame of `map`); `None` when it has no lane.
+    pub fn new(map: &CaseMap, budget: &MapBudget, anchors_m: &[[f32; 2]]) -> Option<Self> {
+        let segments: Vec<LaneSegment> = map
+            .lanes()
+            .flat_map(|e| {
+                e.xy_m.windows(2).map(|w| LaneSegment {
+                    a: w[0],
+                    b: w[1],
+                    feature: e.feature,
+                })
+            })
+            .filter(|s| dist(s.a, s.b) > 0.0)
+            .collect();
+        if segments.is_empty() {
+            return None;
+        }
+        let coverage_m = if map.elements.len() >= budget.elements {
+            map.elements.last().map_or(0.0, |e| e.distance_m)
+        } else {
+            budget.radius_m
+        };
+        let reach = LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M;
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        for s in &segments {
+            for p in [s.a, s.b] {
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k] - reach);
+                    hi[k] = hi[k].max(p[k] + reach);
+                }
+            }
+        }
+        let columns = (((hi[0] - lo[0]) / CELL_M).ceil() as usize).max(1);
+        let rows = (((hi[1] - lo[1]) / CELL_M).ceil() as usize).max(1);
+        let mut cells = vec![Vec::new(); columns * rows];
+        for (i, s) in segments.iter().enumerate() {
+            let c0 = ((s.a[0].min(s.b[0]) - reach - lo[0]) / CELL_M)
+                .floor()
+                .max(0.0) as usize;
+            let c1 = ((s.a[0].max(s.b[0]) + reach - lo[0]) / CELL_M).floor() as usize;
+            let r0 = ((s.a[1].min(s.b[1]) - reach - lo[1]) / CELL_M)
+                .floor()
+                .max(0.0) as usize;
+            let r1 = ((s.a[1].max(s.b[1]) + reach - lo[1]) / CELL_M).floor() as usize;
+            for r in r0..=r1.min(rows - 1) {
+                for c in c0..=c1.min(columns - 1) {
+                    cells[r * columns + c].push(i as u32);
+                }
+            }
+        }
+        Some(Self {
+            segments,
+            cells,
+            origin_m: lo,
+            columns,
+            rows,
+            anchors_m: anchors_m.to_vec(),
+            coverage_m,
+        })
+    }
+
+    /// The same lanes in a frame moved by `shift_m` (every point plus `shift_m`).
+    pub fn shifted(&self, shift_m: [f32; 2]) -> Self {
+        let add = |p: [f32; 2]| [p[0] + shift_m[0], p[1] + shift_m[1]];
+        Self {
+            segments: self
+                .segments
+                .iter()
+                .map(|s| LaneSegment {
+                    a: add(s.a),
+                    b: add(s.b),
+                    ..*s
+                })
+                .collect(),
+            origin_m: add(self.origin_m),
+            anchors_m: self.anchors_m.iter().map(|&p| add(p)).collect(),
+            ..self.clone()
+        }
+    }
+
+    /// The segments near `p` (those whose band, widened by the tolerance, may hold it).
+    fn near(&self, p: [f32; 2]) -> &[u32] {
+        let c = ((p[0] - self.origin_m[0]) / CELL_M).floor();
+        let r = ((p[1] - self.origin_m[1]) / CELL_M).floor();
+        if c < 0.0 || r < 0.0 || c as usize >= self.columns || r as usize >= self.rows {
+            return &[];
+        }
+        &self.cells[r as usize * self.columns + c as usize]
+    }
+
+    /// Whether the map covers a footprint of bounding radius `radius_m` centred at `p`.
+    pub fn covers(&self, p: [f32; 2], radius_m: f32) -> bool {
+        let margin = LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M + radius_m;
+        self.anchors_m
+            .iter()
+            .any(|&a| dist(a, p) <= self.coverage_m - margin)
+    }
+
+    /// Where `body` is (see [`EgoArea`]).
+    pub fn area(&self, body: &OrientedBox<f32>) -> EgoArea {
+        if !self.covers(body.centre_m, body.radius_m()) {
+            return EgoArea::default();
+        }
+        let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
+        let drivable2 = (LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M).powi(2);
+        let corners = body.corners_m();
+        // Per corner: the features whose band holds it, and whether any band (with the
+        // tolerance) does.
+        let mut holding: [Vec<usize>; 4] = Default::default();
+        let mut off_road = false;
+        for (k, &p) in corners.iter().enumerate() {
+            let mut drivable = false;
+            for &i in self.near(p) {
+                let s = &self.segments[i as usize];
+                let d2 = point_segment_distance2(p, s.a, s.b);
+                drivable |= d2 <= drivable2;
+                if d2 <= half2 && !holding[k].contains(&s.feature) {
+                    holding[k].push(s.feature);
+                }
+            }
+            off_road |= !drivable;
+        }
+        let mut touched: Vec<usize> = holding.iter().flatten().copied().collect();
+        touched.sort_unstable();
+        touched.dedup();
+        let all_in_one = touched
+            .iter()
+            .any(|f| holding.iter().all(|h| h.contains(f)));
+        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
+        let with_traffic = self.near(body.centre_m).iter().any(|&i| {
+            let s = &self.segments[i as usize];
+            point_segment_distance2(body.centre_m, s.a, s.b) <= half2
+                && dot(sub(s.b, s.a), heading) > 0.0
+        });
+        EgoArea {
+            covered: true,
+            off_road,
+            multiple_lanes: touched.len() > 1 && !all_in_one,
+            oncoming: !with_traffic,
+        }
+    }
+}
+
+/// `driving_direction_compliance` of a rollout or proposal: the largest progress against
+/// traffic (`oncoming_m`: each step's distance driven where the ego was
+/// [`EgoArea::oncoming`], 0 elsewhere) over any `window_steps` consecutive steps
+/// ([`DIRECTION_WINDOW_S`]): under 2 m gives 1, under 6 m 0.5, otherwise 0.
+pub fn driving_direction(oncoming_m: &[f64], window_steps: usize) -> f64 {
+    let w = window_steps.max(1);
+    let worst = if oncoming_m.len() <= w {
+        oncoming_m.iter().sum::<f64>()
+    } else {
+        oncoming_m
+            .windows(w)
+            .map(|x| x.iter().sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    if worst < DIRECTION_COMPLIANCE_M {
+        1.0
+    } else if worst < DIRECTION_VIOLATION_M {
+        0.5
+    } else {
+        0.0
+    }
+}
+
+/// `drivable_area_compliance`: 0 when the ego was off the road at any step, else 1.
+pub fn drivable_area(areas: &[EgoArea]) -> f64 {
+    if areas.iter().any(|a| a.off_road) {
+        0.0
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use scenarios::case_map::{MapElement, MapElementKind};
+
+    /// Two lanes along x, centres at y = 0 (eastbound) and y = 3.66 (westbound), 100 m long,
+    /// one element each (the budget's 64 elements are not reached: coverage is its 80 m).
+    fn two_lanes() -> LaneArea {
+        let lane = |feature: usize, y: f32, east: bool| MapElement {
+            kind: MapElementKind::Lane,
+            feature,
+            xy_m: (0..=100)
+                .map(|i| {
+                    let x = if east {
+                        i as f32 - 50.0
+                    } else {
+                        50.0 - i as f32
+                    };
+                    [x, y]
+                })
+                .collect(),
+            distance_m: 0.0,
+        };
+        let map = CaseMap {
+            elements: vec![lane(0, 0.0, true), lane(1, 3.66, false)],
+        };
+        LaneArea::new(&map, &MapBudget::default(), &[[0.0, 0.0]]).unwrap()
+    }
+
+    fn car(centre_m: [f32; 2], heading_rad: f32) -> OrientedBox<f32> {
+        OrientedBox {
+            centre_m,
+            heading_rad,
+            half_m: [2.25, 1.0],
+        }
+    }
+
+    #[test]
+    fn areas_by_hand() {
+        let lanes = two_lanes();
+        // Centred in the eastbound lane, heading east: in one lane, with traffic.
+        let a = lanes.area(&car([0.0, 0.0], 0.0));
+        assert_eq!(
+            a,
+            EgoArea {
+                covered: true,
+                ..EgoArea::default()
+            }
+        );
+        // Heading west in the eastbound lane: against traffic.
+        assert!(lanes.area(&car([0.0, 0.0], std::f32::consts::PI)).oncoming);
+        // 1 m left of the eastbound centre: the left corners (y = 2) are 1.66 m from the
+        // westbound centre, inside its band, and 2 m from the eastbound one, outside it, so
+        // two lanes hold its corners and none holds all four.
+        let a = lanes.area(&car([0.0, 1.0], 0.0));
+        assert!(a.multiple_lanes && !a.off_road && !a.oncoming, "{a:?}");
+        // 1 m to the right: the right corners (y = -2) are 2 m from the eastbound centre,
+        // within its band plus the 0.3 m tolerance (2.13 m): on the road, one lane touched.
+        let a = lanes.area(&car([0.0, -1.0], 0.0));
+        assert!(!a.off_road && !a.multiple_lanes, "{a:?}");
+        // 1.5 m to the right: the corners at y = -2.5 are beyond 2.13 m: off the road.
+        assert!(lanes.area(&car([0.0, -1.5], 0.0)).off_road);
+        // 78 m out the map's 80 m coverage no longer reaches (margin 1.83 + 0.3 + 2.46 m).
+        assert!(!lanes.area(&car([78.0, 0.0], 0.0)).covered);
+        // The frame moved: the same answers at the moved points.
+        let moved = lanes.shifted([10.0, -5.0]);
+        assert!(moved.area(&car([10.0, -6.5], 0.0)).off_road);
+        assert!(!moved.area(&car([10.0, -5.0], 0.0)).oncoming);
+    }
+
+    #[test]
+    fn direction_and_drivable_multipliers() {
+        // 10 steps of 0.1 s: 1.5 m against traffic in a 1 s window is compliant, 3 m half, 7 m
+        // none.
+        let window = 10;
+        let mut d = vec![0.0; 40];
+        d[5..20].iter_mut().for_each(|x| *x = 0.1);
+        assert_eq!(driving_direction(&d, window), 1.0);
+        d[5..20].iter_mut().for_each(|x| *x = 0.3);
+        assert_eq!(driving_direction(&d, window), 0.5);
+        d[5..20].iter_mut().for_each(|x| *x = 0.7);
+        assert_eq!(driving_direction(&d, window), 0.0);
+        let on = EgoArea::default();
+        let off = EgoArea {
+            off_road: true,
+            ..on
+        };
+        assert_eq!(drivable_area(&[on, on]), 1.0);
+        assert_eq!(drivable_area(&[on, off]), 0.0);
+    }
+}
