@@ -17,6 +17,7 @@ use scenarios::case::Case;
 
 use crate::ego::{EgoAtStep, EgoStart, ego_along_plan};
 use crate::idm::driver::IdmDriver;
+use crate::traffic::Footprint;
 
 /// Steps `driver` along the ego's planned future: the intent is the start and the plan, then
 /// one step per plan point. Returns the object's positions, one per plan point, m.
@@ -100,12 +101,18 @@ impl ObjectDriver {
 
     /// Advances one step with the ego as it is now; returns the object's new position, m.
     pub fn step(&mut self, ego: &EgoAtStep) -> [f32; 2] {
+        self.step_among(ego, &[])
+    }
+
+    /// [`ObjectDriver::step`] in traffic: an IDM object also follows any of `traffic` ahead
+    /// on its path ([`IdmDriver::step_among`]); log replay ignores it.
+    pub fn step_among(&mut self, ego: &EgoAtStep, traffic: &[Footprint]) -> [f32; 2] {
         match self {
             ObjectDriver::Log(d) => {
                 d.k += 1;
                 d.position_m()
             }
-            ObjectDriver::Idm(d) => d.step(ego),
+            ObjectDriver::Idm(d) => d.step_among(ego, traffic),
         }
     }
 

@@ -16,7 +16,8 @@
 //! [`ObjectDriver`], module [`driver`]): log replay steps through its log, IDM is the same
 //! model as its `react`, and the heuristic refuses (its rule answers a named plan over the
 //! whole horizon). What a driver sees of the ego at each step is module [`ego`] ([`EgoStart`],
-//! [`EgoAtStep`]), below both [`driver`] and [`idm`].
+//! [`EgoAtStep`]), below both [`driver`] and [`idm`]; what it sees of the other road users, module
+//! [`traffic`] ([`Footprint`]): an IDM driver follows any of them that is ahead on its path.
 //!
 //! [`idm`] is a folder by concept: `params` (IDM parameters and presets), `lane` (the
 //! object's path), `leader` (the ego as leader), `crossing` (where the paths cross, who
@@ -35,6 +36,7 @@ pub mod idm;
 pub mod log;
 #[cfg(test)]
 mod testing;
+pub mod traffic;
 
 use std::fmt;
 use std::str::FromStr;
@@ -48,6 +50,7 @@ pub use error::ReactorError;
 pub use heuristic::{Heuristic, HeuristicResponse};
 pub use idm::{Idm, IdmConfig, IdmParams, IdmPreset};
 pub use log::LogReplay;
+pub use traffic::Footprint;
 
 /// How the object answers an ego plan.
 pub trait Reactor: Send + Sync {

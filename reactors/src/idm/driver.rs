@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use scenarios::case::{Case, CaseAgent};
-use scenarios::geometry::{OrientedBox, norm, sub};
+use scenarios::geometry::{norm, sub};
 use scenarios::path::{
     HeadedPath, LOG_SMOOTHING_HALF_STEPS, heading_between_vertices, smooth_path,
 };
@@ -14,10 +14,18 @@ use super::lane::Lane;
 use super::leader::{EgoBox, ObjectBox, leader};
 use super::params::IdmParams;
 use crate::ego::EgoAtStep;
+use crate::traffic::Footprint;
 
 /// An object whose logged future stays within this distance of its current position does not
 /// drive (it keeps its log), m.
 pub const STATIONARY_RADIUS_M: f32 = 1.0;
+
+/// The time gap an object keeps when it passes ahead of the ego at a crossing, s: it goes
+/// first only when it clears the conflict zone this long before the ego enters it. SUMO's
+/// junction model: `jmTimegapMinor`, "the minimum time gap when passing ahead of a
+/// prioritized vehicle", default 1 s (sumo.dlr.de, Definition of Vehicles, Vehicle Types, and
+/// Routes: junction model parameters).
+pub const TIME_GAP_S: f32 = 1.0;
 
 /// The stopped virtual leader of a crossing the ego reaches first.
 #[derive(Debug, Clone, Copy)]
@@ -59,8 +67,20 @@ impl IdmDriver {
     /// now (the last observed displacement), desired speed from its log. `None` when it does not
     /// drive: its logged future stays within [`STATIONARY_RADIUS_M`], or gives no lane.
     pub(super) fn new(params: &IdmParams, case: &Case) -> Option<Self> {
-        let (ego, object, current, dt_s) = (&case.ego, &case.object, case.current, case.step_s);
-        let from = object.from_current_m(current);
+        Self::of_agent(params, &case.object, &case.ego, case.current, case.step_s)
+    }
+
+    /// `agent` driving with `params` along its logged path from step `current` (its state
+    /// then), towards the ego `ego` (whose box it yields to and follows), at steps of `dt_s`.
+    /// `None` as [`IdmDriver::new`]; `agent` must be valid from `current` on.
+    pub(super) fn of_agent(
+        params: &IdmParams,
+        agent: &CaseAgent,
+        ego: &CaseAgent,
+        current: usize,
+        dt_s: f32,
+    ) -> Option<Self> {
+        let from = agent.from_current_m(current);
         let here = from[0];
         if from
             .iter()
@@ -69,12 +89,12 @@ impl IdmDriver {
             return None;
         }
         let (line, vertex_heading_rad) =
-            HeadedPath::new(from, &object.heading_rad[current..]).map(HeadedPath::into_parts)?;
+            HeadedPath::new(from, &agent.heading_rad[current..]).map(HeadedPath::into_parts)?;
         let lane = Lane::new(line)?;
-        let v0_mps = top_logged_speed_mps(object, dt_s)
+        let v0_mps = top_logged_speed_mps(agent, dt_s)
             .max(params.min_desired_speed_mps)
             .min(params.max_desired_speed_mps);
-        let v_mps = Some(object.current_speed_mps(current, dt_s))
+        let v_mps = Some(agent.current_speed_mps(current, dt_s))
             .filter(|v| v.is_finite())
             .unwrap_or(0.0);
         Some(IdmDriver {
@@ -84,8 +104,8 @@ impl IdmDriver {
             v0_mps,
             dt_s,
             object: ObjectBox {
-                half_length_m: 0.5 * object.length_m,
-                half_width_m: 0.5 * object.width_m,
+                half_length_m: 0.5 * agent.length_m,
+                half_width_m: 0.5 * agent.width_m,
             },
             ego_half_m: [0.5 * ego.length_m, 0.5 * ego.width_m],
             ego_length_m: ego.length_m,
@@ -108,6 +128,12 @@ impl IdmDriver {
     /// ([`HeadedPath`]: the direction of a noisy logged path is not a heading), rad.
     pub fn heading_rad(&self) -> f32 {
         heading_between_vertices(&self.lane.line, &self.vertex_heading_rad, self.s_m)
+    }
+
+    /// Whether it owes the ego a yield now (tests read the decision itself).
+    #[cfg(test)]
+    pub(super) fn is_yielding(&self) -> bool {
+        self.yielding.is_some()
     }
 
     /// The object's speed now, m/s.
@@ -141,27 +167,37 @@ impl IdmDriver {
     /// One step with the ego as it is now: IDM against the ego as leader and the virtual
     /// leader of a yield, then the ballistic update. Returns the new position, m.
     pub fn step(&mut self, ego: &EgoAtStep) -> [f32; 2] {
+        self.step_among(ego, &[])
+    }
+
+    /// [`IdmDriver::step`] in traffic: every one of `traffic` (the other road users at this
+    /// step) that lies on the corridor ahead is a leader too, and the smallest acceleration
+    /// wins.
+    pub fn step_among(&mut self, ego: &EgoAtStep, traffic: &[Footprint]) -> [f32; 2] {
         if let Some(prev) = self.last_ego_m {
             self.ego_travelled_m += norm(sub(ego.centre_m, prev));
         }
         self.last_ego_m = Some(ego.centre_m);
-        let (sin, cos) = ego.heading_rad.sin_cos();
-        let ego_box = EgoBox {
-            body: OrientedBox {
-                centre_m: ego.centre_m,
-                heading_rad: ego.heading_rad,
-                half_m: self.ego_half_m,
-            },
-            dir: [cos, sin],
-            vel_mps: ego.vel_mps,
-        };
         let (p, v) = (&self.params, self.v_mps);
         let mut a_mps2 = p.accel_mps2(v, self.v0_mps, None);
         let lookahead_m = p.lookahead_m(v, self.ego_length_m);
-        if let Some((gap_m, lead_mps)) =
-            leader(&self.lane, self.s_m, lookahead_m, &self.object, &ego_box)
-        {
-            a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v - lead_mps))));
+        let ego_box = EgoBox::of(ego.centre_m, ego.heading_rad, self.ego_half_m, ego.vel_mps);
+        let reach_m = self.object.half_length_m + lookahead_m;
+        let here = self.position_m();
+        let others = traffic
+            .iter()
+            .filter(|f| {
+                let r = reach_m + f.half_m[0].hypot(f.half_m[1]);
+                let d = sub(f.centre_m, here);
+                d[0] * d[0] + d[1] * d[1] <= r * r
+            })
+            .map(|f| EgoBox::of(f.centre_m, f.heading_rad, f.half_m, f.vel_mps));
+        for leading in std::iter::once(ego_box).chain(others) {
+            if let Some((gap_m, lead_mps)) =
+                leader(&self.lane, self.s_m, lookahead_m, &self.object, &leading)
+            {
+                a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v - lead_mps))));
+            }
         }
         if let Some(y) = &self.yielding {
             if self.ego_travelled_m >= y.release_progress_m {
@@ -222,7 +258,10 @@ impl IdmDriver {
     }
 
     /// The yield the object owes the ego at the first crossing of their paths ahead of it, if
-    /// any (arc lengths of the returned yield are the lane's).
+    /// any (arc lengths of the returned yield are the lane's). The object goes first only when,
+    /// on the free road, it clears the conflict zone at least [`TIME_GAP_S`] before the ego
+    /// enters it, or when it could not stop before the zone at its comfortable deceleration
+    /// `b` (it is committed); otherwise it yields.
     fn find_yield(
         &self,
         ego_points: &[[f32; 2]],
@@ -231,22 +270,25 @@ impl IdmDriver {
     ) -> Option<Yield> {
         let (object_points, object_arc_m) = self.lane_ahead(steps);
         let c = first_crossing(&object_points, &object_arc_m, ego_points, ego_progress_m)?;
-        let ego_first_s = arrival_s(ego_progress_m, c.ego_arc_m, self.dt_s);
-        let object_first_s = self.free_arrival_s(self.v_mps, c.object_arc_m, steps);
-        if ego_first_s.partial_cmp(&object_first_s) != Some(std::cmp::Ordering::Less) {
+        // Half the conflict zone along each path: where the two footprints can overlap.
+        let ego_zone_m =
+            self.ego_half_m[0] + (self.object.half_width_m + self.ego_half_m[1] * c.cos) / c.sin;
+        let object_zone_m = self.object.half_length_m
+            + (self.ego_half_m[1] + self.object.half_width_m * c.cos) / c.sin;
+        let ego_enters_s = arrival_s(ego_progress_m, c.ego_arc_m - ego_zone_m, self.dt_s);
+        let object_clears_s =
+            self.free_arrival_s(self.v_mps, c.object_arc_m + object_zone_m, steps);
+        if object_clears_s + TIME_GAP_S <= ego_enters_s {
             return None;
         }
         let extent_m = self.ego_half_m[0] * c.cos + self.ego_half_m[1] * c.sin;
         let rear_m = c.object_arc_m - extent_m;
-        if self.object.half_length_m + self.params.braking_distance_m(self.v_mps) > rear_m {
+        if self.object.half_length_m + self.params.comfortable_stop_m(self.v_mps) > rear_m {
             return None;
         }
-        let release_progress_m = c.ego_arc_m
-            + self.ego_half_m[0]
-            + (self.object.half_width_m + self.ego_half_m[1] * c.cos) / c.sin;
         Some(Yield {
             rear_m: rear_m + self.s_m,
-            release_progress_m,
+            release_progress_m: c.ego_arc_m + ego_zone_m,
         })
     }
 }
@@ -278,8 +320,9 @@ pub(super) fn top_logged_speed_mps(agent: &CaseAgent, dt_s: f32) -> f32 {
     top
 }
 
-/// Integrates one step of the ballistic update from `(s_m, v_mps)` with `a_mps2` over `dt_s`.
-fn integrate(s_m: &mut f32, v_mps: &mut f32, a_mps2: f32, dt_s: f32) {
+/// Integrates one step of the ballistic update from `(s_m, v_mps)` with `a_mps2` over `dt_s`
+/// (see the module docs of [`crate::idm`]).
+pub fn integrate(s_m: &mut f32, v_mps: &mut f32, a_mps2: f32, dt_s: f32) {
     let v_next = *v_mps + a_mps2 * dt_s;
     if v_next < 0.0 {
         // Stops within the step, after v^2 / (2 |a|).

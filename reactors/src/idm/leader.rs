@@ -1,5 +1,5 @@
-//! The ego as the object's leader: whether its box lies on the object's corridor ahead, and
-//! if so the gap to it and its speed along the lane (see the module docs of [`crate::idm`]).
+//! The ego (or another road user) as the object's leader: whether its box lies on the object's
+//! corridor ahead, and if so the gap to it and its speed along the lane (see the module docs of [`crate::idm`]).
 
 use scenarios::geometry::{OrientedBox, cross, dot, sub};
 
@@ -13,6 +13,28 @@ pub(super) struct EgoBox {
     pub(super) dir: [f32; 2],
     /// Velocity, m/s.
     pub(super) vel_mps: [f32; 2],
+}
+
+impl EgoBox {
+    /// The box centred at `centre_m` along `heading_rad` with half length and width `half_m`,
+    /// moving at `vel_mps`.
+    pub(super) fn of(
+        centre_m: [f32; 2],
+        heading_rad: f32,
+        half_m: [f32; 2],
+        vel_mps: [f32; 2],
+    ) -> Self {
+        let (sin, cos) = heading_rad.sin_cos();
+        Self {
+            body: OrientedBox {
+                centre_m,
+                heading_rad,
+                half_m,
+            },
+            dir: [cos, sin],
+            vel_mps,
+        }
+    }
 }
 
 /// Sizes of the object that the step needs.

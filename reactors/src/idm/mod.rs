@@ -62,20 +62,23 @@
 //! an angle between 30 and 150 degrees ([`scenarios::interaction::MERGE_ANGLE_RAD`]; smaller
 //! angles are the same lane, where the leader rule applies), the first such crossing along the
 //! object's path is the conflict point. The ego's arrival time there comes from its plan, the
-//! object's from its free-road IDM profile (both centres, interpolated between steps). When the
-//! ego arrives first, the ego's footprint at the conflict point acts as a stopped virtual
-//! leader: its rear sits at the conflict point minus the ego's half extent along the object's
-//! path, so the object comes to rest with its centre `l_obj / 2 + s0` before it. The virtual
-//! leader stays until the ego's box has passed: the ego's progress along its path beyond the
-//! conflict point by `l_ego / 2 + w_obj / (2 sin) + w_ego / (2 |tan|)` (angle between the
-//! paths; at a right angle: its rear beyond the conflict point plus half the object's width).
+//! object's from its free-road IDM profile (both interpolated between steps), at the edges of
+//! the conflict zone: the stretch of each path on which the two footprints can overlap, half
+//! of it `l / 2 + (w_other / 2 + w / 2 |cos|) / sin` either side of the conflict point (own
+//! length `l` and width `w`, the other's width, the angle between the paths). The object goes
+//! first only when it clears the zone at least [`TIME_GAP_S`] (1 s, SUMO's `jmTimegapMinor`)
+//! before the ego enters it, or when it is committed: it could not stop before the ego's
+//! footprint at its comfortable deceleration `b` (`v^2 / (2 b)`). Otherwise it yields: the
+//! ego's footprint at the conflict point acts as a stopped virtual leader whose rear sits at
+//! the conflict point minus the ego's half extent along the object's path, so the object comes
+//! to rest with its centre `l_obj / 2 + s0` before it. The virtual leader stays until the
+//! ego's box has passed: the ego's progress beyond the conflict point reaches its half zone.
 //! The decision is taken once per intent of the ego: at the current step for
 //! [`Reactor::react`], at every replan in a closed loop ([`IdmDriver::set_intent`], from the
 //! object's state then and the ego's new plan; only the lane ahead of the object counts; a
 //! yield not yet released stays when the new path finds none, since the ego's centre can be
-//! past the crossing while its body is still on it). Otherwise, or when the object could not
-//! stop before the ego's footprint even at its hardest braking (`v^2 / (2 |a_min|)`), it goes;
-//! the ego is still its leader wherever it ends up on the object's path ahead.
+//! past the crossing while its body is still on it). When it goes, the ego is still its leader
+//! wherever it ends up on the object's path ahead.
 //!
 //! An object whose logged future never leaves [`STATIONARY_RADIUS_M`] of its current position
 //! has no path to drive along: it keeps its log (parked or waiting for the whole horizon).
@@ -105,7 +108,7 @@ mod tests;
 
 use scenarios::case::{Case, CaseAgent, PlanKind};
 
-pub use driver::{IdmDriver, STATIONARY_RADIUS_M};
+pub use driver::{IdmDriver, STATIONARY_RADIUS_M, TIME_GAP_S, integrate};
 pub use params::{IdmConfig, IdmParams, IdmPreset, LOOKAHEAD_TIME_S, MIN_GAP_M, MIN_LOOKAHEAD_M};
 
 use crate::driver::{LogDriver, ObjectDriver, drive};
@@ -179,6 +182,32 @@ impl Idm {
             Some(driver) => ObjectDriver::Idm(Box::new(driver)),
             None => ObjectDriver::Log(LogDriver::new(case)),
         })
+    }
+}
+
+impl Idm {
+    /// Another agent of `case`, `case.others[index]`, as an IDM driver along its own logged
+    /// path from the current step (reactive traffic, nuPlan's CLS-R), with this reactor's
+    /// parameters for its type and the ego's box to yield to and follow. `None` when it cannot
+    /// drive one, and keeps its log: an index out of range, a box that is not finite and
+    /// non-negative, fewer than two valid observed steps or a gap in its future (its lane and
+    /// speed need them), or a log that never leaves [`STATIONARY_RADIUS_M`].
+    pub fn other_driver(&self, case: &Case, index: usize) -> Option<IdmDriver> {
+        let agent = case.others.get(index)?;
+        let ok = |x: f32| x.is_finite() && x >= 0.0;
+        let now = case.current;
+        let observed = agent.valid.get(..=now)?.iter().filter(|&&v| v).count();
+        let complete = agent.valid.get(now..)?.iter().all(|&v| v)
+            && agent.xy_m.len() == agent.valid.len()
+            && agent.heading_rad.len() == agent.valid.len()
+            && agent.xy_m[now..]
+                .iter()
+                .all(|p| p[0].is_finite() && p[1].is_finite());
+        if !(ok(agent.length_m) && ok(agent.width_m)) || observed < 2 || !complete {
+            return None;
+        }
+        let (_, params) = self.config.for_type(agent.object_type);
+        IdmDriver::of_agent(params, agent, &case.ego, now, case.step_s)
     }
 }
 

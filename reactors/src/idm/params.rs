@@ -100,6 +100,26 @@ impl IdmParams {
         }
     }
 
+    /// PDM-Closed's proposal policy (autonomousvision/tuplan_garage @ b51d5d0,
+    /// `config/simulation/planner/pdm_closed_planner.yaml`, `idm_policies`):
+    /// `min_gap_to_lead_agent` s0 = 1.0 m, `headway_time` T = 1.5 s, `accel_max` a = 1.5 m/s^2,
+    /// `decel_max` b = 3.0 m/s^2; `acceleration_exponent` delta = 10 (`batch_idm_policy.py`),
+    /// whose `propagate` clips the acceleration to [-decel_max, accel_max] = [-3, 1.5] m/s^2.
+    /// The ego's proposals drive by it; the target speeds are the planner's, so the desired
+    /// speed bounds are open.
+    pub fn pdm() -> Self {
+        Self {
+            min_gap_m: 1.0,
+            time_headway_s: 1.5,
+            max_accel_mps2: 1.5,
+            comfort_decel_mps2: 3.0,
+            accel_exponent: 10.0,
+            accel_clip_mps2: [-3.0, 1.5],
+            min_desired_speed_mps: f32::MIN_POSITIVE,
+            max_desired_speed_mps: f32::INFINITY,
+        }
+    }
+
     /// Pedestrians, our choice (none of BARK, Waymax or nuPlan drives pedestrians with IDM):
     /// desired speed capped at 3 m/s (brisk walking is about 2 m/s, so a jogger keeps going
     /// but noisy logged positions do not make a sprinter), a = 1.0 m/s^2 (gentler than a car:
@@ -198,6 +218,12 @@ impl IdmParams {
         } else {
             0.0
         }
+    }
+
+    /// Distance to stop from `v_mps` at the comfortable deceleration `b`, m: how far ahead an
+    /// object must see a reason to yield to stop for it without braking harder than it likes.
+    pub(super) fn comfortable_stop_m(&self, v_mps: f32) -> f32 {
+        v_mps * v_mps / (2.0 * self.comfort_decel_mps2)
     }
 
     /// The corridor's length ahead of the object's front bumper at speed `v_mps` with an ego
@@ -339,6 +365,12 @@ mod tests {
         // 10 m/s behind a leader at the same speed 30 m ahead, v0 = 20:
         // s* = 2 + 15 = 17; a = 1.7 (1 - 0.5^4 - (17/30)^2) = 1.7 (0.9375 - 0.32111) = 1.04789.
         assert!((p.accel_mps2(10.0, 20.0, Some((30.0, 0.0))) - 1.047_89).abs() < 1e-4);
+        // PDM's proposal policy at 5 m/s towards 10 m/s, free: 1.5 (1 - 0.5^10) = 1.49854.
+        let pdm = IdmParams::pdm();
+        assert!(pdm.validate("pdm").is_ok());
+        assert!((pdm.accel_mps2(5.0, 10.0, None) - 1.498_535).abs() < 1e-5);
+        // Over its target (12 m/s towards 10) it brakes at its clip, -3.
+        assert_eq!(pdm.accel_mps2(12.0, 10.0, None), -3.0);
         // Closing at 10 m/s on a standing leader 20 m ahead: s* = 2 + 15 + 100 / (2 sqrt(1.7 *
         // 1.67)) = 46.69; the raw value is far below -5, so it is clipped to -5.
         assert_eq!(p.accel_mps2(10.0, 20.0, Some((20.0, 10.0))), -5.0);

@@ -10,7 +10,7 @@ use super::{Idm, IdmConfig, IdmParams, IdmPreset, MIN_LOOKAHEAD_M};
 use crate::testing::{
     CAR_M, CURRENT, STEP_S, agent, case, crossing_case, logged_plan, speeds_mps, straight, track,
 };
-use crate::{Reactor, ReactorError};
+use crate::{ObjectDriver, Reactor, ReactorError};
 
 /// Box-to-box distance between the object at `object_m` heading `object_rad` and the ego
 /// at `ego_m` heading `ego_rad`, m (0 when they touch or overlap).
@@ -335,20 +335,92 @@ fn an_object_that_arrives_first_goes() {
 
 #[test]
 fn the_answer_depends_on_the_plan() {
-    // The crossing case: under the ego's logged plan (10 m/s) it reaches the crossing after
-    // 2 s, before the object (4 s), so the object yields; under a plan at 4 m/s it gets
-    // there after 5 s, so the object goes first, keeping its 10 m/s, its log.
+    // The crossing case: at right angles each half zone is l / 2 + w_other / 2 = 3.25 m. The
+    // object (from x = -40 at its desired 10 m/s) clears the zone at 43.25 m, after 4.325 s.
+    // Under the ego's logged plan (from y = -20 at 10 m/s) the ego enters it at 16.75 m,
+    // after 1.675 s: the object yields (it can stop comfortably: 10^2 / (2 1.67) = 29.9 m
+    // plus its half length is short of the ego's footprint at 39 m). A plan at 4 m/s enters
+    // after 4.19 s, within 1 s of 4.325 s: it still yields. At 3 m/s the ego enters after
+    // 5.58 s, over the object's 5.325 s: the object goes first, keeping its log.
     let c = crossing_case();
     let idm = Idm::bark();
     let yielding = idm
         .react(&c, PlanKind::Normal, &logged_plan(&c), 0)
         .unwrap();
-    let slow: Vec<[f32; 2]> = (1..=80).map(|k| [0.0, -20.0 + 0.4 * k as f32]).collect();
-    let free = idm.react(&c, PlanKind::Conservative, &slow, 0).unwrap();
+    let at = |mps: f32| -> Vec<[f32; 2]> {
+        (1..=80)
+            .map(|k| [0.0, -20.0 + mps * 0.1 * k as f32])
+            .collect()
+    };
+    let close = idm.react(&c, PlanKind::Conservative, &at(4.0), 0).unwrap();
+    let free = idm.react(&c, PlanKind::Conservative, &at(3.0), 0).unwrap();
     assert!(yielding[79][0] < free[79][0] - 1.0);
+    assert!(close[79][0] < free[79][0] - 1.0, "{:?}", close[79]);
     for (p, q) in free.iter().zip(&c.object.xy_m[CURRENT + 1..]) {
         assert!(norm(sub(*p, *q)) < 1e-3, "{p:?} vs {q:?}");
     }
+}
+
+#[test]
+fn an_object_that_cannot_stop_comfortably_goes() {
+    // The ego (from y = -10 at 10 m/s) enters the zone after 0.675 s, long before the object
+    // clears it. From 40 m back (the crossing case) the object yields. From 25 m back at
+    // 10 m/s it would need 29.9 m at b = 1.67 m/s^2, more than the 25 - 1 - 2.25 m to the
+    // ego's footprint: it is committed and goes.
+    let decides = |start_x_m: f32| {
+        let object = agent(
+            ObjectType::Vehicle,
+            CAR_M,
+            track(straight([start_x_m, 0.0], 0.0, 10.0)),
+            0.0,
+        );
+        let ego = agent(
+            ObjectType::Vehicle,
+            CAR_M,
+            track(straight([0.0, -10.0], std::f32::consts::FRAC_PI_2, 10.0)),
+            0.0,
+        );
+        let c = case("committed", ego, object, ObjectRelation::ObjectYields);
+        let ObjectDriver::Idm(mut d) = Idm::bark().driver_of(&c).unwrap() else {
+            panic!("an IDM driver")
+        };
+        let mut intent = vec![c.ego.xy_m[CURRENT]];
+        intent.extend_from_slice(&logged_plan(&c));
+        d.set_intent(&intent);
+        d.is_yielding()
+    };
+    assert!(decides(-40.0));
+    assert!(!decides(-25.0));
+}
+
+#[test]
+fn traffic_ahead_on_the_lane_is_a_leader() {
+    // The object drives +x from x = 0 at 5 m/s (its log reaches 10 m/s and 60 m); a car
+    // stands on its lane at x = 40 and the ego is far away: stepped among that traffic it
+    // stops behind the car (its front short of the car's rear at 37.75), and without it it
+    // drives past.
+    let c = free_road_case(ObjectType::Vehicle, 10.0);
+    let standing = crate::Footprint {
+        centre_m: [c.object.xy_m[CURRENT][0] + 40.0, c.object.xy_m[CURRENT][1]],
+        heading_rad: 0.0,
+        half_m: [2.25, 1.0],
+        vel_mps: [0.0, 0.0],
+    };
+    let far = crate::EgoAtStep {
+        centre_m: [1000.0, 1000.0],
+        heading_rad: 0.0,
+        vel_mps: [0.0, 0.0],
+    };
+    let mut among = Idm::bark().driver_of(&c).unwrap();
+    let mut alone = among.clone();
+    let (mut p, mut q) = ([0.0; 2], [0.0; 2]);
+    for _ in 0..80 {
+        p = among.step_among(&far, &[standing]);
+        q = alone.step(&far);
+    }
+    let rear = standing.centre_m[0] - 2.25;
+    assert!(p[0] + 0.5 * CAR_M[0] < rear, "{p:?}");
+    assert!(q[0] > rear + 10.0, "{q:?}");
 }
 
 #[test]
