@@ -100,6 +100,14 @@ pub enum SkipReason {
     /// agents needs (the paper's 4-agent warning).
     #[error("too few other agents valid throughout")]
     TooFewAgents,
+    /// The ego's logged route ends before the horizon: its positions stop (or turn invalid)
+    /// before the case's last step, so a closed loop has no route to drive.
+    #[error("route too short for the horizon")]
+    RouteTooShort,
+    /// An agent misses states a closed loop needs: per-step vectors of different lengths, or
+    /// the object invalid or not finite at a step from the current one on.
+    #[error("agent states missing")]
+    MissingStates,
 }
 
 /// One agent of a case, in the case frame.

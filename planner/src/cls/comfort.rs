@@ -38,10 +38,11 @@ fn solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
             .unwrap_or(col);
         a.swap(col, pivot);
         b.swap(col, pivot);
+        let pivot_row = a[col].clone();
         for row in col + 1..n {
-            let f = a[row][col] / a[col][col];
-            for k in col..n {
-                a[row][k] -= f * a[col][k];
+            let f = a[row][col] / pivot_row[col];
+            for (x, p) in a[row].iter_mut().zip(&pivot_row).skip(col) {
+                *x -= f * p;
             }
             b[row] -= f * b[col];
         }
@@ -78,6 +79,57 @@ fn fit_weights(window: usize, order: usize, deriv: usize, at: f64) -> Vec<f64> {
         .collect()
 }
 
+/// The weights of [`savgol`] for a signal of `n` points: per output, where its window starts
+/// and the window's weights (unit spacing).
+type Plan = Vec<(usize, std::rc::Rc<Vec<f64>>)>;
+
+/// [`savgol`]'s weights for a signal of `n` points (`window <= n`, `order < window`): every
+/// rollout and proposal has one of a few lengths, so they are computed once per thread.
+fn savgol_plan(n: usize, window: usize, order: usize, deriv: usize) -> std::rc::Rc<Plan> {
+    use std::cell::RefCell;
+    use std::rc::Rc;
+    type Key = (usize, usize, usize, usize);
+    thread_local! {
+        static PLANS: RefCell<Vec<(Key, Rc<Plan>)>> = const { RefCell::new(Vec::new()) };
+    }
+    let key = (n, window, order, deriv);
+    if let Some(p) = PLANS.with(|c| {
+        c.borrow()
+            .iter()
+            .find(|(k, _)| *k == key)
+            .map(|(_, p)| p.clone())
+    }) {
+        return p;
+    }
+    let half = window / 2;
+    // Interior: the window starts `half` before (odd) or `half - 1` before (even), centred on
+    // the output or half a step before it, as scipy's convolution is.
+    let (lead, centre) = if window % 2 == 1 {
+        (half, half as f64)
+    } else {
+        (half - 1, half as f64 - 0.5)
+    };
+    let interior = Rc::new(fit_weights(window, order, deriv, centre));
+    let last = n - window;
+    let plan: Plan = (0..n)
+        .map(|i| {
+            if i < half {
+                (0, Rc::new(fit_weights(window, order, deriv, i as f64)))
+            } else if i >= n - half {
+                (
+                    last,
+                    Rc::new(fit_weights(window, order, deriv, (i - last) as f64)),
+                )
+            } else {
+                (i - lead, interior.clone())
+            }
+        })
+        .collect();
+    let plan = Rc::new(plan);
+    PLANS.with(|c| c.borrow_mut().push((key, plan.clone())));
+    plan
+}
+
 /// scipy's `savgol_filter(y, window, order, deriv, delta)` in `interp` mode: the `deriv`-th
 /// derivative (per `delta_s` of spacing) of the least-squares polynomial of order `order` over
 /// a sliding window. Interior outputs come from the window around them (an even window is
@@ -87,41 +139,20 @@ fn fit_weights(window: usize, order: usize, deriv: usize, at: f64) -> Vec<f64> {
 pub fn savgol(y: &[f64], window: usize, order: usize, deriv: usize, delta_s: f64) -> Vec<f64> {
     let n = y.len();
     let window = window.min(n);
-    if n == 0 || window <= order {
-        return vec![0.0; n];
-    }
-    if deriv > order {
+    if n == 0 || window <= order || deriv > order {
         return vec![0.0; n];
     }
     let scale = delta_s.powi(deriv as i32);
-    let half = window / 2;
-    let apply = |w: &[f64], start: usize| -> f64 {
-        w.iter()
-            .zip(&y[start..start + window])
-            .map(|(a, b)| a * b)
-            .sum::<f64>()
-            / scale
-    };
-    let mut out = vec![0.0; n];
-    // Interior: the window starts `half` before (odd) or `half - 1` before (even).
-    let lead = if window % 2 == 1 { half } else { half - 1 };
-    let centre = if window % 2 == 1 {
-        half as f64
-    } else {
-        half as f64 - 0.5
-    };
-    let interior = fit_weights(window, order, deriv, centre);
-    for (i, o) in out.iter_mut().enumerate().take(n - half).skip(half) {
-        *o = apply(&interior, i - lead);
-    }
-    for (i, o) in out.iter_mut().enumerate().take(half) {
-        *o = apply(&fit_weights(window, order, deriv, i as f64), 0);
-    }
-    let last = n - window;
-    for (i, o) in out.iter_mut().enumerate().skip(n - half) {
-        *o = apply(&fit_weights(window, order, deriv, (i - last) as f64), last);
-    }
-    out
+    savgol_plan(n, window, order, deriv)
+        .iter()
+        .map(|(start, w)| {
+            w.iter()
+                .zip(&y[*start..*start + window])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / scale
+        })
+        .collect()
 }
 
 /// Headings made continuous: each step's difference brought into [-pi, pi] (nuPlan's

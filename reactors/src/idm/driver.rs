@@ -298,7 +298,7 @@ impl IdmDriver {
 /// ([`LOG_SMOOTHING_HALF_STEPS`], as the closed loop's ego route is), and the largest step
 /// length over `dt_s` of any run is the top. Raw steps would carry the log's position noise,
 /// which inflates the top speed (by about 1.4 m/s on the default set).
-pub(super) fn top_logged_speed_mps(agent: &CaseAgent, dt_s: f32) -> f32 {
+pub fn top_logged_speed_mps(agent: &CaseAgent, dt_s: f32) -> f32 {
     let n = agent.xy_m.len().min(agent.valid.len());
     let mut top = 0.0f32;
     let mut start = 0;

@@ -108,7 +108,7 @@ mod tests;
 
 use scenarios::case::{Case, CaseAgent, PlanKind};
 
-pub use driver::{IdmDriver, STATIONARY_RADIUS_M, TIME_GAP_S, integrate};
+pub use driver::{IdmDriver, STATIONARY_RADIUS_M, TIME_GAP_S, integrate, top_logged_speed_mps};
 pub use params::{IdmConfig, IdmParams, IdmPreset, LOOKAHEAD_TIME_S, MIN_GAP_M, MIN_LOOKAHEAD_M};
 
 use crate::driver::{LogDriver, ObjectDriver, drive};

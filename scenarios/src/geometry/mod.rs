@@ -20,7 +20,9 @@ pub use oriented_box::OrientedBox;
 pub use polyline::{
     Aabb, SegmentHit, aabb, aabb_gap, aabb_point_gap, aabbs_touch, chunk_boxes, first_crossing,
 };
-pub use segment::{Parallel, nearest_fraction, point_segment_distance2, segment_crossing};
+pub use segment::{
+    Parallel, PreparedSegment, nearest_fraction, point_segment_distance2, segment_crossing,
+};
 pub use vector::{
     Planar, Vec2, add, cross, dist, dist_sqrt, dot, left, lerp, norm, norm_sqrt, scale, sub, unit,
     wrap_angle, xy,

@@ -65,9 +65,61 @@ pub fn point_segment_distance2<F: Real>(p: Vec2<F>, a: Vec2<F>, b: Vec2<F>) -> F
     dot(d, d)
 }
 
+/// A segment prepared for many distance queries (a map's lane pieces, queried at every pose
+/// of every proposal): its start, direction and inverse squared length kept, so a query is
+/// [`point_segment_distance2`] without its division.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedSegment<F> {
+    a: Vec2<F>,
+    ab: Vec2<F>,
+    inv_len2: F,
+}
+
+impl<F: Real> PreparedSegment<F> {
+    /// The segment from `a` to `b`.
+    pub fn new(a: Vec2<F>, b: Vec2<F>) -> Self {
+        let ab = sub(b, a);
+        let len2 = dot(ab, ab);
+        let inv_len2 = if len2 == F::ZERO {
+            F::ZERO
+        } else {
+            F::ONE / len2
+        };
+        Self { a, ab, inv_len2 }
+    }
+
+    /// Its direction, `b - a`.
+    pub fn direction(&self) -> Vec2<F> {
+        self.ab
+    }
+
+    /// Squared distance from `p` to the segment, m^2.
+    pub fn distance2(&self, p: Vec2<F>) -> F {
+        let ap = sub(p, self.a);
+        let t = (dot(ap, self.ab) * self.inv_len2).clamp(F::ZERO, F::ONE);
+        let d = [ap[0] - self.ab[0] * t, ap[1] - self.ab[1] * t];
+        dot(d, d)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn prepared_segments_measure_as_the_plain_kernel() {
+        let (a, b) = ([1.0f32, 1.0], [4.0, 5.0]);
+        let s = PreparedSegment::new(a, b);
+        for p in [[0.0, 0.0], [2.0, 4.0], [6.0, 6.0], [2.5, 3.0]] {
+            let (x, y) = (s.distance2(p), point_segment_distance2(p, a, b));
+            assert!((x - y).abs() < 1e-5, "{p:?}: {x} vs {y}");
+        }
+        // Perpendicular from (5, 0) onto the 3-4-5 segment lands inside: 3 * 4 + ... by hand,
+        // (5, 0) - (1, 1) = (4, -1), along (3, 4)/5: 8/5; distance^2 = 17 - 64/25 = 14.44.
+        assert!((s.distance2([5.0, 0.0]) - 14.44).abs() < 1e-4);
+        let point = PreparedSegment::new(a, a);
+        assert_eq!(point.distance2([4.0, 5.0]), 25.0);
+    }
 
     #[test]
     fn perpendicular_segments_cross_in_the_middle() {
