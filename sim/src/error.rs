@@ -82,10 +82,19 @@ pub enum Error {
     },
     /// A scorer that forecasts nothing (the blind baseline) asked for where forecasts are needed.
     #[error(
-        "predictor {predictor} forecasts nothing: it scores the open loop only (the closed \
-         loop's planner reads forecasts)"
+        "predictor {predictor} forecasts nothing: it is a baseline of the loop (its plans \
+         scored without a forecast), no predictor"
     )]
     NoForecasts {
+        /// Its name.
+        predictor: String,
+    },
+    /// A closed loop's option given to an open-loop run.
+    #[error("--planner, --others and --replan-s set up closed-loop runs: add --closed-loop")]
+    ClosedLoopOption,
+    /// A baseline policy named where only the closed loop has it.
+    #[error("{predictor} is a closed-loop policy: the open loop scores forecasts, it has none")]
+    ClosedLoopOnly {
         /// Its name.
         predictor: String,
     },

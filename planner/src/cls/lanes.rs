@@ -12,7 +12,7 @@
 //! lanes" means in the results.
 
 use scenarios::case_map::{CaseMap, MapBudget};
-use scenarios::geometry::{OrientedBox, dist, dot, point_segment_distance2, sub};
+use scenarios::geometry::{OrientedBox, PreparedSegment, dist, dot};
 
 /// Half a lane's width, m: US lanes are 12 ft (3.66 m) wide on freeways and arterials (FHWA,
 /// "Lane Width", Mitigation Strategies for Design Exceptions); the synthetic maps' lanes are
@@ -31,7 +31,9 @@ pub const DIRECTION_VIOLATION_M: f64 = 6.0;
 pub const DIRECTION_WINDOW_S: f64 = 1.0;
 
 /// Side of a grid cell of the segment index, m.
-const CELL_M: f32 = 4.0;
+const CELL_M: f32 = 2.0;
+/// Most lanes one corner is looked up in (more are ignored: junctions hold a handful).
+const MAX_HOLDING: usize = 8;
 
 /// Where a footprint is on the road at one step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -64,12 +66,22 @@ struct LaneSegment {
     feature: usize,
 }
 
+/// A lane segment as a cell holds it: prepared for distance queries, with its feature.
+#[derive(Debug, Clone, Copy)]
+struct CellSegment {
+    segment: PreparedSegment<f32>,
+    feature: usize,
+}
+
 /// The lanes of a case's map, indexed for point queries (see the module docs).
 #[derive(Debug, Clone)]
 pub struct LaneArea {
-    segments: Vec<LaneSegment>,
-    /// Segment indices per cell, row-major from `origin_m`.
-    cells: Vec<Vec<u32>>,
+    /// Where each cell's segments start in `items` (row-major from `origin_m`; one more
+    /// entry than cells).
+    cell_start: Vec<u32>,
+    /// The segments of every cell, cell after cell (a segment is copied into each cell its
+    /// band reaches: the queries read memory in order).
+    items: Vec<CellSegment>,
     origin_m: [f32; 2],
     columns: usize,
     rows: usize,
@@ -126,13 +138,23 @@ impl LaneArea {
             let r1 = ((s.a[1].max(s.b[1]) + reach - lo[1]) / CELL_M).floor() as usize;
             for r in r0..=r1.min(rows - 1) {
                 for c in c0..=c1.min(columns - 1) {
-                    cells[r * columns + c].push(i as u32);
+                    cells[r * columns + c].push(i);
                 }
             }
         }
+        let mut cell_start = Vec::with_capacity(cells.len() + 1);
+        let mut items = Vec::new();
+        for cell in &cells {
+            cell_start.push(items.len() as u32);
+            items.extend(cell.iter().map(|&i| CellSegment {
+                segment: PreparedSegment::new(segments[i].a, segments[i].b),
+                feature: segments[i].feature,
+            }));
+        }
+        cell_start.push(items.len() as u32);
         Some(Self {
-            segments,
-            cells,
+            cell_start,
+            items,
             origin_m: lo,
             columns,
             rows,
@@ -141,33 +163,15 @@ impl LaneArea {
         })
     }
 
-    /// The same lanes in a frame moved by `shift_m` (every point plus `shift_m`).
-    pub fn shifted(&self, shift_m: [f32; 2]) -> Self {
-        let add = |p: [f32; 2]| [p[0] + shift_m[0], p[1] + shift_m[1]];
-        Self {
-            segments: self
-                .segments
-                .iter()
-                .map(|s| LaneSegment {
-                    a: add(s.a),
-                    b: add(s.b),
-                    ..*s
-                })
-                .collect(),
-            origin_m: add(self.origin_m),
-            anchors_m: self.anchors_m.iter().map(|&p| add(p)).collect(),
-            ..self.clone()
-        }
-    }
-
     /// The segments near `p` (those whose band, widened by the tolerance, may hold it).
-    fn near(&self, p: [f32; 2]) -> &[u32] {
+    fn near(&self, p: [f32; 2]) -> &[CellSegment] {
         let c = ((p[0] - self.origin_m[0]) / CELL_M).floor();
         let r = ((p[1] - self.origin_m[1]) / CELL_M).floor();
         if c < 0.0 || r < 0.0 || c as usize >= self.columns || r as usize >= self.rows {
             return &[];
         }
-        &self.cells[r as usize * self.columns + c as usize]
+        let i = r as usize * self.columns + c as usize;
+        &self.items[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
     }
 
     /// Whether the map covers a footprint of bounding radius `radius_m` centred at `p`.
@@ -188,36 +192,42 @@ impl LaneArea {
         let corners = body.corners_m();
         // Per corner: the features whose band holds it, and whether any band (with the
         // tolerance) does.
-        let mut holding: [Vec<usize>; 4] = Default::default();
+        let mut holding = [[0usize; MAX_HOLDING]; 4];
+        let mut held = [0usize; 4];
         let mut off_road = false;
         for (k, &p) in corners.iter().enumerate() {
             let mut drivable = false;
-            for &i in self.near(p) {
-                let s = &self.segments[i as usize];
-                let d2 = point_segment_distance2(p, s.a, s.b);
+            for s in self.near(p) {
+                let d2 = s.segment.distance2(p);
                 drivable |= d2 <= drivable2;
-                if d2 <= half2 && !holding[k].contains(&s.feature) {
-                    holding[k].push(s.feature);
+                let h = &mut holding[k][..held[k]];
+                if d2 <= half2 && !h.contains(&s.feature) && held[k] < MAX_HOLDING {
+                    holding[k][held[k]] = s.feature;
+                    held[k] += 1;
                 }
             }
             off_road |= !drivable;
         }
-        let mut touched: Vec<usize> = holding.iter().flatten().copied().collect();
-        touched.sort_unstable();
-        touched.dedup();
-        let all_in_one = touched
-            .iter()
-            .any(|f| holding.iter().all(|h| h.contains(f)));
+        let holds = |k: usize, f: usize| holding[k][..held[k]].contains(&f);
+        let mut touched = [0usize; 4 * MAX_HOLDING];
+        let mut n = 0;
+        for k in 0..4 {
+            for &f in &holding[k][..held[k]] {
+                if !touched[..n].contains(&f) {
+                    touched[n] = f;
+                    n += 1;
+                }
+            }
+        }
+        let all_in_one = touched[..n].iter().any(|&f| (0..4).all(|k| holds(k, f)));
         let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
-        let with_traffic = self.near(body.centre_m).iter().any(|&i| {
-            let s = &self.segments[i as usize];
-            point_segment_distance2(body.centre_m, s.a, s.b) <= half2
-                && dot(sub(s.b, s.a), heading) > 0.0
+        let with_traffic = self.near(body.centre_m).iter().any(|s| {
+            s.segment.distance2(body.centre_m) <= half2 && dot(s.segment.direction(), heading) > 0.0
         });
         EgoArea {
             covered: true,
             off_road,
-            multiple_lanes: touched.len() > 1 && !all_in_one,
+            multiple_lanes: n > 1 && !all_in_one,
             oncoming: !with_traffic,
         }
     }
@@ -319,10 +329,6 @@ mod tests {
         assert!(lanes.area(&car([0.0, -1.5], 0.0)).off_road);
         // 78 m out the map's 80 m coverage no longer reaches (margin 1.83 + 0.3 + 2.46 m).
         assert!(!lanes.area(&car([78.0, 0.0], 0.0)).covered);
-        // The frame moved: the same answers at the moved points.
-        let moved = lanes.shifted([10.0, -5.0]);
-        assert!(moved.area(&car([10.0, -6.5], 0.0)).off_road);
-        assert!(!moved.area(&car([10.0, -5.0], 0.0)).oncoming);
     }
 
     #[test]

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use planner::Task;
 use reactors::ReactorKind;
+use sim::engine::rollout::{OthersMode, PlannerKind};
 use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan};
 
 use super::progress::EpochBar;
@@ -17,14 +18,15 @@ use super::train::AgentArgs;
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
-    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`).
+    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `planner`, `others`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
     #[arg(long)]
     reactor: Option<ReactorKind>,
-    /// Predictor to score (repeatable): log (the truth), cv, tip:MODEL.safetensors or
-    /// tap:MODEL.safetensors. Without it: log, cv, and TAP and TIP trained briefly here.
+    /// Predictor to score (repeatable): log (the truth), blind, cv, tip:MODEL.safetensors or
+    /// tap:MODEL.safetensors, and in the closed loop aggressive (always the fastest plan).
+    /// Without it: log, blind, cv, and TAP and TIP trained briefly here.
     #[arg(long = "predictor")]
     predictors: Vec<PredictorSpec>,
     /// Decision task: planning, altruistic or warning [default: planning].
@@ -53,6 +55,15 @@ pub struct RunArgs {
     /// Time between replans of a closed-loop rollout, s [default: 1].
     #[arg(long)]
     replan_s: Option<f32>,
+    /// The closed loop's planner: paper (its 0.8x / 1.0x / 1.2x plans and task utility) or pdm
+    /// (IDM proposals with a stop and lateral offsets, nuPlan's closed-loop score, an emergency
+    /// brake; the cases get their maps) [default: paper].
+    #[arg(long)]
+    planner: Option<PlannerKind>,
+    /// How a closed loop's other agents move: log (replay, nuPlan's CLS-NR) or idm (IDM along
+    /// their logged paths, following whoever is ahead; CLS-R) [default: log].
+    #[arg(long)]
+    others: Option<OthersMode>,
     /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
     /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
     /// curves, and the brief trainings' curves when TAP and TIP are trained here.
@@ -89,6 +100,8 @@ impl RunArgs {
             default_cases: self.default_cases,
             closed_loop: self.closed_loop.then_some(true),
             replan_s: self.replan_s,
+            planner: self.planner,
+            others: self.others,
         }
     }
 

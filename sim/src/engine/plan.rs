@@ -13,8 +13,8 @@ use super::agents::Agents;
 use super::dataset::DEFAULT_SET_CASES;
 use super::evaluate::EvalSettings;
 use super::predictors::PredictorSpec;
-use super::rollout::settings::{DEFAULT_REPLAN_S, RolloutSettings};
-use crate::Result;
+use super::rollout::settings::{DEFAULT_REPLAN_S, OthersMode, PlannerKind, RolloutSettings};
+use crate::{Error, Result};
 
 /// The options of a run as given, each optional: the keys of the TOML experiment file
 /// (`--config`), and what the flags set. Unknown keys are errors.
@@ -41,6 +41,10 @@ pub struct RunOptions {
     pub closed_loop: Option<bool>,
     /// Time between replans of a closed loop, s [default: [`DEFAULT_REPLAN_S`]].
     pub replan_s: Option<f32>,
+    /// The planner of a closed loop [default: paper].
+    pub planner: Option<PlannerKind>,
+    /// How a closed loop's other agents move [default: log].
+    pub others: Option<OthersMode>,
 }
 
 impl RunOptions {
@@ -59,6 +63,8 @@ impl RunOptions {
             default_cases: self.default_cases.or(base.default_cases),
             closed_loop: self.closed_loop.or(base.closed_loop),
             replan_s: self.replan_s.or(base.replan_s),
+            planner: self.planner.or(base.planner),
+            others: self.others.or(base.others),
         }
     }
 }
@@ -121,8 +127,9 @@ impl RunPlan {
     /// The plan of `options` (the flags already laid over the file: [`RunOptions::over`]) with
     /// the defaults, for `agents` agents per case and `background_agents` background vehicles
     /// per synthetic scenario ([`Agents::new`]), recorded as `record` asks. Errors when the
-    /// agents do not fit the task, or a closed loop is asked for a task that chooses no plan or
-    /// with a replan interval that is not positive.
+    /// agents do not fit the task, a closed loop is asked for a task that chooses no plan or
+    /// with a replan interval that is not positive, or a closed loop's option (planner,
+    /// others, replan interval) is given to an open-loop run.
     pub fn new(
         options: RunOptions,
         agents: usize,
@@ -136,12 +143,23 @@ impl RunPlan {
         };
         let agents = Agents::new(settings.task, agents, background_agents)?;
         let mode = if options.closed_loop.unwrap_or(false) {
-            Mode::ClosedLoop(RolloutSettings::new(
-                settings.task,
-                settings.reactor,
-                settings.seed,
-                options.replan_s.unwrap_or(DEFAULT_REPLAN_S),
-            )?)
+            Mode::ClosedLoop(
+                RolloutSettings::new(
+                    settings.task,
+                    settings.reactor,
+                    settings.seed,
+                    options.replan_s.unwrap_or(DEFAULT_REPLAN_S),
+                )?
+                .with(
+                    options.planner.unwrap_or(PlannerKind::Paper),
+                    options.others.unwrap_or(OthersMode::Log),
+                ),
+            )
+        } else if options.planner.is_some()
+            || options.others.is_some()
+            || options.replan_s.is_some()
+        {
+            return Err(Error::ClosedLoopOption);
         } else {
             Mode::OpenLoop
         };

@@ -22,6 +22,9 @@ pub enum PredictorSpec {
     Cv,
     /// `blind`: the object-blind baseline, no forecast at all ([`Scorer::Blind`]).
     Blind,
+    /// `aggressive`: the always-aggressive policy of a closed loop (the fastest candidate at
+    /// every replan, no forecast); the open loop has no such scorer.
+    Aggressive,
     /// `tip:PATH` or `tap:PATH`: a trained model's checkpoint (the prefix only names the row).
     Learned {
         /// `tip` or `tap`.
@@ -42,6 +45,9 @@ impl PredictorSpec {
     pub fn scorer(&self, settings: &EvalSettings) -> Result<Scorer> {
         match self {
             PredictorSpec::Blind => Ok(Scorer::Blind),
+            PredictorSpec::Aggressive => Err(Error::ClosedLoopOnly {
+                predictor: self.to_string(),
+            }),
             other => other.build(settings).map(Scorer::Predictor),
         }
     }
@@ -52,7 +58,7 @@ impl PredictorSpec {
         Ok(match self {
             PredictorSpec::Log => Box::new(Oracle::new(settings.reactor, settings.seed)),
             PredictorSpec::Cv => Box::new(ConstantVelocity),
-            PredictorSpec::Blind => {
+            PredictorSpec::Blind | PredictorSpec::Aggressive => {
                 return Err(Error::NoForecasts {
                     predictor: self.to_string(),
                 });
@@ -83,6 +89,7 @@ impl FromStr for PredictorSpec {
             "log" => Ok(PredictorSpec::Log),
             "cv" => Ok(PredictorSpec::Cv),
             "blind" => Ok(PredictorSpec::Blind),
+            "aggressive" => Ok(PredictorSpec::Aggressive),
             other => match other.split_once(':') {
                 Some((prefix @ ("tip" | "tap"), path)) if !path.is_empty() => {
                     Ok(PredictorSpec::Learned {
@@ -91,7 +98,7 @@ impl FromStr for PredictorSpec {
                     })
                 }
                 _ => Err(format!(
-                    "unknown predictor {other:?}: expected log, blind, cv, tip:MODEL.safetensors or tap:MODEL.safetensors"
+                    "unknown predictor {other:?}: expected log, blind, aggressive, cv, tip:MODEL.safetensors or tap:MODEL.safetensors"
                 )),
             },
         }
@@ -118,6 +125,7 @@ impl fmt::Display for PredictorSpec {
             PredictorSpec::Log => f.write_str("log"),
             PredictorSpec::Cv => f.write_str("cv"),
             PredictorSpec::Blind => f.write_str("blind"),
+            PredictorSpec::Aggressive => f.write_str("aggressive"),
             PredictorSpec::Learned { prefix, path } => write!(f, "{prefix}:{}", path.display()),
         }
     }

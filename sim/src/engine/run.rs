@@ -83,12 +83,22 @@ fn results_dir(out: &Path) -> &Path {
         .unwrap_or(Path::new("."))
 }
 
-/// The cases of `plan`, prepared for its agents.
+/// The cases of `plan`, prepared for its agents, with the maps its closed loop reads
+/// ([`super::rollout::RolloutSettings::map_budget`]).
 fn case_set(plan: &RunPlan) -> Result<CaseSet> {
     let seed = plan.settings.seed;
-    match &plan.data {
-        RunData::DefaultSet { cases } => plan.agents.synthetic_set(DEFAULT_SET_SEED, *cases, seed),
-        RunData::Files(paths) => Ok(plan.agents.prepare(load_case_set(paths, seed)?)),
+    let set = match &plan.data {
+        RunData::DefaultSet { cases } => {
+            plan.agents.synthetic_set(DEFAULT_SET_SEED, *cases, seed)?
+        }
+        RunData::Files(paths) => plan.agents.prepare(load_case_set(paths, seed)?),
+    };
+    match &plan.mode {
+        Mode::ClosedLoop(r) => match r.map_budget() {
+            Some(budget) => set.with_maps(&budget),
+            None => Ok(set),
+        },
+        Mode::OpenLoop => Ok(set),
     }
 }
 

@@ -14,6 +14,9 @@ pub enum Stream {
     Reactor = 2,
     /// The training / validation split of a data set (seed 0: the same split for every run).
     Split = 3,
+    /// The bootstrap resamples of a closed-loop run's aggregates (one stream per run: the
+    /// "case" is the run itself).
+    Bootstrap = 4,
 }
 
 /// The seed of one use for one case of a run.

@@ -468,7 +468,9 @@ fn run_results_do_not_depend_on_the_thread_count() {
 
 #[test]
 fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
-    // 20,000 default cases under IDM hold every class (about 0.6% conservative, 1.6% normal).
+    // 20,000 default cases under IDM hold every class: 35 conservative (0.18%), 236 normal
+    // (1.2%) since the object keeps SUMO's 1 s gap at a crossing and commits when it cannot
+    // stop comfortably (before that rule: about 0.6% and 1.6%).
     let (results, _) = run_json(
         &[
             "--reactor",
@@ -488,7 +490,7 @@ fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
         .iter()
         .map(|c| c.as_u64().unwrap())
         .collect();
-    assert!(counts.iter().all(|&c| c >= 50), "{counts:?}");
+    assert!(counts.iter().all(|&c| c >= 30), "{counts:?}");
     let auc = |name| {
         run_by_name(&results, name)["metrics"]["auc_roc"]
             .as_f64()

@@ -1,14 +1,16 @@
 //! Closed-loop rollouts: the log oracle against a log-replaying object reproduces the logged
 //! progress within the plans' limits, an ego blind to the object collides at a crossing (and a
-//! reactive object saves it), and one seed gives identical results whatever the thread count.
+//! reactive object saves it, unless it is committed), the PDM planner stops for what it sees
+//! and a stop too late is unavoidable, bad cases are skipped by reason, and one seed gives
+//! identical results whatever the thread count.
 
 use planner::{Forecast, JointForecast, Plan, Task};
 use predictor::{ConstantVelocity, Predictor, PredictorError};
 use reactors::ReactorKind;
 use scenarios::ObjectType;
-use scenarios::case::{Case, CaseAgent, ObjectRelation, PlanKind};
+use scenarios::case::{Case, CaseAgent, ObjectRelation, SkipReason};
 use sim::Error;
-use sim::engine::rollout::{Forecaster, RolloutSettings, rollout_case};
+use sim::engine::rollout::{Forecaster, OthersMode, PlannerKind, RolloutSettings, rollout_case};
 use sim::engine::{CaseSet, default_case_set, run_closed_loop};
 
 fn settings(reactor: ReactorKind) -> RolloutSettings {
@@ -61,14 +63,14 @@ fn car(at_current_m: [f32; 2], heading_rad: f32, speed_mps: f32) -> CaseAgent {
 /// A right-angle crossing at the origin. The ego drives +y from (0, -30) at 10 m/s; its
 /// aggressive plan (1.2x: from 10 m/s, +0.287 m/s a step for 7 steps, then 12 m/s) covers
 /// 12 t - 0.6 m in t s and reaches the crossing after 2.55 s. The object drives +x at 10 m/s
-/// from (-30, 0) and reaches it after 3 s, in its log.
-fn crossing() -> Case {
+/// from (`object_x_m`, 0).
+fn crossing_from(object_x_m: f32) -> Case {
     Case {
         id: "crossing".into(),
         step_s: 0.1,
         current: 10,
         ego: car([0.0, -30.0], std::f32::consts::FRAC_PI_2, 10.0),
-        object: car([-30.0, 0.0], 0.0, 10.0),
+        object: car([object_x_m, 0.0], 0.0, 10.0),
         others: Vec::new(),
         relation: ObjectRelation::None,
         origin_m: [0.0; 2],
@@ -76,12 +78,24 @@ fn crossing() -> Case {
     }
 }
 
+/// The crossing with the object reaching it after 3 s in its log.
+fn crossing() -> Case {
+    crossing_from(-30.0)
+}
+
 fn one(case: &Case, reactor: ReactorKind, f: &Forecaster) -> sim::engine::rollout::Rollout {
-    let s = settings(reactor);
+    one_with(case, &settings(reactor), f)
+}
+
+fn one_with(case: &Case, s: &RolloutSettings, f: &Forecaster) -> sim::engine::rollout::Rollout {
     let utility = s.utility();
-    rollout_case(case, &s, utility.as_ref(), reactor.reactor().as_ref(), f)
+    rollout_case(case, s, utility.as_ref(), s.reactor().reactor().as_ref(), f)
         .unwrap()
         .unwrap()
+}
+
+fn pdm(reactor: ReactorKind) -> RolloutSettings {
+    settings(reactor).with(PlannerKind::Pdm, OthersMode::Log)
 }
 
 #[test]
@@ -89,7 +103,7 @@ fn an_ego_blind_to_the_object_collides_at_a_crossing() {
     let blind = Forecaster::Model(Box::new(Blind));
     let r = one(&crossing(), ReactorKind::Log, &blind);
     // Every plan is equally safe under the blind forecast, so the fastest wins every replan.
-    assert!(r.metrics.chosen.iter().all(|&k| k == PlanKind::Aggressive));
+    assert!(r.metrics.chosen.iter().all(|&k| k == "aggressive"));
     let hit = r.metrics.collision.as_ref().expect("a collision");
     assert_eq!(hit.with, "object");
     // A log object does not wait: at step 27 (2.7 s) its front (x = -30 + 27 + 2.25 = -0.75)
@@ -99,20 +113,94 @@ fn an_ego_blind_to_the_object_collides_at_a_crossing() {
     assert_eq!(hit.step, 27, "{hit:?}");
     assert_eq!(r.metrics.min_distance_m, 0.0);
     assert_eq!(r.metrics.min_ttc_s, Some(0.0));
-    // The same ego against an IDM object: the object sees the ego reach the crossing first
-    // (2.55 s against its 3 s) and yields, and nobody is hurt.
-    let r = one(&crossing(), ReactorKind::Idm, &blind);
+    // Both move, the object's box is on the ego's side, not ahead of its bumper: a side hit,
+    // not the ego's fault (it keeps its lane: no map here says otherwise).
+    assert!(r.metrics.score.collided && !r.metrics.score.at_fault_collision);
+    assert!(r.metrics.score.min_box_distance_m <= 0.0);
+    // The same ego against an IDM object 40 m back: the ego enters the conflict zone (3.25 m
+    // before the crossing) after 2.28 s, long before the object could clear it (43.25 m at
+    // 10 m/s), and the object can stop comfortably (29.9 m at 1.67 m/s^2, with 39 m to go):
+    // it yields, and nobody is hurt.
+    let r = one(&crossing_from(-40.0), ReactorKind::Idm, &blind);
     assert!(r.metrics.collision.is_none(), "{:?}", r.metrics.collision);
     assert!(
         r.metrics.min_distance_m > 0.5,
         "{}",
         r.metrics.min_distance_m
     );
+    assert!(r.metrics.score.min_box_distance_m > 0.5);
     assert!(
-        r.metrics.object_progress_m < 60.0,
+        r.metrics.object_progress_m < 70.0,
         "{}",
         r.metrics.object_progress_m
     );
+}
+
+#[test]
+fn a_committed_object_is_what_the_pdm_planner_stops_for() {
+    // 30 m back at 10 m/s the IDM object cannot stop comfortably (29.9 m plus its half length
+    // beyond the 29 m to the ego's footprint): it goes, whatever the ego does. The oracle
+    // sees it coming under every proposal and lets it pass; the blind planner, which sees
+    // nothing, drives into it.
+    let s = pdm(ReactorKind::Idm);
+    let oracle = one_with(&crossing(), &s, &Forecaster::Oracle);
+    assert!(
+        !oracle.metrics.score.at_fault_collision,
+        "{:?}",
+        oracle.metrics.chosen
+    );
+    assert!(oracle.metrics.score.min_box_distance_m > 0.0);
+    assert!(
+        oracle.metrics.chosen.iter().any(|&c| c != "v100"),
+        "{:?}",
+        oracle.metrics.chosen
+    );
+    let blind = one_with(&crossing(), &s, &Forecaster::Blind);
+    assert!(blind.metrics.score.collided, "{:?}", blind.metrics.chosen);
+    assert!(blind.metrics.score.min_box_distance_m <= 0.0);
+    assert!(oracle.metrics.score.score > blind.metrics.score.score);
+    // Not unavoidable: the stop (among others) holds clear of it from the start.
+    assert!(!oracle.metrics.unavoidable && !blind.metrics.unavoidable);
+}
+
+/// The ego at 10 m/s along +x from the origin towards a car parked `gap_m` ahead (centre to
+/// centre), which stays put.
+fn parked_ahead(gap_m: f32) -> Case {
+    let mut parked = car([gap_m, 0.0], 0.0, 0.0);
+    parked.track_id = 8;
+    Case {
+        id: "parked".into(),
+        step_s: 0.1,
+        current: 10,
+        ego: car([0.0, 0.0], 0.0, 10.0),
+        object: parked,
+        others: Vec::new(),
+        relation: ObjectRelation::Following,
+        origin_m: [0.0; 2],
+        map: None,
+    }
+}
+
+#[test]
+fn a_stop_too_late_is_unavoidable_and_counted_apart() {
+    // 10 m ahead, centre to centre, leaves 5.5 m between the bumpers: no proposal brakes from
+    // 10 m/s in that (the stop's 3 m/s^2 needs 16.7 m): every one hits the standing car, the
+    // ego's fault (a stopped track).
+    let s = pdm(ReactorKind::Idm);
+    let r = one_with(&parked_ahead(10.0), &s, &Forecaster::Oracle);
+    assert!(r.metrics.unavoidable);
+    assert!(r.metrics.score.at_fault_collision);
+    assert_eq!(r.metrics.score.terms.no_at_fault_collisions, 0.0);
+    assert_eq!(r.metrics.score.score, 0.0);
+    // 60 m ahead the oracle stops behind it: no collision, and it was avoidable.
+    let r = one_with(&parked_ahead(60.0), &s, &Forecaster::Oracle);
+    assert!(!r.metrics.unavoidable);
+    assert!(!r.metrics.score.collided, "{:?}", r.metrics.chosen);
+    assert!(r.metrics.score.min_box_distance_m > 0.0);
+    // Standing behind it for most of the 8 s is little progress against the log's 80 m, but
+    // more than the 20 % that nuPlan counts as making progress.
+    let t = r.metrics.score.terms;
+    assert!(t.progress < 1.0 && t.making_progress == 1.0, "{t:?}");
 }
 
 #[test]
@@ -167,7 +255,7 @@ fn the_oracle_against_a_log_object_keeps_the_logged_progress_within_the_plan_lim
     );
 }
 
-fn run_on(set: &CaseSet, threads: usize) -> sim::engine::ClosedLoopResults {
+fn run_on(set: &CaseSet, s: &RolloutSettings, threads: usize) -> sim::engine::ClosedLoopResults {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -175,39 +263,115 @@ fn run_on(set: &CaseSet, threads: usize) -> sim::engine::ClosedLoopResults {
     let forecasters = [
         Forecaster::Oracle,
         Forecaster::Model(Box::new(ConstantVelocity)),
+        Forecaster::Blind,
     ];
-    pool.install(|| run_closed_loop(set, &settings(ReactorKind::Idm), &forecasters).unwrap())
+    pool.install(|| run_closed_loop(set, s, &forecasters).unwrap())
 }
 
 #[test]
 fn the_same_seed_gives_identical_rollouts_whatever_the_thread_count() {
     let set = default_case_set(150, 5).unwrap();
-    let one = run_on(&set, 1);
-    let two = run_on(&set, 2);
+    let s = settings(ReactorKind::Idm);
+    let one = run_on(&set, &s, 1);
+    let two = run_on(&set, &s, 2);
     assert_eq!(one, two);
-    assert_eq!(one.runs.len(), 2);
+    assert_eq!(one.runs.len(), 3);
     assert!(one.cases >= 140);
+    // The PDM planner with reactive others on the real pairs (with their maps and dozens of
+    // other agents), and on synthetic cases with maps.
+    let real = sim::engine::load_case_set(&[crate::common::womd_dir()], 0)
+        .unwrap()
+        .with_maps(&scenarios::case_map::MapBudget::default())
+        .unwrap();
+    let s = pdm(ReactorKind::Idm).with(PlannerKind::Pdm, OthersMode::Idm);
+    let one = run_on(&real, &s, 1);
+    assert_eq!(one, run_on(&real, &s, 2));
+    // Reactive: the others that could drive did (the parked cars of 1c365f15b70ebdbf keep
+    // their logs, the traffic of ee519cf571686d19 drives).
+    let driving = one.runs[0].rollouts.iter().any(|r| {
+        let case = real.cases.iter().find(|c| c.id == r.case_id).unwrap();
+        r.metrics.others_on_log < case.others.len()
+    });
+    assert!(driving);
+    let synth = default_case_set(40, 5)
+        .unwrap()
+        .with_maps(&scenarios::case_map::MapBudget::default())
+        .unwrap();
+    assert_eq!(run_on(&synth, &s, 1), run_on(&synth, &s, 2));
 }
 
 #[test]
-fn a_malformed_case_is_an_error_that_names_it() {
-    let mut case = crossing();
-    case.object.heading_rad.pop();
-    let s = settings(ReactorKind::Idm);
-    let utility = s.utility();
-    let err = rollout_case(
-        &case,
-        &s,
-        utility.as_ref(),
-        ReactorKind::Idm.reactor().as_ref(),
-        &Forecaster::Oracle,
-    )
-    .unwrap_err();
-    assert_eq!(
-        err.to_string(),
-        "case crossing: object track 7 has [91, 90, 91] positions, headings and flags, \
-         expected 91 each with the current step 10 inside"
-    );
+fn the_pdm_planner_ranks_the_baselines_on_a_small_set() {
+    // 200 default cases with maps: the oracle scores above constant velocity, constant
+    // velocity above the blind planner, the blind planner above the always-aggressive policy;
+    // the oracle causes no collision it could have avoided. (The measured table over 10,000
+    // cases is in results/closed_loop.md.)
+    let set = default_case_set(200, 0)
+        .unwrap()
+        .with_maps(&scenarios::case_map::MapBudget::default())
+        .unwrap();
+    let forecasters = [
+        Forecaster::Oracle,
+        Forecaster::Model(Box::new(ConstantVelocity)),
+        Forecaster::Blind,
+        Forecaster::Aggressive,
+    ];
+    let r = run_closed_loop(&set, &pdm(ReactorKind::Idm), &forecasters).unwrap();
+    let score: Vec<f64> = r.runs.iter().map(|x| x.aggregates.score_mean).collect();
+    assert!(score.windows(2).all(|w| w[0] > w[1]), "{score:?}");
+    let oracle = &r.runs[0].aggregates;
+    assert_eq!(oracle.at_fault_collision_rate_avoidable, 0.0, "{oracle:?}");
+    assert!(r.runs[0].vs_oracle.is_none());
+    let vs = r.runs[3].vs_oracle.unwrap();
+    assert!(vs.score.mean < 0.0 && vs.score.ci95[1] < 0.0, "{vs:?}");
+    // Every rollout's box distance is <= 0 exactly when it collided.
+    for run in &r.runs {
+        for x in &run.rollouts {
+            let s = &x.metrics.score;
+            assert_eq!(s.min_box_distance_m <= 0.0, s.collided, "{}", x.case_id);
+        }
+    }
+}
+
+#[test]
+fn bad_cases_are_skipped_with_a_counted_reason() {
+    let good = crossing();
+    let mut ragged = crossing();
+    ragged.id = "ragged".into();
+    ragged.object.heading_rad.pop();
+    let mut short = crossing();
+    short.id = "short".into();
+    short.ego.valid[50] = false;
+    let mut gap = crossing();
+    gap.id = "gap".into();
+    gap.object.valid[60] = false;
+    for s in [settings(ReactorKind::Idm), pdm(ReactorKind::Idm)] {
+        let utility = s.utility();
+        let reactor = ReactorKind::Idm.reactor();
+        let skip = |c: &Case| {
+            rollout_case(
+                c,
+                &s,
+                utility.as_ref(),
+                reactor.as_ref(),
+                &Forecaster::Oracle,
+            )
+            .unwrap()
+            .unwrap_err()
+        };
+        assert_eq!(skip(&ragged), SkipReason::MissingStates);
+        assert_eq!(skip(&short), SkipReason::RouteTooShort);
+        assert_eq!(skip(&gap), SkipReason::MissingStates);
+        let set = CaseSet {
+            source: "hand-built".into(),
+            cases: vec![good.clone(), ragged.clone(), short.clone(), gap.clone()],
+            ..CaseSet::default()
+        };
+        let results = run_closed_loop(&set, &s, &[Forecaster::Oracle]).unwrap();
+        assert_eq!(results.cases, 1);
+        assert_eq!(results.skipped["missing_states"], 2);
+        assert_eq!(results.skipped["route_too_short"], 1);
+    }
 }
 
 #[test]

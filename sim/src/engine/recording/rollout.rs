@@ -21,6 +21,18 @@ const OBJECT_RGBA: [u8; 4] = [30, 110, 220, 255];
 const OTHER_RGBA: [u8; 4] = [120, 120, 120, 255];
 /// Plan colours, class order (conservative, normal, aggressive).
 const PLAN_RGBA: [[u8; 4]; 3] = [[0, 158, 115, 255], [230, 159, 0, 255], [204, 121, 167, 255]];
+/// Colour of the PDM planner's proposals (its stops in the conservative plan's colour).
+const PROPOSAL_RGBA: [u8; 4] = [86, 180, 233, 255];
+
+/// The colour of a candidate: the paper's plans by class, the PDM planner's stops like the
+/// conservative plan and its other proposals in one colour.
+fn plan_rgba(label: &str) -> [u8; 4] {
+    match PlanKind::ALL.iter().position(|k| k.name() == label) {
+        Some(i) => PLAN_RGBA[i],
+        None if label.starts_with("stop") => PLAN_RGBA[0],
+        None => PROPOSAL_RGBA,
+    }
+}
 
 impl Recorder {
     /// Records the rollouts of `cases` (cases of `set`, their maps recovered from its source),
@@ -119,15 +131,16 @@ fn log_rollout(stream: &RecordingStream, rank: i64, name: &str, rollout: &Rollou
             .get(replan.step)
             .map_or(replan.step as f64 * f64::from(h.step_s), |f| f.time_s);
         stream.set_duration_secs(SIM_TIME_TIMELINE, time_s);
-        for (k, kind) in PlanKind::ALL.iter().enumerate() {
-            let width = if *kind == replan.chosen { 0.35 } else { 0.12 };
+        for (k, label) in replan.labels.iter().enumerate() {
+            let width = if k == replan.chosen { 0.35 } else { 0.12 };
+            let rgba = plan_rgba(label);
             let plan: Vec<[f32; 2]> = replan.plans[k].xy_m.iter().map(|&p| view_xy(p)).collect();
             stream.log(
-                format!("{base}/plans/{}", kind.name()),
+                format!("{base}/plans/{label}"),
                 &LineStrips2D::new([plan])
-                    .with_colors([color(PLAN_RGBA[k])])
+                    .with_colors([color(rgba)])
                     .with_radii([width])
-                    .with_labels([format!("{} u={:.2}", kind.name(), replan.utilities[k])]),
+                    .with_labels([format!("{label} u={:.2}", replan.utilities[k])]),
             )?;
             let Some(forecasts) = &replan.forecasts else {
                 continue;
@@ -139,10 +152,10 @@ fn log_rollout(stream: &RecordingStream, rank: i64, name: &str, rollout: &Rollou
                 .map(|s| s.iter().map(|&p| view_xy(p)).collect())
                 .collect();
             stream.log(
-                format!("{base}/forecast/{}", kind.name()),
+                format!("{base}/forecast/{label}"),
                 &LineStrips2D::new(samples)
                     .with_colors(forecast.weights().iter().map(|&w| {
-                        let mut c = PLAN_RGBA[k];
+                        let mut c = rgba;
                         c[3] = (60.0 + 195.0 * w.clamp(0.0, 1.0)) as u8;
                         color(c)
                     }))
@@ -161,7 +174,7 @@ fn summary(case_id: &str, rollouts: &[(String, Rollout)]) -> String {
     );
     for (name, r) in rollouts {
         let m = &r.metrics;
-        let chosen: Vec<&str> = m.chosen.iter().map(|k| k.name()).collect();
+        let chosen: Vec<&str> = m.chosen.clone();
         text.push_str(&format!(
             "| {name} | {} | {:.2} | {} | {:.1} | {} |\n",
             m.collision

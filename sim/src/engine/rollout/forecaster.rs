@@ -1,5 +1,5 @@
 //! Where the forecasts at each replan come from: the `log` oracle, a predictor, or nowhere (the
-//! blind baseline).
+//! blind baseline and the always-aggressive policy).
 
 use predictor::Predictor;
 
@@ -14,9 +14,13 @@ pub enum Forecaster {
     Oracle,
     /// A predictor on the view of the last observed states.
     Model(Box<dyn Predictor>),
-    /// The object-blind baseline: no forecast; plans are scored by the task's blind utility
-    /// ([`planner::TaskUtility::blind_utility`]).
+    /// The object-blind baseline: no forecast; the paper's plans are scored by the task's
+    /// blind utility ([`planner::TaskUtility::blind_utility`]), the PDM planner's proposals
+    /// with nothing else on the road.
     Blind,
+    /// The always-aggressive policy: no forecast and no score, the fastest candidate at every
+    /// replan (the paper's aggressive plan, the PDM planner's 100 % proposal on the route).
+    Aggressive,
 }
 
 impl Forecaster {
@@ -25,6 +29,7 @@ impl Forecaster {
         Ok(match spec {
             PredictorSpec::Log => Forecaster::Oracle,
             PredictorSpec::Blind => Forecaster::Blind,
+            PredictorSpec::Aggressive => Forecaster::Aggressive,
             other => Forecaster::Model(other.build(&settings.eval_settings())?),
         })
     }
@@ -35,6 +40,7 @@ impl Forecaster {
             Forecaster::Oracle => "log".into(),
             Forecaster::Model(p) => p.name(),
             Forecaster::Blind => "blind".into(),
+            Forecaster::Aggressive => "aggressive".into(),
         }
     }
 }

@@ -3,9 +3,10 @@
 
 use planner::{Forecast, Plan};
 use scenarios::ObjectType;
-use scenarios::case::{CaseAgent, PlanKind};
+use scenarios::case::CaseAgent;
 use serde::Serialize;
 
+pub use super::pose::Pose;
 use super::state::{SimState, World};
 
 /// Who an agent is in the rollout.
@@ -16,7 +17,7 @@ pub enum AgentRole {
     Ego,
     /// The reactive object.
     Object,
-    /// Another agent replaying its log (an obstacle).
+    /// Another agent: replaying its log, or driving IDM along it.
     Other,
 }
 
@@ -61,25 +62,6 @@ impl AgentInfo {
     }
 }
 
-/// An agent's box centre and heading at one step, case frame.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Pose {
-    /// Box centre, m.
-    pub xy_m: [f32; 2],
-    /// Heading, rad.
-    pub heading_rad: f32,
-}
-
-impl Pose {
-    /// The corners of the box of `info` at this pose, counter-clockwise from front left, m.
-    pub fn corners_m(&self, info: &AgentInfo) -> [[f32; 2]; 4] {
-        let [hl, hw] = info.half_extents_m();
-        let (s, c) = self.heading_rad.sin_cos();
-        [[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]]
-            .map(|[a, b]| [self.xy_m[0] + c * a - s * b, self.xy_m[1] + s * a + c * b])
-    }
-}
-
 /// Every agent's pose at one step.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Frame {
@@ -97,15 +79,24 @@ pub struct Frame {
 pub struct Replan {
     /// The step it happened at.
     pub step: usize,
-    /// The three plans, class order.
-    pub plans: [Plan; 3],
-    /// The predictor's forecast of the object under each plan (`None` for the blind
-    /// baseline).
-    pub forecasts: Option<[Forecast; 3]>,
-    /// The predicted utility of each plan, m.
-    pub utilities: [f64; 3],
-    /// The plan executed until the next replan.
-    pub chosen: PlanKind,
+    /// The candidates' names, in the planner's order (the paper's: its three plans in class
+    /// order; the PDM planner's: its proposals).
+    pub labels: Vec<&'static str>,
+    /// The candidates' points, one plan per label.
+    pub plans: Vec<Plan>,
+    /// The predictor's forecast of the object under each candidate (`None` for the blind
+    /// baseline and the always-aggressive policy).
+    pub forecasts: Option<Vec<Forecast>>,
+    /// What the planner scored each candidate: the paper's predicted utility (m) or the PDM
+    /// planner's expected score (in [0, 1]).
+    pub utilities: Vec<f64>,
+    /// Index of the best candidate.
+    pub chosen: usize,
+    /// What was driven until the next replan: the chosen candidate's label, or `brake` when
+    /// the emergency brake overrode it.
+    pub executed: &'static str,
+    /// Whether the emergency brake overrode the choice.
+    pub emergency_brake: bool,
 }
 
 /// A rollout from start to end.
@@ -158,22 +149,13 @@ impl RolloutHistory {
     /// Adds the frame of `state` (and the replan that led to it).
     pub fn push(&mut self, world: &World, state: &SimState, replan: Option<Replan>) {
         let case = world.case;
-        let at = case.current + state.step;
         let mut poses = Vec::with_capacity(self.agents.len());
         poses.push(Some(Pose {
             xy_m: state.ego.xy_m,
             heading_rad: state.ego.heading_rad,
         }));
-        poses.push(Some(Pose {
-            xy_m: state.object.position_m(),
-            heading_rad: state.object.heading_rad(),
-        }));
-        poses.extend(case.others.iter().map(|a| {
-            (a.valid.get(at) == Some(&true)).then(|| Pose {
-                xy_m: a.xy_m[at],
-                heading_rad: a.heading_rad[at],
-            })
-        }));
+        poses.push(Some(state.object_pose()));
+        poses.extend((0..case.others.len()).map(|i| state.other_pose(world, i, 0)));
         self.frames.push(Frame {
             step: state.step,
             time_s: state.step as f64 * f64::from(case.step_s),

@@ -8,11 +8,11 @@
 //! differences (longitudinal, m/s^2 and m/s^3), starting from the log's speed at the start.
 
 use planner::{Accuracy, AccuracyMean, Forecast, accuracy};
-use scenarios::case::PlanKind;
 use scenarios::geometry::OrientedBox;
 use serde::Serialize;
 
 use super::history::{EGO, OBJECT, RolloutHistory};
+use super::score::{RolloutScore, rollout_score};
 use super::state::World;
 
 /// Deceleration beyond which a step counts as hard braking, m/s^2: 3 m/s^2, about 0.3 g, the
@@ -94,13 +94,25 @@ pub struct RolloutMetrics {
     pub ego_jerk_rms_mps3: f64,
     /// Largest magnitude of the ego's jerk, m/s^3.
     pub ego_jerk_max_mps3: f64,
-    /// The predictor's accuracy against what happened: at each replan, the forecast under the
-    /// chosen plan against the object's simulated future (up to T_f steps or the rollout's
+    /// The predictor's accuracy against what happened: at each replan (but those the emergency
+    /// brake overrode), the forecast under the chosen candidate against the object's simulated
+    /// future (up to T_f steps or the rollout's
     /// end), averaged over replans; m (`None` for the blind baseline, which forecasts
     /// nothing).
     pub dynamic: Option<Accuracy>,
-    /// The plan chosen at each replan.
-    pub chosen: Vec<PlanKind>,
+    /// What was driven after each replan: the chosen candidate's label (the paper's plan kind,
+    /// a PDM proposal), or `brake`.
+    pub chosen: Vec<&'static str>,
+    /// nuPlan's closed-loop score and its parts ([`RolloutScore`]).
+    #[serde(flatten)]
+    pub score: RolloutScore,
+    /// Whether every fixed candidate of the planner, held from the start, collides at fault:
+    /// no trajectory it could commit to avoids the collision (set by the run; reported apart).
+    pub unavoidable: bool,
+    /// Other agents that replayed their logs (all of them with `--others log`; with `--others
+    /// idm` those that could not drive IDM: a gap in their log, fewer than two observed
+    /// steps, a bad box, or standing still).
+    pub others_on_log: usize,
 }
 
 fn positions(history: &RolloutHistory, agent: usize) -> Vec<[f32; 2]> {
@@ -207,7 +219,11 @@ fn dynamic_accuracy(
         let Some(forecasts) = &r.forecasts else {
             return Ok(None);
         };
-        let forecast = &forecasts[r.chosen as usize];
+        // The brake was driven, not the forecast's candidate: nothing to compare.
+        if r.emergency_brake {
+            continue;
+        }
+        let forecast = &forecasts[r.chosen];
         let truth = &object_m[r.step + 1..object_m.len().min(r.step + 1 + forecast.steps())];
         if truth.is_empty() {
             continue;
@@ -245,6 +261,7 @@ impl RolloutMetrics {
         let reference_progress_m = (0..history.frames.len() - 1)
             .map(|k| f64::from(world.reference_step(k)))
             .sum();
+        let score = rollout_score(world, history, speed0(&case.ego), reference_progress_m);
         Ok(Self {
             collision: first_collision(history, &ego),
             min_distance_m: f64::from(min_distance_m),
@@ -258,7 +275,10 @@ impl RolloutMetrics {
             ego_jerk_rms_mps3,
             ego_jerk_max_mps3,
             dynamic: dynamic_accuracy(history, &object_m)?,
-            chosen: history.replans.iter().map(|r| r.chosen).collect(),
+            chosen: history.replans.iter().map(|r| r.executed).collect(),
+            score,
+            unavoidable: false,
+            others_on_log: 0,
         })
     }
 }

@@ -34,23 +34,30 @@
 //! [`RolloutSettings`] are checked once, when they are made; [`run`] rolls cases out (in
 //! parallel over a set, keeping the histories of the cases a recording shows).
 
+pub mod advance;
+pub mod aggregates;
 pub mod forecaster;
 pub mod history;
 pub mod metrics;
+pub mod policy;
+pub mod pose;
 pub mod results;
 pub mod run;
+pub mod score;
 pub mod settings;
 pub mod state;
-pub mod step;
 pub mod view;
 
+pub use advance::{Action, advance};
+pub use aggregates::{Interval, RolloutAggregates, VsOracle};
 pub use forecaster::Forecaster;
-pub use history::{AgentInfo, AgentRole, Frame, Pose, Replan, RolloutHistory};
+pub use history::{AgentInfo, AgentRole, Frame, Replan, RolloutHistory};
 pub use metrics::RolloutMetrics;
-pub use results::{
-    ClosedLoopResults, PredictorRollouts, Rollout, RolloutAggregates, RolloutRecord,
+pub use pose::{EgoPose, Pose};
+pub use results::{ClosedLoopResults, PredictorRollouts, Rollout, RolloutRecord};
+pub use run::{
+    CaseRollout, RecordedRollouts, rollout_case, run_closed_loop, run_closed_loop_detailed,
 };
-pub use run::{RecordedRollouts, rollout_case, run_closed_loop, run_closed_loop_detailed};
-pub use settings::{DEFAULT_REPLAN_S, RolloutSettings};
+pub use score::RolloutScore;
+pub use settings::{DEFAULT_REPLAN_S, OthersMode, PlannerKind, RolloutSettings};
 pub use state::{SimState, World};
-pub use step::step;

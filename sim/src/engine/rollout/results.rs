@@ -4,14 +4,16 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use planner::{Accuracy, AccuracyMean, Task};
+use planner::Task;
 use reactors::ReactorKind;
 use scenarios::case::SkipReason;
 use serde::Serialize;
 
+use super::aggregates::{Interval, RolloutAggregates, VsOracle, bootstrap_means, headline_series};
 use super::history::RolloutHistory;
 use super::metrics::RolloutMetrics;
-use super::settings::RolloutSettings;
+use super::policy::labels;
+use super::settings::{OthersMode, PlannerKind, RolloutSettings};
 use crate::engine::results::{reason_name, skipped_line, write_json_atomic};
 
 /// One scored rollout.
@@ -43,85 +45,6 @@ impl RolloutRecord {
     }
 }
 
-/// A predictor's closed-loop scores over all rollouts (means over rollouts unless stated).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RolloutAggregates {
-    /// Rollouts.
-    pub rollouts: usize,
-    /// Rollouts in which the ego collided with anyone.
-    pub collisions: usize,
-    /// `collisions / rollouts` (0 without rollouts).
-    pub collision_rate: f64,
-    /// Rollouts in which the ego collided with the object first.
-    pub object_collisions: usize,
-    /// Smallest ego-object box distance, m.
-    pub mean_min_distance_m: f64,
-    /// Smallest ego-object time to collision, over the rollouts that have one, s.
-    pub mean_min_ttc_s: Option<f64>,
-    /// Rollouts with a time to collision within the horizon.
-    pub ttc_rollouts: usize,
-    /// The ego's progress, m.
-    pub mean_ego_progress_m: f64,
-    /// The ego's reference progress (the smoothed log) over the same steps, m.
-    pub mean_reference_progress_m: f64,
-    /// The object's progress, m.
-    pub mean_object_progress_m: f64,
-    /// The ego's hard-braking events per rollout.
-    pub mean_ego_hard_brakes: f64,
-    /// The object's hard-braking events per rollout.
-    pub mean_object_hard_brakes: f64,
-    /// Root mean square of the ego's jerk, m/s^3.
-    pub mean_ego_jerk_rms_mps3: f64,
-    /// Dynamic accuracy: the forecast of the chosen plan against what happened, m.
-    pub dynamic: Option<Accuracy>,
-    /// Share of replans that chose each plan (conservative, normal, aggressive).
-    pub plan_shares: [f64; 3],
-}
-
-fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
-    let (sum, n) = values.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
-    (n > 0).then(|| sum / n as f64)
-}
-
-impl RolloutAggregates {
-    /// The aggregates of `records`.
-    pub fn of(records: &[RolloutRecord]) -> Self {
-        let m = || records.iter().map(|r| &r.metrics);
-        let mean0 = |f: &dyn Fn(&RolloutMetrics) -> f64| mean(m().map(f)).unwrap_or(0.0);
-        let collisions = m().filter(|r| r.collision.is_some()).count();
-        let mut dynamic = AccuracyMean::default();
-        let mut plans = [0usize; 3];
-        for r in m() {
-            if let Some(d) = &r.dynamic {
-                dynamic.push(d);
-            }
-            for &k in &r.chosen {
-                plans[k as usize] += 1;
-            }
-        }
-        let replans = plans.iter().sum::<usize>().max(1) as f64;
-        Self {
-            rollouts: records.len(),
-            collisions,
-            collision_rate: collisions as f64 / records.len().max(1) as f64,
-            object_collisions: m()
-                .filter(|r| r.collision.as_ref().is_some_and(|c| c.with == "object"))
-                .count(),
-            mean_min_distance_m: mean0(&|r| r.min_distance_m),
-            mean_min_ttc_s: mean(m().filter_map(|r| r.min_ttc_s)),
-            ttc_rollouts: m().filter(|r| r.min_ttc_s.is_some()).count(),
-            mean_ego_progress_m: mean0(&|r| r.ego_progress_m),
-            mean_reference_progress_m: mean0(&|r| r.reference_progress_m),
-            mean_object_progress_m: mean0(&|r| r.object_progress_m),
-            mean_ego_hard_brakes: mean0(&|r| r.ego_hard_brakes as f64),
-            mean_object_hard_brakes: mean0(&|r| r.object_hard_brakes as f64),
-            mean_ego_jerk_rms_mps3: mean0(&|r| r.ego_jerk_rms_mps3),
-            dynamic: dynamic.mean().ok(),
-            plan_shares: plans.map(|n| n as f64 / replans),
-        }
-    }
-}
-
 /// One predictor's closed-loop run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PredictorRollouts {
@@ -129,6 +52,9 @@ pub struct PredictorRollouts {
     pub predictor: String,
     /// Its aggregates.
     pub aggregates: RolloutAggregates,
+    /// Its differences from the oracle (`log`) on the same cases (`None` for the oracle, or
+    /// without one in the run).
+    pub vs_oracle: Option<VsOracle>,
     /// Every rollout, in case order.
     pub rollouts: Vec<RolloutRecord>,
 }
@@ -146,6 +72,10 @@ pub struct ClosedLoopResults {
     pub seed: u64,
     /// Time between replans, s.
     pub replan_s: f32,
+    /// The planner.
+    pub planner: PlannerKind,
+    /// How the other agents moved.
+    pub others: OthersMode,
     /// Where the cases came from.
     pub data: String,
     /// Cases rolled out.
@@ -157,77 +87,159 @@ pub struct ClosedLoopResults {
 }
 
 impl ClosedLoopResults {
-    /// The results of a run with `settings` on cases from `data`.
+    /// The results of a run with `settings` on cases from `data`: each run's aggregates, their
+    /// bootstrap intervals from the run's seed, and each predictor's paired differences from
+    /// the oracle (`log`) when the run has one.
     pub fn new(
         settings: &RolloutSettings,
         data: &str,
         skipped: &BTreeMap<SkipReason, usize>,
         runs: Vec<(String, Vec<RolloutRecord>)>,
     ) -> Self {
+        let seed = settings.seed();
+        let series: Vec<[Vec<f64>; 3]> = runs.iter().map(|(_, r)| headline_series(r)).collect();
+        let oracle = runs.iter().position(|(name, _)| name == "log");
+        let runs = runs
+            .into_iter()
+            .zip(&series)
+            .enumerate()
+            .map(|(i, ((predictor, rollouts), own))| {
+                let [a, b, c]: [Interval; 3] = bootstrap_means(own, seed)
+                    .try_into()
+                    .expect("three series, three intervals");
+                let vs_oracle = oracle.filter(|&o| o != i).map(|o| {
+                    let diff: Vec<Vec<f64>> = own
+                        .iter()
+                        .zip(&series[o])
+                        .map(|(x, y)| x.iter().zip(y).map(|(x, y)| x - y).collect())
+                        .collect();
+                    let d = bootstrap_means(&diff, seed);
+                    VsOracle {
+                        score: d[0],
+                        at_fault_collision_rate: d[1],
+                        collision_rate: d[2],
+                    }
+                });
+                PredictorRollouts {
+                    predictor,
+                    aggregates: RolloutAggregates::of(
+                        &rollouts,
+                        labels(settings.planner()),
+                        [a, b, c],
+                    ),
+                    vs_oracle,
+                    rollouts,
+                }
+            })
+            .collect();
         Self {
             mode: "closed_loop",
             task: settings.task(),
             reactor: settings.reactor(),
-            seed: settings.seed(),
+            seed,
             replan_s: settings.replan_s(),
+            planner: settings.planner(),
+            others: settings.others(),
             data: data.to_owned(),
-            cases: runs.first().map_or(0, |r| r.1.len()),
+            cases: series.first().map_or(0, |s| s[0].len()),
             skipped: skipped.iter().map(|(r, n)| (reason_name(*r), *n)).collect(),
-            runs: runs
-                .into_iter()
-                .map(|(predictor, rollouts)| PredictorRollouts {
-                    predictor,
-                    aggregates: RolloutAggregates::of(&rollouts),
-                    rollouts,
-                })
-                .collect(),
+            runs,
         }
     }
 
-    /// The printed summary: the set and one row per predictor.
+    /// The printed summary: the set and one row per predictor, then each predictor against
+    /// the oracle.
     pub fn table(&self) -> String {
         let mut lines = vec![
             format!(
-                "closed loop: task {}, reactor {}, seed {}, replan every {} s: {} rollouts from {}",
-                self.task, self.reactor, self.seed, self.replan_s, self.cases, self.data
+                "closed loop: planner {}, others {}, task {}, reactor {}, seed {}, replan every {} s: {} rollouts from {}",
+                self.planner,
+                self.others,
+                self.task,
+                self.reactor,
+                self.seed,
+                self.replan_s,
+                self.cases,
+                self.data
             ),
             skipped_line(&self.skipped),
             format!(
-                "{:<28}{:>8}{:>9}{:>9}{:>9}{:>9}{:>9}{:>8}{:>8}{:>8}{:>8}  {}",
+                "{:<28}{:>21}{:>22}{:>8}{:>8}{:>9}{:>9}{:>9}{:>8}{:>8}{:>8}  {}",
                 "predictor",
+                "score [95% CI]",
+                "at-fault% [95% CI]",
                 "coll%",
-                "obj.coll",
+                "unavd",
                 "minDist",
-                "minTTC",
                 "egoProg",
                 "objProg",
                 "brakes",
-                "jerk",
                 "dynADE",
                 "dynFDE",
-                "plans c/n/a %"
+                "plans %"
             ),
         ];
+        let cell = |v: Option<f64>, d: usize| v.map_or("-".into(), |v| format!("{v:.d$}"));
         for run in &self.runs {
             let a = &run.aggregates;
-            let cell = |v: Option<f64>, d: usize| v.map_or("-".into(), |v| format!("{v:.d$}"));
+            let shares: Vec<String> = a
+                .plan_labels
+                .iter()
+                .zip(&a.plan_shares)
+                .filter(|(_, s)| **s >= 0.005)
+                .map(|(l, s)| format!("{l} {:.0}", 100.0 * s))
+                .collect();
             lines.push(format!(
-                "{:<28}{:>8.2}{:>9}{:>9.2}{:>9}{:>9.1}{:>9.1}{:>8.2}{:>8.1}{:>8}{:>8}  {:.0}/{:.0}/{:.0}",
+                "{:<28}{:>21}{:>22}{:>8.2}{:>8}{:>9.2}{:>9.1}{:>9.1}{:>8.2}{:>8}{:>8}  {}",
                 run.predictor,
+                format!(
+                    "{:.3} [{:.3}, {:.3}]",
+                    a.score_mean, a.score_ci95[0], a.score_ci95[1]
+                ),
+                format!(
+                    "{:.2} [{:.2}, {:.2}]",
+                    100.0 * a.at_fault_collision_rate,
+                    100.0 * a.at_fault_collision_rate_ci95[0],
+                    100.0 * a.at_fault_collision_rate_ci95[1]
+                ),
                 100.0 * a.collision_rate,
-                a.object_collisions,
+                a.unavoidable,
                 a.mean_min_distance_m,
-                cell(a.mean_min_ttc_s, 2),
                 a.mean_ego_progress_m,
                 a.mean_object_progress_m,
                 a.mean_ego_hard_brakes,
-                a.mean_ego_jerk_rms_mps3,
                 cell(a.dynamic.map(|d| d.min_ade_m), 2),
                 cell(a.dynamic.map(|d| d.min_fde_m), 2),
-                100.0 * a.plan_shares[0],
-                100.0 * a.plan_shares[1],
-                100.0 * a.plan_shares[2],
+                shares.join(" / "),
             ));
+        }
+        let paired: Vec<&PredictorRollouts> =
+            self.runs.iter().filter(|r| r.vs_oracle.is_some()).collect();
+        if !paired.is_empty() {
+            lines.push(
+                "against the oracle (predictor - log, paired over the same rollouts, 95% CI):"
+                    .into(),
+            );
+            for run in paired {
+                let v = run.vs_oracle.as_ref().expect("filtered");
+                let pct = |i: &Interval| {
+                    format!(
+                        "{:+.2} [{:+.2}, {:+.2}] pp",
+                        100.0 * i.mean,
+                        100.0 * i.ci95[0],
+                        100.0 * i.ci95[1]
+                    )
+                };
+                lines.push(format!(
+                    "  {:<26} score {:+.3} [{:+.3}, {:+.3}], at-fault {}, collisions {}",
+                    run.predictor,
+                    v.score.mean,
+                    v.score.ci95[0],
+                    v.score.ci95[1],
+                    pct(&v.at_fault_collision_rate),
+                    pct(&v.collision_rate)
+                ));
+            }
         }
         lines.join("\n")
     }

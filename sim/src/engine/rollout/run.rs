@@ -1,50 +1,153 @@
 //! Rolling cases out: one case with one forecaster ([`rollout_case`]), and every case of a set
-//! with every forecaster in parallel ([`run_closed_loop`]), keeping the histories of the cases
-//! a recording shows in the same pass ([`run_closed_loop_detailed`]).
+//! with every forecaster in parallel ([`run_closed_loop`]), keeping the rollouts of the cases
+//! a recording shows in the same pass ([`run_closed_loop_detailed`]). A case that cannot be
+//! rolled out is skipped and counted by reason, never an error: a parked ego, a route too
+//! short for the horizon, missing states.
 
 use planner::{TaskUtility, is_parked, plan_candidates};
 use rayon::prelude::*;
-use reactors::Reactor;
+use reactors::{Idm, Reactor, ReactorError};
 use scenarios::case::{Case, SkipReason};
+use scenarios::case_map::MapBudget;
 
+use super::advance::{Action, advance};
 use super::forecaster::Forecaster;
 use super::history::RolloutHistory;
 use super::metrics::RolloutMetrics;
+use super::policy::forecasts::intent_of;
+use super::policy::{Candidate, PolicyMemory, act, paper, pdm};
 use super::results::{ClosedLoopResults, Rollout, RolloutRecord};
-use super::settings::RolloutSettings;
-use super::state::{SimState, World};
-use super::step::step;
+use super::score::rollout_score;
+use super::settings::{OthersMode, PlannerKind, RolloutSettings};
+use super::state::{OtherAgent, SimState, World};
 use crate::engine::dataset::CaseSet;
 use crate::engine::seeds::{Stream, case_seed};
 use crate::{Error, Result};
 
-/// The rollout of one case; `Ok(None)` for a parked ego (its plans at the start end less than
-/// 1 m apart, skipped as in the open loop). `utility` and `reactor` are the settings' (made
-/// once per run: [`RolloutSettings::utility`], [`reactors::ReactorKind::reactor`]).
+/// A case's rollout, or why it has none.
+pub type CaseRollout = std::result::Result<Rollout, SkipReason>;
+
+/// The state at the start of `world`'s rollout: the object driven by `reactor`, the others as
+/// the settings say. Missing states of the object are a skip reason; a reactor with no
+/// step-by-step form is an error.
+fn start_state(
+    world: &World,
+    settings: &RolloutSettings,
+    reactor: &dyn Reactor,
+) -> Result<std::result::Result<SimState, SkipReason>> {
+    let case = world.case;
+    let driver = match reactor.driver(case, case_seed(settings.seed(), &case.id, Stream::Reactor)) {
+        Ok(d) => d,
+        Err(
+            ReactorError::Layout { .. }
+            | ReactorError::InvalidStep { .. }
+            | ReactorError::NonFinite { .. },
+        ) => return Ok(Err(SkipReason::MissingStates)),
+        Err(e) => return Err(Error::reactor(case)(e)),
+    };
+    let others = match world.others {
+        OthersMode::Log => vec![OtherAgent::Log; case.others.len()],
+        OthersMode::Idm => {
+            let idm = Idm::bark();
+            (0..case.others.len())
+                .map(|i| match idm.other_driver(case, i) {
+                    Some(d) => OtherAgent::Idm(Box::new(d)),
+                    None => OtherAgent::Log,
+                })
+                .collect()
+        }
+    };
+    Ok(Ok(SimState::start(world, driver, others)))
+}
+
+/// The world and its start state for `case`, or why it cannot be rolled out.
+fn prepare<'a>(
+    case: &'a Case,
+    settings: &RolloutSettings,
+    utility: &'a dyn TaskUtility,
+    reactor: &dyn Reactor,
+    budget: Option<&MapBudget>,
+) -> Result<std::result::Result<(World<'a>, SimState), SkipReason>> {
+    let world = match World::new(case, settings, utility, budget) {
+        Ok(w) => w,
+        Err(reason) => return Ok(Err(reason)),
+    };
+    let plans = plan_candidates(case).map_err(Error::planner(case))?;
+    if is_parked(&plans) {
+        return Ok(Err(SkipReason::ParkedEgo));
+    }
+    Ok(start_state(&world, settings, reactor)?.map(|start| (world, start)))
+}
+
+/// The history of `world` from `state` with the ego holding `candidate` to the end.
+fn held(world: &World, start: &SimState, candidate: &Candidate) -> RolloutHistory {
+    let mut state = start.clone();
+    let mut history = RolloutHistory::start(world, &state);
+    for (k, &next) in candidate.poses.iter().enumerate() {
+        let intent = (k == 0).then(|| intent_of(start, candidate));
+        state = advance(world, state, &Action { next, intent });
+        history.push(world, &state, None);
+    }
+    history
+}
+
+/// Whether every fixed candidate of the planner, held from the start to the end, collides at
+/// fault (nuPlan's rule): the collision could not have been avoided by any trajectory the
+/// planner offers at the start.
+fn unavoidable(world: &World, start: &SimState) -> Result<bool> {
+    let candidates = match world.planner {
+        PlannerKind::Paper => paper::candidates(world, start)?.candidates,
+        PlannerKind::Pdm => pdm::proposals(world, start),
+    };
+    let case = world.case;
+    let speed0 = f64::from(case.ego.current_speed_mps(case.current, case.step_s));
+    let reference: f64 = (0..world.steps)
+        .map(|k| f64::from(world.reference_step(k)))
+        .sum();
+    Ok(candidates.iter().all(|c| {
+        let history = held(world, start, c);
+        rollout_score(world, &history, speed0, reference).at_fault_collision
+    }))
+}
+
+/// The rollout of `world` from `start` with `forecaster`.
+fn roll(world: &World, forecaster: &Forecaster, start: SimState) -> Result<Rollout> {
+    let mut state = start;
+    let mut memory = PolicyMemory::default();
+    let mut history = RolloutHistory::start(world, &state);
+    while !state.done(world) {
+        let (action, replan) = act(world, forecaster, &state, &mut memory)?;
+        state = advance(world, state, &action);
+        history.push(world, &state, replan);
+    }
+    let mut metrics = RolloutMetrics::of(world, &history).map_err(Error::planner(world.case))?;
+    metrics.others_on_log = state
+        .others
+        .iter()
+        .filter(|o| matches!(o, OtherAgent::Log))
+        .count();
+    Ok(Rollout { history, metrics })
+}
+
+/// The rollout of one case with one forecaster, or why it was skipped. `utility` and `reactor`
+/// are the settings' (made once per run: [`RolloutSettings::utility`],
+/// [`reactors::ReactorKind::reactor`]); the case's map is read within the settings' budget.
 pub fn rollout_case(
     case: &Case,
     settings: &RolloutSettings,
     utility: &dyn TaskUtility,
     reactor: &dyn Reactor,
     forecaster: &Forecaster,
-) -> Result<Option<Rollout>> {
-    let world = World::new(case, settings, utility)?;
-    let plans = plan_candidates(case).map_err(Error::planner(case))?;
-    if is_parked(&plans) {
-        return Ok(None);
-    }
-    let driver = reactor
-        .driver(case, case_seed(settings.seed(), &case.id, Stream::Reactor))
-        .map_err(Error::reactor(case))?;
-    let mut state = SimState::start(&world, driver);
-    let mut history = RolloutHistory::start(&world, &state);
-    while !state.done(&world) {
-        let (next, replan) = step(&world, forecaster, state)?;
-        history.push(&world, &next, replan);
-        state = next;
-    }
-    let metrics = RolloutMetrics::of(&world, &history).map_err(Error::planner(case))?;
-    Ok(Some(Rollout { history, metrics }))
+) -> Result<CaseRollout> {
+    let budget = settings.map_budget();
+    let (world, start) = match prepare(case, settings, utility, reactor, budget.as_ref())? {
+        Ok(ws) => ws,
+        Err(reason) => return Ok(Err(reason)),
+    };
+    let unavoidable = unavoidable(&world, &start)?;
+    let mut rollout = roll(&world, forecaster, start)?;
+    rollout.metrics.unavoidable = unavoidable;
+    Ok(Ok(rollout))
 }
 
 /// One recorded case: its index in the set and each forecaster's rollout of it (by name).
@@ -66,12 +169,14 @@ pub fn run_closed_loop(
 }
 
 /// One case's rollouts: each forecaster's record, with the rollouts kept when the case is
-/// recorded; `None` for a parked ego.
-type CaseRollouts = Option<(Vec<RolloutRecord>, Option<RecordedRollouts>)>;
+/// recorded; or why the case was skipped.
+type CaseRollouts = std::result::Result<(Vec<RolloutRecord>, Option<RecordedRollouts>), SkipReason>;
 
 /// [`run_closed_loop`], also returning the rollouts (histories and metrics) of the cases at
-/// `recorded` (indices into `set.cases`, ascending), in case order; parked egos, which have no
-/// rollout, give none. The other cases' histories are dropped as soon as they are scored.
+/// `recorded` (indices into `set.cases`, ascending), in case order; skipped cases, which have
+/// no rollout, give none. The other cases' histories are dropped as soon as they are scored.
+/// Each case's world, start and [`RolloutMetrics::unavoidable`] are made once, for all the
+/// forecasters.
 pub fn run_closed_loop_detailed(
     set: &CaseSet,
     settings: &RolloutSettings,
@@ -80,39 +185,51 @@ pub fn run_closed_loop_detailed(
 ) -> Result<(ClosedLoopResults, Vec<RecordedRollouts>)> {
     let utility = settings.utility();
     let reactor = settings.reactor().reactor();
+    let budget = settings.map_budget();
     let per_case: Vec<CaseRollouts> = set
         .cases
         .par_iter()
         .enumerate()
         .map(|(index, case)| {
+            let (world, start) = match prepare(
+                case,
+                settings,
+                utility.as_ref(),
+                reactor.as_ref(),
+                budget.as_ref(),
+            )? {
+                Ok(ws) => ws,
+                Err(reason) => return Ok(Err(reason)),
+            };
+            let unavoidable = unavoidable(&world, &start)?;
             let keep = recorded.binary_search(&index).is_ok();
             let mut records = Vec::with_capacity(forecasters.len());
             let mut kept = Vec::new();
             for f in forecasters {
-                match rollout_case(case, settings, utility.as_ref(), reactor.as_ref(), f)? {
-                    Some(r) => {
-                        records.push(RolloutRecord::new(&case.id, &r));
-                        if keep {
-                            kept.push((f.name(), r));
-                        }
-                    }
-                    None => return Ok(None),
+                let mut r = roll(&world, f, start.clone())?;
+                r.metrics.unavoidable = unavoidable;
+                records.push(RolloutRecord::new(&case.id, &r));
+                if keep {
+                    kept.push((f.name(), r));
                 }
             }
             let detail = keep.then_some(RecordedRollouts {
                 index,
                 rollouts: kept,
             });
-            Ok(Some((records, detail)))
+            Ok(Ok((records, detail)))
         })
         .collect::<Result<_>>()?;
     let mut skipped = set.skipped.clone();
     let mut runs: Vec<Vec<RolloutRecord>> = forecasters.iter().map(|_| Vec::new()).collect();
     let mut details = Vec::new();
     for item in per_case {
-        let Some((records, detail)) = item else {
-            *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
-            continue;
+        let (records, detail) = match item {
+            Ok(x) => x,
+            Err(reason) => {
+                *skipped.entry(reason).or_default() += 1;
+                continue;
+            }
         };
         for (run, r) in runs.iter_mut().zip(records) {
             run.push(r);

@@ -72,7 +72,7 @@ pub fn view_case(world: &World, state: &SimState) -> (Case, [f32; 2]) {
     let shift_m = [-centre[0], -centre[1]];
     let steps = case.current + 1 + world.steps;
     let mut ego = observed_agent(&case.ego, state.ego_window.iter().copied(), shift_m, steps);
-    let mut along_m = state.ego.travelled_m;
+    let mut along_m = state.ego.route_s_m;
     let reference_m: Vec<f32> = (0..world.steps)
         .map(|k| {
             along_m += world.reference_step(state.step + k);
@@ -156,8 +156,8 @@ mod tests {
         };
         let settings = RolloutSettings::new(Task::Planning, ReactorKind::Log, 0, 1.0).unwrap();
         let utility = PlanningUtility::default();
-        let world = World::new(&case, &settings, &utility).unwrap();
-        let state = SimState::start(&world, LogReplay.driver(&case, 0).unwrap());
+        let world = World::new(&case, &settings, &utility, None).unwrap();
+        let state = SimState::start(&world, LogReplay.driver(&case, 0).unwrap(), Vec::new());
         let (view, shift_m) = view_case(&world, &state);
         assert_eq!(shift_m, [-10.0, -5.0]);
         assert_eq!(view.origin_m, [110.0, 205.0]);

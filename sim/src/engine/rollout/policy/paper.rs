@@ -1,0 +1,139 @@
+//! The paper's planner in the loop: its three plans on the predictor's view (0.8x / 1.0x /
+//! 1.2x the reference progress from the ego's current speed), the task utility of each under
+//! its forecast, the argmax.
+
+use planner::{Plan, PlanDecision, plan_candidates, plan_utilities};
+use scenarios::case::PlanKind;
+use scenarios::geometry::dist;
+
+use super::forecasts::forecasts;
+use super::{Candidate, Decision};
+use crate::engine::rollout::forecaster::Forecaster;
+use crate::engine::rollout::history::Replan;
+use crate::engine::rollout::pose::EgoPose;
+use crate::engine::rollout::state::{SimState, World};
+use crate::engine::rollout::view::{shift_forecast, shift_plan, view_case};
+use crate::{Error, Result};
+
+/// The poses of a plan (case frame) driven from `state`: each point in turn, the route's
+/// heading at the distance driven so far (the plans follow the route).
+pub fn plan_poses(world: &World, state: &SimState, plan: &Plan) -> Vec<EgoPose> {
+    let (mut at, mut s) = (state.ego.xy_m, state.ego.route_s_m);
+    plan.xy_m
+        .iter()
+        .map(|&p| {
+            s += dist(at, p);
+            at = p;
+            EgoPose {
+                xy_m: p,
+                heading_rad: world.route.heading_at(s),
+                route_s_m: s,
+                lateral_m: 0.0,
+                lateral_slope: 0.0,
+            }
+        })
+        .collect()
+}
+
+/// The paper's three plans at a replan.
+pub struct PaperCandidates {
+    /// As candidates, case frame.
+    pub candidates: Vec<Candidate>,
+    /// The same plans in the view's frame.
+    pub plans: [Plan; 3],
+    /// The predictor's view.
+    pub view: scenarios::case::Case,
+    /// The shift from the case frame into the view, m.
+    pub shift_m: [f32; 2],
+}
+
+/// The paper's three plans at `state` (see [`PaperCandidates`]).
+pub fn candidates(world: &World, state: &SimState) -> Result<PaperCandidates> {
+    let (view, shift_m) = view_case(world, state);
+    let plans = plan_candidates(&view).map_err(Error::planner(world.case))?;
+    let back = [-shift_m[0], -shift_m[1]];
+    let candidates = plans
+        .iter()
+        .map(|p| {
+            let plan = shift_plan(p, back);
+            Candidate {
+                label: p.kind.name(),
+                poses: plan_poses(world, state, &plan),
+                plan,
+            }
+        })
+        .collect();
+    Ok(PaperCandidates {
+        candidates,
+        plans,
+        view,
+        shift_m,
+    })
+}
+
+/// Plans, forecasts and the decision at `state`: the highest predicted utility (the blind
+/// baseline: its blind utility; the always-aggressive policy: the aggressive plan).
+pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Result<Decision> {
+    let case = world.case;
+    let PaperCandidates {
+        candidates,
+        plans,
+        view,
+        shift_m,
+    } = candidates(world, state)?;
+    let futures = forecasts(
+        world,
+        forecaster,
+        state,
+        &view,
+        shift_m,
+        &candidates,
+        &plans,
+        false,
+    )?;
+    let object_now = view.object.xy_m[view.current];
+    let (utilities, chosen) = match (&futures, forecaster) {
+        (Some(f), _) => {
+            let [a, b, c] = &f.object_in_view[..] else {
+                unreachable!("three plans, three forecasts")
+            };
+            let u = plan_utilities(
+                world.utility,
+                &plans,
+                object_now,
+                &[a.clone(), b.clone(), c.clone()],
+            )
+            .map_err(Error::planner(case))?;
+            (u, PlanDecision::from_utilities(u).chosen)
+        }
+        (None, Forecaster::Aggressive) => ([0.0; 3], PlanKind::Aggressive),
+        (None, _) => {
+            let u = plans.each_ref().map(|p| world.utility.blind_utility(p));
+            (u, PlanDecision::from_utilities(u).chosen)
+        }
+    };
+    let back = [-shift_m[0], -shift_m[1]];
+    let forecasts = futures
+        .map(|f| {
+            f.object_in_view
+                .iter()
+                .map(|f| shift_forecast(f, back).map_err(Error::planner(case)))
+                .collect::<Result<Vec<_>>>()
+        })
+        .transpose()?;
+    let index = chosen as usize;
+    let trajectory = candidates[index].poses.clone();
+    Ok(Decision {
+        replan: Replan {
+            step: state.step,
+            labels: candidates.iter().map(|c| c.label).collect(),
+            plans: candidates.into_iter().map(|c| c.plan).collect(),
+            forecasts,
+            utilities: utilities.to_vec(),
+            chosen: index,
+            executed: chosen.name(),
+            emergency_brake: false,
+        },
+        trajectory,
+    })
+}

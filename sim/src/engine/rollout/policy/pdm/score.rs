@@ -1,0 +1,305 @@
+//! PDM-Closed's proposal scorer (`pdm_scorer.py`, tuplan_garage @ b51d5d0), a re-implementation
+//! of nuPlan's closed-loop score over a short horizon, against weighted forecasts: each
+//! hypothesis (a sample of the object's forecast with its weight, and the other agents'
+//! futures) is scored as PDM scores its one forecast, and a proposal's score is the expected
+//! score over the hypotheses.
+//!
+//! Per proposal and hypothesis, over the steps `0..=H` (H = [`SCORE_HORIZON_STEPS`]):
+//! - no at-fault collision (multiplier): the first overlap with each track, classified by
+//!   [`collision_type`] and [`is_at_fault`] (tracks overlapping the ego now, and tracks hit
+//!   not at fault, are passed over afterwards): 0 for a vehicle or VRU, 0.5 for an object;
+//! - drivable area (multiplier) and driving direction (multiplier, [`driving_direction`]);
+//! - progress (weight 5): the route progress over the horizon, divided by the best over the
+//!   proposals (after their multipliers; below 0.1 m of best progress every proposal with a
+//!   non-zero multiplier gets 1);
+//! - time to collision (weight 5): 0 when the ego's box, projected along its heading at its
+//!   speed for 0, 0.3, 0.6 or 0.9 s, overlaps a track's forecast box then, for a track ahead
+//!   of it (or not behind it while it is across lanes or off the road);
+//! - comfort (weight 2): [`is_comfortable`] over the horizon.
+//!
+//! The expected score of proposal `p` is `sum_k w_k m_pk (5 progress_p + 5 ttc_pk +
+//! 2 comfort_p) / 12`, with the progress normalised by the proposals' expected multipliers.
+
+use planner::cls::collision::{
+    Mover, TrackClass, collision_type, is_ahead, is_at_fault, is_behind,
+};
+use planner::cls::comfort::is_comfortable;
+use planner::cls::lanes::{DIRECTION_WINDOW_S, EgoArea, driving_direction};
+use planner::cls::{COMFORT_WEIGHT, PROGRESS_WEIGHT, TTC_WEIGHT};
+use scenarios::geometry::{OrientedBox, add, dist, scale};
+
+use crate::engine::rollout::policy::forecasts::Track;
+use crate::engine::rollout::pose::EgoPose;
+
+/// Steps scored of each proposal: PDM's 40 poses at 0.1 s (`proposal_sampling.num_poses: 40`,
+/// `pdm_closed_planner.yaml`), 4 s.
+pub const SCORE_HORIZON_STEPS: usize = 40;
+/// The ego is projected this many steps ahead for the time to collision (PDM's
+/// `np.arange(0, 10, 3)`: 0, 0.3, 0.6, 0.9 s).
+pub const TTC_PROJECTION_STEPS: [usize; 4] = [0, 3, 6, 9];
+/// Below this speed the ego gets no time-to-collision violation, m/s (PDM's
+/// `STOPPED_SPEED_THRESHOLD = 5e-03`).
+pub const TTC_STOPPED_SPEED_MPS: f32 = 5e-3;
+/// Best progress under this normalises to 1, m (PDM's `PROGRESS_DISTANCE_THRESHOLD = 0.1`).
+pub const PROGRESS_DISTANCE_THRESHOLD_M: f64 = 0.1;
+
+/// A proposal as the scorer reads it.
+pub struct Scored<'a> {
+    /// The ego now, then each pose of the proposal (at least `SCORE_HORIZON_STEPS + 1`).
+    pub poses: &'a [EgoPose],
+    /// The ego's speed at each of those, m/s.
+    pub speeds_mps: Vec<f32>,
+    /// Where the ego's box is on the road at each of the first `SCORE_HORIZON_STEPS + 1`.
+    pub areas: Vec<EgoArea>,
+}
+
+/// One hypothesis about the others under a proposal: its weight, and the tracks.
+pub struct Hypothesis<'a> {
+    /// Its weight (a forecast sample's; the hypotheses of a proposal sum to 1).
+    pub weight: f64,
+    /// The tracks: the object's sample first, then the other agents.
+    pub tracks: Vec<&'a Track>,
+}
+
+/// The score of one proposal.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProposalScore {
+    /// The expected score, in [0, 1].
+    pub score: f64,
+    /// The weight of the hypotheses in which the ego causes a collision within the brake's
+    /// horizon ([`super::BRAKE_TIME_TO_COLLISION_S`]).
+    pub collision_soon: f64,
+}
+
+/// What one hypothesis gives one proposal.
+struct HypothesisTerms {
+    collision: f64,
+    ttc: f64,
+    /// Step of the first at-fault collision.
+    collision_step: Option<usize>,
+}
+
+fn speed_of(track: &Track, t: usize, dt_s: f32) -> f32 {
+    let at = |k: usize| track.poses.get(k).copied().flatten();
+    match (t.checked_sub(1).and_then(at), at(t), at(t + 1)) {
+        (Some(a), Some(b), _) => dist(a.xy_m, b.xy_m) / dt_s,
+        (None, Some(b), Some(c)) => dist(b.xy_m, c.xy_m) / dt_s,
+        _ => 0.0,
+    }
+}
+
+fn ego_body(p: &EgoPose, half_m: [f32; 2]) -> OrientedBox<f32> {
+    OrientedBox {
+        centre_m: p.xy_m,
+        heading_rad: p.heading_rad,
+        half_m,
+    }
+}
+
+/// Collisions and time to collision of one proposal under one hypothesis.
+fn hypothesis_terms(
+    proposal: &Scored,
+    tracks: &[&Track],
+    ego_half_m: [f32; 2],
+    dt_s: f32,
+) -> HypothesisTerms {
+    let horizon = SCORE_HORIZON_STEPS;
+    let body_at = |t: usize| ego_body(&proposal.poses[t], ego_half_m);
+    let track_body = |j: usize, t: usize| {
+        let tr = tracks[j];
+        tr.poses
+            .get(t)
+            .copied()
+            .flatten()
+            .map(|p| p.body(tr.half_m))
+    };
+    // Tracks overlapping the ego now are passed over (PDM's `collided_track_ids`).
+    let now = body_at(0);
+    let mut passed: Vec<bool> = (0..tracks.len())
+        .map(|j| track_body(j, 0).is_some_and(|b| b.overlaps(&now)))
+        .collect();
+    let mut ttc_passed = passed.clone();
+    let (mut collision, mut collision_step) = (1.0f64, None);
+    for t in 0..=horizon {
+        let ego = body_at(t);
+        let area = proposal.areas[t];
+        for j in 0..tracks.len() {
+            if passed[j] {
+                continue;
+            }
+            let Some(b) = track_body(j, t) else { continue };
+            if !ego.overlaps(&b) {
+                continue;
+            }
+            let kind = collision_type(
+                &Mover {
+                    body: ego,
+                    speed_mps: proposal.speeds_mps[t],
+                },
+                &Mover {
+                    body: b,
+                    speed_mps: speed_of(tracks[j], t, dt_s),
+                },
+            );
+            if is_at_fault(kind, area.off_lane()) {
+                let value = match tracks[j].class {
+                    TrackClass::Vru | TrackClass::Vehicle => 0.0,
+                    TrackClass::Object => 0.5,
+                };
+                collision = collision.min(value);
+                collision_step = Some(collision_step.map_or(t, |s: usize| s.min(t)));
+            } else {
+                passed[j] = true;
+            }
+        }
+    }
+    let mut ttc = 1.0;
+    'steps: for t in 0..=horizon {
+        let speed = proposal.speeds_mps[t];
+        if speed < TTC_STOPPED_SPEED_MPS {
+            continue;
+        }
+        let ego = body_at(t);
+        let off_lane = proposal.areas[t].off_lane();
+        let dir = [ego.heading_rad.cos(), ego.heading_rad.sin()];
+        for ahead in TTC_PROJECTION_STEPS {
+            let projected = OrientedBox {
+                centre_m: add(ego.centre_m, scale(dir, speed * ahead as f32 * dt_s)),
+                ..ego
+            };
+            for (j, passed) in ttc_passed.iter_mut().enumerate() {
+                if *passed {
+                    continue;
+                }
+                let Some(b) = track_body(j, t + ahead) else {
+                    continue;
+                };
+                if !projected.overlaps(&b) {
+                    continue;
+                }
+                if is_ahead(&ego, b.centre_m) || (off_lane && !is_behind(&ego, b.centre_m)) {
+                    ttc = 0.0;
+                    break 'steps;
+                }
+                *passed = true;
+            }
+        }
+    }
+    HypothesisTerms {
+        collision,
+        ttc,
+        collision_step,
+    }
+}
+
+/// The expected scores of `proposals`, each under its hypotheses (`hypotheses[p]`, weights
+/// summing to 1; none: nothing else on the road), for an ego of half extents `ego_half_m` at
+/// steps of `dt_s`; `brake_steps`: the steps within which a collision counts as soon.
+pub fn score_proposals(
+    proposals: &[Scored],
+    hypotheses: &[Vec<Hypothesis>],
+    ego_half_m: [f32; 2],
+    dt_s: f32,
+    brake_steps: usize,
+) -> Vec<ProposalScore> {
+    let horizon = SCORE_HORIZON_STEPS;
+    let window = (DIRECTION_WINDOW_S / f64::from(dt_s)).round() as usize;
+    // Terms that do not depend on the others: the map's multipliers, progress and comfort.
+    let fixed: Vec<(f64, f64, f64)> = proposals
+        .iter()
+        .map(|p| {
+            let areas = &p.areas[..=horizon];
+            let drivable = if areas.iter().any(|a| a.off_road) {
+                0.0
+            } else {
+                1.0
+            };
+            let oncoming: Vec<f64> = (0..=horizon)
+                .map(|t| {
+                    if t > 0 && areas[t].oncoming {
+                        f64::from(dist(p.poses[t - 1].xy_m, p.poses[t].xy_m))
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let multiplier = drivable * driving_direction(&oncoming, window);
+            let progress = f64::from(p.poses[horizon].route_s_m - p.poses[0].route_s_m).max(0.0);
+            let speeds: Vec<f64> = p.speeds_mps[..=horizon]
+                .iter()
+                .map(|&v| f64::from(v))
+                .collect();
+            let headings: Vec<f64> = p.poses[..=horizon]
+                .iter()
+                .map(|q| f64::from(q.heading_rad))
+                .collect();
+            let comfort = if is_comfortable(&speeds, &headings, f64::from(dt_s)) {
+                1.0
+            } else {
+                0.0
+            };
+            (multiplier, progress, comfort)
+        })
+        .collect();
+    let terms: Vec<Vec<(f64, HypothesisTerms)>> = proposals
+        .iter()
+        .zip(hypotheses)
+        .map(|(p, hs)| {
+            if hs.is_empty() {
+                let free = HypothesisTerms {
+                    collision: 1.0,
+                    ttc: 1.0,
+                    collision_step: None,
+                };
+                return vec![(1.0, free)];
+            }
+            hs.iter()
+                .map(|h| (h.weight, hypothesis_terms(p, &h.tracks, ego_half_m, dt_s)))
+                .collect()
+        })
+        .collect();
+    let expected_multiplier: Vec<f64> = fixed
+        .iter()
+        .zip(&terms)
+        .map(|(f, hs)| f.0 * hs.iter().map(|(w, h)| w * h.collision).sum::<f64>())
+        .collect();
+    let raw: Vec<f64> = fixed
+        .iter()
+        .zip(&expected_multiplier)
+        .map(|(f, m)| f.1 * m)
+        .collect();
+    let best = raw.iter().copied().fold(0.0, f64::max);
+    let weights = PROGRESS_WEIGHT + TTC_WEIGHT + COMFORT_WEIGHT;
+    fixed
+        .iter()
+        .zip(&terms)
+        .enumerate()
+        .map(|(p, (f, hs))| {
+            let progress = if best > PROGRESS_DISTANCE_THRESHOLD_M {
+                raw[p] / best
+            } else if expected_multiplier[p] > 0.0 {
+                1.0
+            } else {
+                0.0
+            };
+            let score = hs
+                .iter()
+                .map(|(w, h)| {
+                    w * f.0
+                        * h.collision
+                        * (PROGRESS_WEIGHT * progress + TTC_WEIGHT * h.ttc + COMFORT_WEIGHT * f.2)
+                        / weights
+                })
+                .sum();
+            let collision_soon = hs
+                .iter()
+                .filter(|(_, h)| h.collision_step.is_some_and(|s| s <= brake_steps))
+                .map(|(w, _)| w)
+                .sum();
+            ProposalScore {
+                score,
+                collision_soon,
+            }
+        })
+        .collect()
+}
