@@ -12,7 +12,7 @@ use planner::{Accuracy, AccuracyMean};
 use rand::Rng;
 use serde::Serialize;
 
-use super::results::RolloutRecord;
+use super::metrics::RolloutMetrics;
 use crate::engine::seeds::{Stream, case_rng};
 
 /// Bootstrap resamples per interval.
@@ -147,9 +147,10 @@ fn mean(values: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| sum / n as f64)
 }
 
-/// The three headline series of `records`: score, at-fault collision, collision (0 or 1).
-pub fn headline_series(records: &[RolloutRecord]) -> [Vec<f64>; 3] {
-    let m = || records.iter().map(|r| &r.metrics.score);
+/// The three headline series of the rollouts' `metrics`: score, at-fault collision, collision
+/// (0 or 1).
+pub fn headline_series(metrics: &[&RolloutMetrics]) -> [Vec<f64>; 3] {
+    let m = || metrics.iter().map(|r| &r.score);
     [
         m().map(|s| s.score).collect(),
         m().map(|s| f64::from(u8::from(s.at_fault_collision)))
@@ -159,15 +160,15 @@ pub fn headline_series(records: &[RolloutRecord]) -> [Vec<f64>; 3] {
 }
 
 impl RolloutAggregates {
-    /// The aggregates of `records`, whose candidates are `labels`, with the headline
-    /// intervals `headline` ([`headline_series`] through [`bootstrap_means`]).
+    /// The aggregates of the rollouts' `metrics`, whose candidates are `labels`, with the
+    /// headline intervals `headline` ([`headline_series`] through [`bootstrap_means`]).
     pub fn of(
-        records: &[RolloutRecord],
+        metrics: &[&RolloutMetrics],
         labels: Vec<&'static str>,
         headline: [Interval; 3],
     ) -> Self {
-        let m = || records.iter().map(|r| &r.metrics);
-        let mean0 = |f: &dyn Fn(&super::RolloutMetrics) -> f64| mean(m().map(f)).unwrap_or(0.0);
+        let m = || metrics.iter().copied();
+        let mean0 = |f: &dyn Fn(&RolloutMetrics) -> f64| mean(m().map(f)).unwrap_or(0.0);
         let collisions = m().filter(|r| r.score.collided).count();
         let at_fault = m().filter(|r| r.score.at_fault_collision).count();
         let unavoidable = m().filter(|r| r.unavoidable).count();
@@ -187,10 +188,10 @@ impl RolloutAggregates {
             }
         }
         let replans = counts.iter().sum::<usize>().max(1) as f64;
-        let n = records.len().max(1) as f64;
+        let n = metrics.len().max(1) as f64;
         let [score, at_fault_ci, collision_ci] = headline;
         Self {
-            rollouts: records.len(),
+            rollouts: metrics.len(),
             collisions,
             collision_rate: collisions as f64 / n,
             collision_rate_ci95: collision_ci.ci95,
@@ -199,7 +200,7 @@ impl RolloutAggregates {
             at_fault_collision_rate_ci95: at_fault_ci.ci95,
             unavoidable,
             at_fault_collision_rate_avoidable: avoidable_at_fault as f64
-                / (records.len() - unavoidable).max(1) as f64,
+                / (metrics.len() - unavoidable).max(1) as f64,
             score_mean: score.mean,
             score_ci95: score.ci95,
             object_collisions: m()

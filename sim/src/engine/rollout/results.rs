@@ -45,6 +45,11 @@ impl RolloutRecord {
     }
 }
 
+/// The metrics of `records`, in order.
+fn metrics_of(records: &[RolloutRecord]) -> Vec<&RolloutMetrics> {
+    records.iter().map(|r| &r.metrics).collect()
+}
+
 /// One predictor's closed-loop run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PredictorRollouts {
@@ -97,7 +102,10 @@ impl ClosedLoopResults {
         runs: Vec<(String, Vec<RolloutRecord>)>,
     ) -> Self {
         let seed = settings.seed();
-        let series: Vec<[Vec<f64>; 3]> = runs.iter().map(|(_, r)| headline_series(r)).collect();
+        let series: Vec<[Vec<f64>; 3]> = runs
+            .iter()
+            .map(|(_, r)| headline_series(&metrics_of(r)))
+            .collect();
         let oracle = runs.iter().position(|(name, _)| name == "log");
         let runs = runs
             .into_iter()
@@ -123,7 +131,7 @@ impl ClosedLoopResults {
                 PredictorRollouts {
                     predictor,
                     aggregates: RolloutAggregates::of(
-                        &rollouts,
+                        &metrics_of(&rollouts),
                         labels(settings.planner()),
                         [a, b, c],
                     ),

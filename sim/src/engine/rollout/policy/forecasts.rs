@@ -222,6 +222,18 @@ pub enum OthersFutures {
     Shared(Vec<Track>),
 }
 
+impl Futures {
+    /// The object's forecast under each candidate in the case frame: the view's, shifted back
+    /// by `shift_m` (the shift from the case frame into the view).
+    pub fn object_in_case(&self, case: &Case, shift_m: [f32; 2]) -> Result<Vec<Forecast>> {
+        let back = [-shift_m[0], -shift_m[1]];
+        self.object_in_view
+            .iter()
+            .map(|f| shift_forecast(f, back).map_err(Error::planner(case)))
+            .collect()
+    }
+}
+
 impl OthersFutures {
     /// The other agents' tracks under candidate `i`.
     pub fn under(&self, i: usize) -> &[Track] {

@@ -12,7 +12,7 @@ use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::history::Replan;
 use crate::engine::rollout::pose::EgoPose;
 use crate::engine::rollout::state::{SimState, World};
-use crate::engine::rollout::view::{shift_forecast, shift_plan, view_case};
+use crate::engine::rollout::view::{shift_plan, view_case};
 use crate::{Error, Result};
 
 /// The poses of a plan (case frame) driven from `state`: each point in turn, the route's
@@ -112,14 +112,8 @@ pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Resul
             (u, PlanDecision::from_utilities(u).chosen)
         }
     };
-    let back = [-shift_m[0], -shift_m[1]];
     let forecasts = futures
-        .map(|f| {
-            f.object_in_view
-                .iter()
-                .map(|f| shift_forecast(f, back).map_err(Error::planner(case)))
-                .collect::<Result<Vec<_>>>()
-        })
+        .map(|f| f.object_in_case(case, shift_m))
         .transpose()?;
     let index = chosen as usize;
     let trajectory = candidates[index].poses.clone();

@@ -36,12 +36,12 @@ use scenarios::case::PlanKind;
 use self::score::{Hypothesis, SCORE_HORIZON_STEPS, Scored, score_proposals};
 use super::forecasts::{Track, forecasts};
 use super::{Candidate, Decision};
+use crate::Result;
 use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::history::Replan;
 use crate::engine::rollout::pose::EgoPose;
 use crate::engine::rollout::state::{SimState, World};
-use crate::engine::rollout::view::{shift_forecast, shift_plan, view_case};
-use crate::{Error, Result};
+use crate::engine::rollout::view::{shift_plan, view_case};
 
 /// Target speeds, fractions of the route's speed: the stop, then PDM's
 /// `speed_limit_fraction: [0.2, 0.4, 0.6, 0.8, 1.0]`.
@@ -221,15 +221,9 @@ pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Resul
         &view_plans,
         true,
     )?;
-    let back = [-shift_m[0], -shift_m[1]];
     let object_forecasts = futures
         .as_ref()
-        .map(|f| {
-            f.object_in_view
-                .iter()
-                .map(|f| shift_forecast(f, back).map_err(Error::planner(case)))
-                .collect::<Result<Vec<_>>>()
-        })
+        .map(|f| f.object_in_case(case, shift_m))
         .transpose()?;
     // Each candidate's poses with the ego now first.
     let now = state.ego.pose();
