@@ -780,3 +780,68 @@ fn closed_loop_refuses_warning_and_the_heuristic() {
         assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
     }
 }
+
+#[test]
+fn the_pdm_planner_writes_the_closed_loop_score_fields() {
+    let (results, _) = run_json(
+        &[
+            "--closed-loop",
+            "--planner",
+            "pdm",
+            "--others",
+            "idm",
+            "--default-cases",
+            "30",
+            "--predictor",
+            "log",
+            "--predictor",
+            "aggressive",
+        ],
+        "2",
+    );
+    assert_eq!(results["planner"], "pdm");
+    assert_eq!(results["others"], "idm");
+    let oracle = run_by_name(&results, "log");
+    for r in oracle["rollouts"].as_array().unwrap() {
+        for key in ["case_id", "collided", "at_fault_collision", "unavoidable"] {
+            assert!(!r[key].is_null(), "{key} in {r}");
+        }
+        let score = r["score"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&score), "{score}");
+        let d = r["min_box_distance_m"].as_f64().unwrap();
+        assert_eq!(d <= 0.0, r["collided"].as_bool().unwrap(), "{r}");
+    }
+    let a = &oracle["aggregates"];
+    let mean = a["score_mean"].as_f64().unwrap();
+    let ci = a["score_ci95"].as_array().unwrap();
+    assert!(ci[0].as_f64().unwrap() <= mean && mean <= ci[1].as_f64().unwrap());
+    assert!(a["at_fault_collision_rate"].as_f64().is_some());
+    // The oracle has no difference from itself; the always-aggressive policy has one.
+    assert!(oracle["vs_oracle"].is_null());
+    let vs = &run_by_name(&results, "aggressive")["vs_oracle"]["score"];
+    assert!(vs["mean"].as_f64().is_some(), "{vs}");
+}
+
+#[test]
+fn closed_loop_options_need_the_closed_loop_and_known_names() {
+    for (args, says) in [
+        (
+            vec!["--planner", "pdm"],
+            "--planner, --others and --replan-s set up closed-loop runs: add --closed-loop",
+        ),
+        (
+            vec!["--closed-loop", "--planner", "pdn"],
+            "unknown planner `pdn` (expected one of: paper, pdm)",
+        ),
+        (
+            vec!["--closed-loop", "--others", "replay"],
+            "unknown others mode `replay` (expected one of: log, idm)",
+        ),
+    ] {
+        let mut all = vec!["run", "--predictor", "cv", "--default-cases", "5"];
+        all.extend(args);
+        let out = sim(&all);
+        assert!(!out.status.success());
+        assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
+    }
+}
