@@ -14,25 +14,35 @@
 //!    path from the ego's current progress, at the logged step lengths of the coming T_f steps
 //!    (past the log's end, the last one). The object's future is masked (invalid): predictors
 //!    read the past only.
-//! 2. the three plans: [`planner::plan_candidates`] on the view (0.8x / 1.0x / 1.2x the
-//!    reference progress from the ego's current speed, with the plans' acceleration limits);
-//! 3. forecasts of the object under each plan: the predictor on the view; the `log` oracle runs
-//!    a clone of the rollout's own object driver forward under each plan (a true oracle);
-//! 4. the plan with the highest predicted task utility ([`planner::PlanDecision`]) is executed
-//!    until the next replan, and becomes the object's view of the ego's intent
-//!    ([`reactors::ObjectDriver::set_intent`]).
+//! 2. the candidates of the planner ([`policy`], [`PlannerKind`]): the paper's three plans
+//!    ([`planner::plan_candidates`] on the view: 0.8x / 1.0x / 1.2x the reference progress),
+//!    or the PDM planner's IDM proposals (a stop and 20..100 % of the route's speed, on the
+//!    route and 1 m to either side where the map's lanes cover the ego);
+//! 3. forecasts of the object under each candidate ([`policy::forecasts`]): the predictor on
+//!    the view (once when it does not read the plan); the `log` oracle runs the world itself
+//!    forward under each candidate with the same [`advance`] (a true oracle);
+//! 4. the choice: the paper's plan with the highest predicted task utility, or the PDM
+//!    proposal with the best nuPlan-style score (its expected value over the forecast's
+//!    samples; an emergency brake overrides it when it collides soon); the always-aggressive
+//!    baseline takes the fastest candidate, the blind one scores with nothing known of the
+//!    others. It is driven until the next replan and becomes the object's (and the IDM
+//!    others') view of the ego's intent ([`reactors::ObjectDriver::set_intent`]).
 //!
-//! Each step ([`step::step`], a pure function of an explicit [`state::SimState`]) moves the ego
-//! to its plan's next point and the object by its driver ([`reactors::Reactor::driver`]: IDM by
-//! default, log replay; the heuristic refuses) given the ego as it is now; the other agents of
-//! the case replay their logs and count as obstacles. Nothing here draws random numbers: the
-//! reactor gets the case's seed from the run's seed ([`super::seeds`]), so the same seed gives
-//! the same rollouts whatever the thread count.
+//! Each step ([`advance()`], a pure, infallible function of the [`World`], the [`SimState`]
+//! and the ego's [`Action`], after Waymax) moves the object by its driver
+//! ([`reactors::Reactor::driver`]: IDM by default, log replay; the heuristic refuses) and the
+//! other agents ([`OthersMode`]: their logs, or IDM along their logged paths) given the ego as
+//! it is now, then the ego to its next pose. Nothing here draws random numbers: the reactor
+//! gets the case's seed from the run's seed ([`super::seeds`]), so the same seed gives the
+//! same rollouts whatever the thread count; the bootstrap intervals ([`aggregates`]) draw from
+//! the run's seed alone.
 //!
-//! The full history ([`RolloutHistory`]: every agent's pose and box at every step, the plans,
-//! forecasts and choice at every replan) is public for recording; [`metrics`] scores it.
+//! The full history ([`RolloutHistory`]: every agent's pose and box at every step, the
+//! candidates, forecasts and choice at every replan) is public for recording; [`metrics`] and
+//! [`score`] (nuPlan's closed-loop score, at-fault collisions, box distances) score it.
 //! [`RolloutSettings`] are checked once, when they are made; [`run`] rolls cases out (in
-//! parallel over a set, keeping the histories of the cases a recording shows).
+//! parallel over a set, keeping the histories of the cases a recording shows; a case that
+//! cannot be rolled out is skipped by reason).
 
 pub mod advance;
 pub mod aggregates;
