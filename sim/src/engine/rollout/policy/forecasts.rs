@@ -13,7 +13,7 @@ use crate::engine::rollout::advance::{Action, advance};
 use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::pose::Pose;
 use crate::engine::rollout::state::{SimState, World};
-use crate::engine::rollout::view::shift_forecast;
+use crate::engine::rollout::view::{shift_forecast, shift_plan, view_case};
 use crate::{Error, Result};
 
 /// An agent's future as the scorer reads it: its class, its box, its pose at each step from
@@ -144,28 +144,55 @@ pub fn constant_velocity_others(world: &World, state: &SimState, steps: usize) -
         .collect()
 }
 
-/// The object's forecast under each candidate, in the view's frame, and the other agents'
-/// futures under each (case frame; one set per candidate for the oracle, one shared set of
-/// constant-velocity tracks for a predictor when `with_others`), from `forecaster`: `None`
+/// What the ego asks the forecaster about at a replan.
+pub struct Asked {
+    /// The candidates, case frame.
+    pub candidates: Vec<Candidate>,
+    /// Their plans in the view's frame (what a predictor reads), in the same order.
+    pub view_plans: Vec<Plan>,
+    /// The predictor's view ([`view_case`]).
+    pub view: Case,
+    /// The shift from the case frame into the view, m.
+    pub shift_m: [f32; 2],
+}
+
+impl Asked {
+    /// `candidates` at `state` with the view of it and their plans moved into the view.
+    pub fn new(world: &World, state: &SimState, candidates: Vec<Candidate>) -> Self {
+        let (view, shift_m) = view_case(world, state);
+        let view_plans = candidates
+            .iter()
+            .map(|c| shift_plan(&c.plan, shift_m))
+            .collect();
+        Self {
+            candidates,
+            view_plans,
+            view,
+            shift_m,
+        }
+    }
+}
+
+/// The object's forecast under each of `asked`'s candidates, in the view's frame, and the other
+/// agents' futures under each (case frame; one set per candidate for the oracle, one shared set
+/// of constant-velocity tracks for a predictor when `with_others`), from `forecaster`: `None`
 /// for a forecaster that forecasts nothing (the blind baseline, the always-aggressive policy).
-/// `view` is the predictor's view, `shift_m` the shift from the case frame into it, and
-/// `view_plans` the candidates' plans in the view's frame (what a predictor reads). A predictor
-/// is asked once for a plan-free model, once with every plan for a plan-conditioned one
-/// ([`forecasts_for`]).
-#[allow(
-    clippy::too_many_arguments,
-    reason = "the replan's pieces, each read once"
-)]
+/// A predictor is asked once for a plan-free model, once with every plan for a
+/// plan-conditioned one ([`forecasts_for`]).
 pub fn forecasts(
     world: &World,
     forecaster: &Forecaster,
     state: &SimState,
-    view: &Case,
-    shift_m: [f32; 2],
-    candidates: &[Candidate],
-    view_plans: &[Plan],
+    asked: &Asked,
     with_others: bool,
 ) -> Result<Option<Futures>> {
+    let Asked {
+        candidates,
+        view_plans,
+        view,
+        shift_m,
+    } = asked;
+    let shift_m = *shift_m;
     let case = world.case;
     match forecaster {
         Forecaster::Oracle => {

@@ -6,7 +6,7 @@ use planner::{Plan, PlanDecision, plan_candidates, plan_utilities};
 use scenarios::case::PlanKind;
 use scenarios::geometry::dist;
 
-use super::forecasts::forecasts;
+use super::forecasts::{Asked, forecasts};
 use super::{Candidate, Decision};
 use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::history::Replan;
@@ -35,20 +35,8 @@ pub fn plan_poses(world: &World, state: &SimState, plan: &Plan) -> Vec<EgoPose> 
         .collect()
 }
 
-/// The paper's three plans at a replan.
-pub struct PaperCandidates {
-    /// As candidates, case frame.
-    pub candidates: Vec<Candidate>,
-    /// The same plans in the view's frame.
-    pub plans: [Plan; 3],
-    /// The predictor's view.
-    pub view: scenarios::case::Case,
-    /// The shift from the case frame into the view, m.
-    pub shift_m: [f32; 2],
-}
-
-/// The paper's three plans at `state` (see [`PaperCandidates`]).
-pub fn candidates(world: &World, state: &SimState) -> Result<PaperCandidates> {
+/// The paper's three plans at `state`: made on the predictor's view, driven in the case frame.
+pub fn candidates(world: &World, state: &SimState) -> Result<Asked> {
     let (view, shift_m) = view_case(world, state);
     let plans = plan_candidates(&view).map_err(Error::planner(world.case))?;
     let back = [-shift_m[0], -shift_m[1]];
@@ -63,9 +51,9 @@ pub fn candidates(world: &World, state: &SimState) -> Result<PaperCandidates> {
             }
         })
         .collect();
-    Ok(PaperCandidates {
+    Ok(Asked {
         candidates,
-        plans,
+        view_plans: plans.to_vec(),
         view,
         shift_m,
     })
@@ -75,22 +63,17 @@ pub fn candidates(world: &World, state: &SimState) -> Result<PaperCandidates> {
 /// baseline: its blind utility; the always-aggressive policy: the aggressive plan).
 pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Result<Decision> {
     let case = world.case;
-    let PaperCandidates {
+    let asked = candidates(world, state)?;
+    let futures = forecasts(world, forecaster, state, &asked, false)?;
+    let Asked {
         candidates,
-        plans,
+        view_plans,
         view,
         shift_m,
-    } = candidates(world, state)?;
-    let futures = forecasts(
-        world,
-        forecaster,
-        state,
-        &view,
-        shift_m,
-        &candidates,
-        &plans,
-        false,
-    )?;
+    } = asked;
+    let plans: [Plan; 3] = view_plans
+        .try_into()
+        .expect("the paper's planner makes three plans");
     let object_now = view.object.xy_m[view.current];
     let (utilities, chosen) = match (&futures, forecaster) {
         (Some(f), _) => {

@@ -34,14 +34,13 @@ use reactors::idm::{IdmParams, integrate};
 use scenarios::case::PlanKind;
 
 use self::score::{Hypothesis, SCORE_HORIZON_STEPS, Scored, score_proposals};
-use super::forecasts::{Track, forecasts};
+use super::forecasts::{Asked, Track, forecasts};
 use super::{Candidate, Decision};
 use crate::Result;
 use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::history::Replan;
 use crate::engine::rollout::pose::EgoPose;
 use crate::engine::rollout::state::{SimState, World};
-use crate::engine::rollout::view::{shift_plan, view_case};
 
 /// Target speeds, fractions of the route's speed: the stop, then PDM's
 /// `speed_limit_fraction: [0.2, 0.4, 0.6, 0.8, 1.0]`.
@@ -205,22 +204,13 @@ fn scored<'a>(world: &World, state: &SimState, poses: &'a [EgoPose]) -> Scored<'
 pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Result<Decision> {
     let case = world.case;
     let dt = case.step_s;
-    let candidates = proposals(world, state);
-    let (view, shift_m) = view_case(world, state);
-    let view_plans: Vec<Plan> = candidates
-        .iter()
-        .map(|c| shift_plan(&c.plan, shift_m))
-        .collect();
-    let futures = forecasts(
-        world,
-        forecaster,
-        state,
-        &view,
+    let asked = Asked::new(world, state, proposals(world, state));
+    let futures = forecasts(world, forecaster, state, &asked, true)?;
+    let Asked {
+        candidates,
         shift_m,
-        &candidates,
-        &view_plans,
-        true,
-    )?;
+        ..
+    } = asked;
     let object_forecasts = futures
         .as_ref()
         .map(|f| f.object_in_case(case, shift_m))
