@@ -57,7 +57,7 @@ pub struct RunArgs {
     replan_s: Option<f32>,
     /// The closed loop's planner: paper (its 0.8x / 1.0x / 1.2x plans and task utility) or pdm
     /// (IDM proposals with a stop and lateral offsets, nuPlan's closed-loop score, an emergency
-    /// brake; the cases get their maps) [default: paper].
+    /// brake) [default: paper].
     #[arg(long)]
     planner: Option<PlannerKind>,
     /// How a closed loop's other agents move: log (replay, nuPlan's CLS-NR) or idm (IDM along

@@ -94,10 +94,7 @@ fn case_set(plan: &RunPlan) -> Result<CaseSet> {
         RunData::Files(paths) => plan.agents.prepare(load_case_set(paths, seed)?),
     };
     match &plan.mode {
-        Mode::ClosedLoop(r) => match r.map_budget() {
-            Some(budget) => set.with_maps(&budget),
-            None => Ok(set),
-        },
+        Mode::ClosedLoop(r) => set.with_maps(&r.map_budget()),
         Mode::OpenLoop => Ok(set),
     }
 }

@@ -723,6 +723,16 @@ fn closed_loop_results_do_not_depend_on_the_thread_count() {
         assert_eq!(run["aggregates"]["collisions"], collisions as u64);
         // 8 s at 10 Hz, a replan every second: 8 choices per rollout.
         assert_eq!(rollouts[0]["chosen"].as_array().unwrap().len(), 8);
+        // The paper's planner reads no map, but the score does: the default set's procedural
+        // maps cover the ego from the start of every rollout (in these 300, at least the
+        // first 21 of its 80 steps; all 80 in 162 of them, measured), until it drives out of
+        // the map's budget.
+        assert!(
+            rollouts
+                .iter()
+                .all(|r| r["map_judged_steps"].as_u64().unwrap() > 0),
+            "{name}"
+        );
     }
     // The oracle knows what the IDM object will do better than constant velocity does.
     let dyn_ade = |name| run_by_name(&one, name)["aggregates"]["dynamic"]["min_ade_m"].as_f64();

@@ -140,7 +140,7 @@ pub fn rollout_case(
     forecaster: &Forecaster,
 ) -> Result<CaseRollout> {
     let budget = settings.map_budget();
-    let (world, start) = match prepare(case, settings, utility, reactor, budget.as_ref())? {
+    let (world, start) = match prepare(case, settings, utility, reactor, Some(&budget))? {
         Ok(ws) => ws,
         Err(reason) => return Ok(Err(reason)),
     };
@@ -196,7 +196,7 @@ pub fn run_closed_loop_detailed(
                 settings,
                 utility.as_ref(),
                 reactor.as_ref(),
-                budget.as_ref(),
+                Some(&budget),
             )? {
                 Ok(ws) => ws,
                 Err(reason) => return Ok(Err(reason)),

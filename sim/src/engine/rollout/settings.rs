@@ -150,13 +150,11 @@ impl RolloutSettings {
         self.others
     }
 
-    /// The map budget the cases need: the PDM planner's lateral offsets and its drivable-area
-    /// and driving-direction terms read the lanes; the paper's planner reads no map.
-    pub fn map_budget(&self) -> Option<MapBudget> {
-        match self.planner {
-            PlannerKind::Paper => None,
-            PlannerKind::Pdm => Some(MapBudget::default()),
-        }
+    /// The budget the cases' maps are read within: the rollout score's drivable-area and
+    /// driving-direction terms read the lanes (for either planner, so their scores compare),
+    /// and so do the PDM planner's lateral offsets and its scorer.
+    pub fn map_budget(&self) -> MapBudget {
+        MapBudget::default()
     }
 
     /// The task's plan utility.
