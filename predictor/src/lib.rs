@@ -69,7 +69,7 @@ pub use model::{
     Backbone, BackboneConfig, Head, ModelConfig, ModelInput, ModelOutput, SceneInput, TipModel,
     VectorConfig,
 };
-pub use predictor::Predictor;
+pub use predictor::{Predictor, forecasts_for, forecasts_for_three};
 pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};
 pub use train_config::{DEFAULT_PATIENCE, TrainConfig};

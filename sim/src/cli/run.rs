@@ -10,6 +10,7 @@ use planner::Task;
 use predictor::Backbone;
 use reactors::ReactorKind;
 use sim::engine::results::{CaseRecords, case_lines_path};
+use sim::engine::rollout::{OthersMode, PlannerKind};
 use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan};
 
 use super::progress::EpochBar;
@@ -19,16 +20,18 @@ use super::train::AgentArgs;
 #[derive(Debug, clap::Args)]
 pub struct RunArgs {
     /// TOML experiment file with any of the keys below (`task`, `reactor`, `predictors`, `data`,
-    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `case_records`, `train_cases`,
-    /// `validation_cases`, `epochs`, `stratify`, `stratify_pool`, `backbone`).
+    /// `seed`, `out`, `default_cases`, `closed_loop`, `replan_s`, `planner`, `others`,
+    /// `case_records`, `train_cases`, `validation_cases`, `epochs`, `stratify`, `stratify_pool`,
+    /// `backbone`).
     #[arg(long)]
     config: Option<PathBuf>,
     /// How the object reacts to the ego's plans: idm, heuristic or log [default: idm].
     #[arg(long)]
     reactor: Option<ReactorKind>,
     /// Predictor to score (repeatable): log (the truth), blind (nothing known of the object),
-    /// cv, tip:MODEL.safetensors or tap:MODEL.safetensors. Without it: log, blind, cv, and TAP
-    /// and TIP trained here first (to convergence: see --train-cases, --epochs).
+    /// cv, tip:MODEL.safetensors or tap:MODEL.safetensors, and in the closed loop aggressive
+    /// (always the fastest plan). Without it: log, blind, cv, and TAP and TIP trained here first
+    /// (to convergence: see --train-cases, --epochs).
     #[arg(long = "predictor")]
     predictors: Vec<PredictorSpec>,
     /// Decision task: planning, altruistic or warning [default: planning].
@@ -83,6 +86,15 @@ pub struct RunArgs {
     /// [default: paper]; named checkpoints carry their own.
     #[arg(long)]
     backbone: Option<Backbone>,
+    /// The closed loop's planner: paper (its 0.8x / 1.0x / 1.2x plans and task utility) or pdm
+    /// (IDM proposals with a stop and lateral offsets, nuPlan's closed-loop score, an emergency
+    /// brake) [default: paper].
+    #[arg(long)]
+    planner: Option<PlannerKind>,
+    /// How a closed loop's other agents move: log (replay, nuPlan's CLS-NR) or idm (IDM along
+    /// their logged paths, following whoever is ahead; CLS-R) [default: log].
+    #[arg(long)]
+    others: Option<OthersMode>,
     /// Write a Rerun recording to this `.rrd` file: the recorded cases (map, agents, plans,
     /// truths, every model's samples, closest approaches, boxes, a summary), each model's ROC
     /// curves, and the trainings' curves when TAP and TIP are trained here.
@@ -126,6 +138,8 @@ impl RunArgs {
             stratify: self.stratify,
             stratify_pool: self.stratify_pool,
             backbone: self.backbone,
+            planner: self.planner,
+            others: self.others,
         }
     }
 

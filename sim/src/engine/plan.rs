@@ -15,7 +15,7 @@ use super::dataset::DEFAULT_SET_CASES;
 use super::evaluate::EvalSettings;
 use super::predictors::PredictorSpec;
 use super::results::CaseRecords;
-use super::rollout::settings::{DEFAULT_REPLAN_S, RolloutSettings};
+use super::rollout::settings::{DEFAULT_REPLAN_S, OthersMode, PlannerKind, RolloutSettings};
 use super::stratify::{DEFAULT_STRATIFY_POOL, StratifySpec};
 use super::training::RunTraining;
 use crate::{Error, Result};
@@ -62,6 +62,10 @@ pub struct RunOptions {
     /// The backbone of the models trained when no predictor is named [default:
     /// paper].
     pub backbone: Option<Backbone>,
+    /// The planner of a closed loop [default: paper].
+    pub planner: Option<PlannerKind>,
+    /// How a closed loop's other agents move [default: log].
+    pub others: Option<OthersMode>,
 }
 
 impl RunOptions {
@@ -87,6 +91,8 @@ impl RunOptions {
             stratify: self.stratify.or(base.stratify),
             stratify_pool: self.stratify_pool.or(base.stratify_pool),
             backbone: self.backbone.or(base.backbone),
+            planner: self.planner.or(base.planner),
+            others: self.others.or(base.others),
         }
     }
 }
@@ -153,9 +159,10 @@ impl RunPlan {
     /// the defaults, for `agents` agents per case and `background_agents` background vehicles
     /// per synthetic scenario ([`Agents::new`]), recorded as `record` asks. Errors when the
     /// agents do not fit the task, a closed loop is asked for a task that chooses no plan or
-    /// with a replan interval that is not positive, the training sizes are 0, `--stratify`
-    /// is 0 or asked with files or a closed loop (it draws from a generated pool of one-shot
-    /// cases), or a backbone is given beside named predictors (whose checkpoints carry theirs).
+    /// with a replan interval that is not positive, a closed loop's option (planner, others,
+    /// replan interval) is given to an open-loop run, the training sizes are 0, `--stratify` is
+    /// 0 or asked with files or a closed loop (it draws from a generated pool of one-shot cases),
+    /// or a backbone is given beside named predictors (whose checkpoints carry theirs).
     pub fn new(
         options: RunOptions,
         agents: usize,
@@ -169,12 +176,23 @@ impl RunPlan {
         };
         let agents = Agents::new(settings.task, agents, background_agents)?;
         let mode = if options.closed_loop.unwrap_or(false) {
-            Mode::ClosedLoop(RolloutSettings::new(
-                settings.task,
-                settings.reactor,
-                settings.seed,
-                options.replan_s.unwrap_or(DEFAULT_REPLAN_S),
-            )?)
+            Mode::ClosedLoop(
+                RolloutSettings::new(
+                    settings.task,
+                    settings.reactor,
+                    settings.seed,
+                    options.replan_s.unwrap_or(DEFAULT_REPLAN_S),
+                )?
+                .with(
+                    options.planner.unwrap_or(PlannerKind::Paper),
+                    options.others.unwrap_or(OthersMode::Log),
+                ),
+            )
+        } else if options.planner.is_some()
+            || options.others.is_some()
+            || options.replan_s.is_some()
+        {
+            return Err(Error::ClosedLoopOption);
         } else {
             Mode::OpenLoop
         };

@@ -525,7 +525,9 @@ fn run_results_do_not_depend_on_the_thread_count() {
 
 #[test]
 fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
-    // 20,000 default cases under IDM hold every class (about 0.6% conservative, 1.6% normal).
+    // 20,000 default cases under IDM hold every class: 35 conservative (0.18%), 236 normal
+    // (1.2%) since the object keeps SUMO's 1 s gap at a crossing and commits when it cannot
+    // stop comfortably (before that rule: about 0.6% and 1.6%).
     let (results, _) = run_json(
         &[
             "--reactor",
@@ -545,7 +547,7 @@ fn the_oracle_ranks_plans_almost_perfectly_and_cv_does_worse() {
         .iter()
         .map(|c| c.as_u64().unwrap())
         .collect();
-    assert!(counts.iter().all(|&c| c >= 50), "{counts:?}");
+    assert!(counts.iter().all(|&c| c >= 30), "{counts:?}");
     let auc = |name| {
         run_by_name(&results, name)["metrics"]["auc_roc"]
             .as_f64()
@@ -821,6 +823,16 @@ fn closed_loop_results_do_not_depend_on_the_thread_count() {
         assert_eq!(run["aggregates"]["collisions"], collisions as u64);
         // 8 s at 10 Hz, a replan every second: 8 choices per rollout.
         assert_eq!(rollouts[0]["chosen"].as_array().unwrap().len(), 8);
+        // The paper's planner reads no map, but the score does: the default set's procedural
+        // maps cover the ego from the start of every rollout (in these 300, at least the
+        // first 21 of its 80 steps; all 80 in 162 of them, measured), until it drives out of
+        // the map's budget.
+        assert!(
+            rollouts
+                .iter()
+                .all(|r| r["map_judged_steps"].as_u64().unwrap() > 0),
+            "{name}"
+        );
     }
     // The oracle knows what the IDM object will do better than constant velocity does.
     let dyn_ade = |name| run_by_name(&one, name)["aggregates"]["dynamic"]["min_ade_m"].as_f64();
@@ -877,6 +889,71 @@ fn closed_loop_refuses_warning_and_the_heuristic() {
             "--default-cases",
             "5",
         ]);
+        assert!(!out.status.success());
+        assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
+    }
+}
+
+#[test]
+fn the_pdm_planner_writes_the_closed_loop_score_fields() {
+    let (results, _) = run_json(
+        &[
+            "--closed-loop",
+            "--planner",
+            "pdm",
+            "--others",
+            "idm",
+            "--default-cases",
+            "30",
+            "--predictor",
+            "log",
+            "--predictor",
+            "aggressive",
+        ],
+        "2",
+    );
+    assert_eq!(results["planner"], "pdm");
+    assert_eq!(results["others"], "idm");
+    let oracle = run_by_name(&results, "log");
+    for r in oracle["rollouts"].as_array().unwrap() {
+        for key in ["case_id", "collided", "at_fault_collision", "unavoidable"] {
+            assert!(!r[key].is_null(), "{key} in {r}");
+        }
+        let score = r["score"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&score), "{score}");
+        let d = r["min_box_distance_m"].as_f64().unwrap();
+        assert_eq!(d <= 0.0, r["collided"].as_bool().unwrap(), "{r}");
+    }
+    let a = &oracle["aggregates"];
+    let mean = a["score_mean"].as_f64().unwrap();
+    let ci = a["score_ci95"].as_array().unwrap();
+    assert!(ci[0].as_f64().unwrap() <= mean && mean <= ci[1].as_f64().unwrap());
+    assert!(a["at_fault_collision_rate"].as_f64().is_some());
+    // The oracle has no difference from itself; the always-aggressive policy has one.
+    assert!(oracle["vs_oracle"].is_null());
+    let vs = &run_by_name(&results, "aggressive")["vs_oracle"]["score"];
+    assert!(vs["mean"].as_f64().is_some(), "{vs}");
+}
+
+#[test]
+fn closed_loop_options_need_the_closed_loop_and_known_names() {
+    for (args, says) in [
+        (
+            vec!["--planner", "pdm"],
+            "--planner, --others and --replan-s set up closed-loop runs: add --closed-loop",
+        ),
+        (
+            vec!["--closed-loop", "--planner", "pdn"],
+            "unknown planner `pdn` (expected one of: paper, pdm)",
+        ),
+        (
+            vec!["--closed-loop", "--others", "replay"],
+            "unknown others mode `replay` (expected one of: log, idm)",
+        ),
+    ] {
+        let mut all = vec!["run", "--predictor", "cv", "--default-cases", "5"];
+        all.extend(args);
+        let out = sim(&all);
         assert!(!out.status.success());
         assert!(text(&out.stderr).contains(says), "{}", text(&out.stderr));
     }

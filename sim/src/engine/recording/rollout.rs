@@ -126,7 +126,7 @@ fn log_rollout(
             .iter()
             .take_while(|r| r.step <= step)
             .last()
-            .map(|r| r.chosen)
+            .map(|r| r.executed)
     };
     for role in [AgentRole::Ego, AgentRole::Object, AgentRole::Other] {
         let (part, rgba) = agent_style(role);
@@ -143,10 +143,11 @@ fn log_rollout(
                         let p = f.poses.get(i).copied().flatten()?;
                         let a = &h.agents[i];
                         let label = match role {
-                            AgentRole::Ego => Some(
-                                executed(f.step)
-                                    .map_or("ego".into(), |k| format!("ego: {}", plan_label(k))),
-                            ),
+                            AgentRole::Ego => {
+                                Some(executed(f.step).map_or("ego".into(), |label| {
+                                    format!("ego: {}", short_label(label))
+                                }))
+                            }
                             AgentRole::Object => Some("object".into()),
                             AgentRole::Other => None,
                         };
@@ -190,14 +191,15 @@ fn log_rollout(
             .get(replan.step)
             .map_or(replan.step as f64 * f64::from(h.step_s), |f| f.time_s);
         stream.set_duration_secs(SIM_TIME_TIMELINE, sim_time_s(start_s + time_s));
-        for (k, kind) in PlanKind::ALL.iter().enumerate() {
-            let chosen = *kind == replan.chosen;
+        for (k, name) in replan.labels.iter().enumerate() {
+            let chosen = k == replan.chosen;
+            let rgb = candidate_rgb(name);
             let plan: Vec<[f32; 2]> = replan.plans[k].xy_m.iter().map(|&p| view_xy(p)).collect();
-            let label = format!("{} u={:.1}", plan_label(*kind), replan.utilities[k]);
+            let label = format!("{} u={:.1}", short_label(name), replan.utilities[k]);
             stream.log(
-                format!("{base}/plans/{}", kind.name()),
+                format!("{base}/plans/{name}"),
                 &LineStrips2D::new([plan])
-                    .with_colors([rgba(PLAN_RGB[k], if chosen { 255 } else { 150 })])
+                    .with_colors([rgba(rgb, if chosen { 255 } else { 150 })])
                     .with_radii([if chosen { 0.35 } else { 0.12 }])
                     .with_labels([label])
                     .with_show_labels(false)
@@ -208,12 +210,9 @@ fn log_rollout(
                 let samples = [Samples {
                     xy_m: f.samples(),
                     weights: f.weights(),
-                    rgb: PLAN_RGB[k],
+                    rgb,
                 }];
-                stream.log(
-                    format!("{base}/forecast/{}", kind.name()),
-                    &samples_strips(&samples),
-                )?;
+                stream.log(format!("{base}/forecast/{name}"), &samples_strips(&samples))?;
             }
         }
     }
@@ -240,7 +239,7 @@ fn summary(case_id: &str, rollouts: &[(String, Rollout)], window_s: [f64; 2]) ->
     );
     for (name, r) in rollouts {
         let m = &r.metrics;
-        let chosen: Vec<&str> = m.chosen.iter().map(|k| plan_label(*k)).collect();
+        let chosen: Vec<&str> = m.chosen.iter().map(|label| short_label(label)).collect();
         text.push_str(&format!(
             "| {name} | {} | {:.2} | {} | {:.1} | {} |\n",
             m.collision.as_ref().map_or("none".to_string(), |c| format!(
@@ -254,4 +253,25 @@ fn summary(case_id: &str, rollouts: &[(String, Rollout)], window_s: [f64; 2]) ->
         ));
     }
     text
+}
+/// Colour of the PDM planner's proposals other than its stops.
+const PROPOSAL_RGB: [u8; 3] = [86, 180, 233];
+
+/// The colour of a candidate: the paper's plans by class, the PDM planner's stops like the
+/// conservative plan and its other proposals in one colour.
+fn candidate_rgb(label: &str) -> [u8; 3] {
+    match PlanKind::ALL.iter().position(|k| k.name() == label) {
+        Some(i) => PLAN_RGB[i],
+        None if label.starts_with("stop") => PLAN_RGB[0],
+        None => PROPOSAL_RGB,
+    }
+}
+
+/// A candidate's short label: the paper's plans as [`plan_label`] writes them, the PDM
+/// planner's proposals as they are named.
+fn short_label(label: &str) -> &str {
+    PlanKind::ALL
+        .iter()
+        .find(|k| k.name() == label)
+        .map_or(label, |k| plan_label(*k))
 }
