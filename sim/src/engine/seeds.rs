@@ -14,11 +14,11 @@ pub enum Stream {
     Reactor = 2,
     /// The training / validation split of a data set (seed 0: the same split for every run).
     Split = 3,
-    /// The order in which `--stratify` draws a class's cases from its pool.
-    Stratify = 5,
     /// The bootstrap resamples of a closed-loop run's aggregates (one stream per run: the
     /// "case" is the run itself).
     Bootstrap = 4,
+    /// The order in which `--stratify` draws a class's cases from its pool.
+    Stratify = 5,
 }
 
 /// The seed of one use for one case of a run.
