@@ -9,14 +9,14 @@
 //! Argoverse toolkits do), `wADE = sum_k w_k ADE_k`, `wFDE = sum_k w_k FDE_k`. All accumulation
 //! is f64.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::forecast::{Forecast, JointForecast};
 use crate::utility::{check_steps, distance_m};
 
 /// Accuracy of one forecast, or their mean over cases, m.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Accuracy {
     /// minADE: the smallest mean displacement of a sample, m.
     pub min_ade_m: f64,

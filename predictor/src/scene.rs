@@ -19,7 +19,7 @@ use candle_core::{Device, Tensor};
 use scenarios::case::{Case, CaseAgent};
 use scenarios::case_map::{CaseMap, MapElementKind};
 use scenarios::model::ObjectType;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::error::PredictorError;
 use crate::model::config::VectorConfig;
@@ -60,7 +60,7 @@ pub struct SceneAgent {
 }
 
 /// What a scene had to mask.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SceneFlags {
     /// The map has lanes, but none within the budget's range of the pair.
     pub no_lane_in_range: bool,

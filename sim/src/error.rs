@@ -180,6 +180,20 @@ pub enum Error {
         /// What is wrong.
         reason: String,
     },
+    /// A shard that cannot be run: a bad `--shard I/N` or shard variable, or a plan that
+    /// cannot be split (it trains, draws or records).
+    #[error("shard: {reason}")]
+    Shard {
+        /// What is wrong, naming the flag or the variable and its value.
+        reason: String,
+    },
+    /// Shard files that `sim merge` refuses (missing, duplicate, of another run, unreadable),
+    /// named; nothing is written then.
+    #[error("sim merge: {reason}")]
+    Merge {
+        /// What is wrong, naming the files.
+        reason: String,
+    },
     /// An output could not be written.
     #[error("cannot write {path}: {error}")]
     Write {

@@ -2,6 +2,7 @@
 
 mod generate;
 mod inspect;
+mod merge;
 mod mine;
 mod progress;
 mod read;
@@ -27,6 +28,9 @@ pub struct Cli {
 enum Command {
     /// Evaluate predictors in the loop: plans, reactive truths, optimal plans, AUC-ROC.
     Run(run::RunArgs),
+    /// Merge the shard files of a sharded `sim run --shard I/N` into its results file: the same
+    /// bytes as the single run, every metric computed from the merged cases.
+    Merge(merge::MergeArgs),
     /// Train TIP (alpha > 0) or TAP (alpha 0) in the loop, checkpointing every epoch.
     Train(train::TrainArgs),
     /// The paper's studies: train and score TAP and TIP over alpha or K (several seeds, both
@@ -74,6 +78,7 @@ pub struct InspectArgs {
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run(args) => run::run(&args),
+        Command::Merge(args) => merge::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Sweep(args) => sweep::run(&args),
         Command::Report(args) => report::run(&args),

@@ -10,7 +10,8 @@ use planner::Task;
 use predictor::Backbone;
 use reactors::ReactorKind;
 use sim::engine::results::{CaseRecords, case_lines_path};
-use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan};
+use sim::engine::shard::SHARD_COUNT_VAR;
+use sim::engine::{PredictorSpec, RecordRequest, RunOptions, RunPlan, Shard};
 
 use super::progress::EpochBar;
 use super::train::AgentArgs;
@@ -95,6 +96,13 @@ pub struct RunArgs {
     /// Record only the cases whose id contains this text (e.g. `four_way`, or a whole id).
     #[arg(long, requires = "record")]
     record_filter: Option<String>,
+    /// Evaluate shard I (from 0) of N: the cases whose id hashes to I, written as a shard file
+    /// (`results.shard-I-of-N.json` unless --out names one) for `sim merge`. Needs named
+    /// predictors. Without the flag: Slurm's SLURM_ARRAY_TASK_ID (less SLURM_ARRAY_TASK_MIN)
+    /// of SLURM_ARRAY_TASK_COUNT, or a Kubernetes indexed job's JOB_COMPLETION_INDEX of
+    /// TIPSIM_SHARD_COUNT, when set.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<Shard>,
 }
 
 /// Cases a recording holds unless `--record-cases` says otherwise (a few MB).
@@ -140,12 +148,24 @@ impl RunArgs {
             cases: self.record_cases,
             filter: self.record_filter.clone(),
         });
-        Ok(RunPlan::new(
+        let plan = RunPlan::new(
             self.options().over(file),
             self.agents.agents,
             self.agents.background_agents,
             record,
-        )?)
+        )?;
+        let shard = match self.shard {
+            Some(shard) => Some(shard),
+            None => Shard::from_env(|name| std::env::var(name).ok()).with_context(|| {
+                format!(
+                    "no --shard given, so the shard comes from SLURM_ARRAY_TASK_* or JOB_COMPLETION_INDEX and {SHARD_COUNT_VAR}"
+                )
+            })?,
+        };
+        Ok(match shard {
+            Some(shard) => plan.sharded(shard)?,
+            None => plan,
+        })
     }
 }
 
@@ -165,6 +185,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         .write_json(plan.out(), plan.case_records())
         .with_context(|| format!("cannot write {}", plan.out().display()))?;
     match plan.case_records() {
+        _ if plan.shard_run().is_some() => {
+            eprintln!("shard file written to {}", plan.out().display());
+        }
         CaseRecords::Inline => eprintln!("results written to {}", plan.out().display()),
         CaseRecords::Jsonl => eprintln!(
             "results written to {} (case records in {})",

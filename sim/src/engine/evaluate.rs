@@ -13,6 +13,7 @@ use predictor::{Predictor, SceneCounts, SceneFlags};
 use rayon::prelude::*;
 use reactors::ReactorKind;
 use scenarios::case::{Case, PlanKind, SkipReason};
+use serde::{Deserialize, Serialize};
 
 use super::dataset::CaseSet;
 use super::oracle::{ego_future, truth};
@@ -316,13 +317,58 @@ pub fn evaluate(
     evaluate_detailed(set, settings, predictors, &[]).map(|(results, _)| results)
 }
 
-/// One case through the loop: its truth, each predictor's record and what it masked, with the
-/// details kept when `keep` (a recorded case).
-type CaseOutcome = Option<(
-    Truth,
-    Vec<(CaseRecord, Option<SceneFlags>)>,
-    Option<CaseDetail>,
-)>;
+/// What a run's totals need of one evaluated case's truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CaseTally {
+    /// Its ground-truth class: the optimal plan (planning tasks) or the label (warning).
+    pub class: usize,
+    /// Planning tasks: whether its true utilities tie at the top.
+    pub tied: bool,
+    /// Planning tasks: whether its decision depends on the object.
+    pub contested: bool,
+}
+
+impl CaseTally {
+    fn of(truth: &Truth) -> Self {
+        match truth {
+            Truth::Plans {
+                optimal, contested, ..
+            } => Self {
+                class: optimal.kind as usize,
+                tied: optimal.is_tied(),
+                contested: *contested,
+            },
+            Truth::Warning { label, .. } => Self {
+                class: usize::from(*label),
+                tied: false,
+                contested: false,
+            },
+        }
+    }
+}
+
+/// One evaluated case: its place in the set, its truth's tally, and each predictor's record
+/// and what it masked, in predictor order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoredCase {
+    /// Index of the case in its [`CaseSet`] (a shard's: in the whole set).
+    pub index: usize,
+    /// What the totals need of its truth.
+    pub tally: CaseTally,
+    /// One record per predictor.
+    pub records: Vec<CaseRecord>,
+    /// What each predictor masked of its input (`None`: a predictor that masks nothing).
+    pub masked: Vec<Option<SceneFlags>>,
+}
+
+/// The cases of a set through the loop, in case order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Scored {
+    /// The evaluated cases, by ascending index.
+    pub cases: Vec<ScoredCase>,
+    /// Indices of the cases skipped for a parked ego (planning tasks), ascending.
+    pub parked: Vec<usize>,
+}
 
 /// [`evaluate`], also returning the details of the cases at `recorded` (indices into
 /// `set.cases`, ascending), in case order; parked egos give no detail. The other cases cost
@@ -333,9 +379,35 @@ pub fn evaluate_detailed(
     predictors: &[Scorer],
     recorded: &[usize],
 ) -> Result<(RunResults, Vec<CaseDetail>)> {
+    let (scored, details) = score_cases(set, settings, predictors, recorded)?;
+    let names = predictors.iter().map(Scorer::name).collect();
+    let skipped = skipped_names(&set.skipped);
+    Ok((
+        tally(settings, &set.source, skipped, names, scored),
+        details,
+    ))
+}
+
+/// The skip reasons of `skipped` by their names in `results.json`.
+pub fn skipped_names(skipped: &BTreeMap<SkipReason, usize>) -> BTreeMap<String, usize> {
+    skipped
+        .iter()
+        .map(|(r, n)| (super::results::reason_name(*r), *n))
+        .collect()
+}
+
+/// Every case of `set` through the loop with every predictor, in parallel (the result is in
+/// case order and does not depend on the number of threads), with the details of the cases at
+/// `recorded` ([`evaluate_detailed`]).
+pub fn score_cases(
+    set: &CaseSet,
+    settings: &EvalSettings,
+    predictors: &[Scorer],
+    recorded: &[usize],
+) -> Result<(Scored, Vec<CaseDetail>)> {
     let reactor = settings.reactor.reactor();
     let utility = settings.task.plan_utility();
-    let per_case: Vec<CaseOutcome> = set
+    let per_case: Vec<Option<(ScoredCase, Option<CaseDetail>)>> = set
         .cases
         .par_iter()
         .enumerate()
@@ -351,87 +423,95 @@ pub fn evaluate_detailed(
             let keep = recorded.binary_search(&index).is_ok();
             let (records, forecasts): (Vec<CaseRecord>, Vec<CaseForecast>) =
                 scored.into_iter().unzip();
-            let records = records
-                .into_iter()
-                .zip(predictors)
-                .map(|(r, p)| (r, p.masked_inputs(case)))
-                .collect();
+            let masked = predictors.iter().map(|p| p.masked_inputs(case)).collect();
+            let tally = CaseTally::of(&truth);
             let detail = keep.then(|| CaseDetail {
                 index,
-                truth: truth.clone(),
+                truth,
                 forecasts,
             });
-            Ok(Some((truth, records, detail)))
+            let case = ScoredCase {
+                index,
+                tally,
+                records,
+                masked,
+            };
+            Ok(Some((case, detail)))
         })
         .collect::<Result<_>>()?;
-    Ok(gather(set, settings, predictors, per_case))
+    let mut scored = Scored::default();
+    let mut details = Vec::new();
+    for (index, item) in per_case.into_iter().enumerate() {
+        match item {
+            Some((case, detail)) => {
+                scored.cases.push(case);
+                details.extend(detail);
+            }
+            None => scored.parked.push(index),
+        }
+    }
+    Ok((scored, details))
 }
 
-/// The run's results from the per-case outcomes, in case order.
-fn gather(
-    set: &CaseSet,
+/// A run's results from its scored cases (in case order), the predictors' `names`, where the
+/// cases came from (`source`) and what was skipped before the loop (`skipped`, by name): the
+/// counts and every metric computed from the case records. A single run and `sim merge` of its
+/// shards both end here, so they write the same bytes.
+pub fn tally(
     settings: &EvalSettings,
-    predictors: &[Scorer],
-    per_case: Vec<CaseOutcome>,
-) -> (RunResults, Vec<CaseDetail>) {
-    let mut skipped = set.skipped.clone();
-    let mut runs: Vec<Vec<CaseRecord>> = predictors
+    source: &str,
+    mut skipped: BTreeMap<String, usize>,
+    names: Vec<String>,
+    scored: Scored,
+) -> RunResults {
+    let mut runs: Vec<Vec<CaseRecord>> = names
         .iter()
-        .map(|_| Vec::with_capacity(per_case.len()))
+        .map(|_| Vec::with_capacity(scored.cases.len()))
         .collect();
-    let mut masked: Vec<Option<SceneCounts>> = vec![None; predictors.len()];
-    let mut details = Vec::new();
+    let mut masked: Vec<Option<SceneCounts>> = vec![None; names.len()];
     let mut class_counts = vec![0usize; if settings.task == Task::Warning { 2 } else { 3 }];
     let (mut tied_truths, mut contested_cases) = (0, 0);
-    for item in per_case {
-        let Some((truth, records, detail)) = item else {
-            *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
-            continue;
-        };
-        match truth {
-            Truth::Plans {
-                optimal, contested, ..
-            } => {
-                class_counts[optimal.kind as usize] += 1;
-                tied_truths += usize::from(optimal.is_tied());
-                contested_cases += usize::from(contested);
-            }
-            Truth::Warning { label, .. } => class_counts[usize::from(label)] += 1,
-        }
-        for ((run, counts), (r, flags)) in runs.iter_mut().zip(&mut masked).zip(records) {
+    for case in scored.cases {
+        class_counts[case.tally.class] += 1;
+        tied_truths += usize::from(case.tally.tied);
+        contested_cases += usize::from(case.tally.contested);
+        for ((run, counts), (r, flags)) in runs
+            .iter_mut()
+            .zip(&mut masked)
+            .zip(case.records.into_iter().zip(case.masked))
+        {
             run.push(r);
             if let Some(flags) = flags {
                 counts.get_or_insert_with(SceneCounts::default).add(&flags);
             }
         }
-        details.extend(detail);
     }
-    let skipped: BTreeMap<String, usize> = skipped
-        .iter()
-        .map(|(r, n)| (super::results::reason_name(*r), *n))
-        .collect();
-    let results = RunResults {
+    if !scored.parked.is_empty() {
+        *skipped
+            .entry(super::results::reason_name(SkipReason::ParkedEgo))
+            .or_default() += scored.parked.len();
+    }
+    RunResults {
         task: settings.task,
         reactor: settings.reactor,
         seed: settings.seed,
-        data: set.source.clone(),
+        data: source.to_owned(),
         cases: class_counts.iter().sum(),
         class_counts,
         tied_truths,
         contested: contested_cases,
         skipped,
-        runs: predictors
-            .iter()
+        runs: names
+            .into_iter()
             .zip(runs)
             .zip(masked)
-            .map(|((p, cases), masked_inputs)| PredictorRun {
-                predictor: p.name(),
+            .map(|((predictor, cases), masked_inputs)| PredictorRun {
+                predictor,
                 metrics: Metrics::of(&cases),
                 masked_inputs,
                 cases,
             })
             .collect(),
         stratified: None,
-    };
-    (results, details)
+    }
 }

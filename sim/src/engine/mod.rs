@@ -14,6 +14,7 @@ pub mod results;
 pub mod rollout;
 pub mod run;
 pub mod seeds;
+pub mod shard;
 pub mod stratify;
 pub mod sweep;
 pub mod training;
@@ -23,7 +24,10 @@ pub use dataset::{
     CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
     ScenarioSource, default_case_set, load_case_set, split_for_validation, synthetic_case_set,
 };
-pub use evaluate::{CaseDetail, CaseForecast, EvalSettings, Truth, evaluate, evaluate_detailed};
+pub use evaluate::{
+    CaseDetail, CaseForecast, CaseTally, EvalSettings, Scored, ScoredCase, Truth, evaluate,
+    evaluate_detailed, score_cases, tally,
+};
 pub use oracle::Oracle;
 pub use plan::{Mode, Predictors, RecordRequest, RunData, RunOptions, RunPlan};
 pub use predictors::PredictorSpec;
@@ -31,5 +35,6 @@ pub use recording::{Layout, Recorder};
 pub use results::RunResults;
 pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
 pub use run::{RunOutcome, run};
+pub use shard::{Shard, ShardFile, merge};
 pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};
 pub use training::{TrainProgress, model_name, train_model};

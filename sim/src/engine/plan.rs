@@ -3,7 +3,7 @@
 //! flags over the file over the defaults and checks the result into a plan the engine runs
 //! without checking again ([`super::run`]).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use planner::Task;
 use predictor::Backbone;
@@ -16,9 +16,13 @@ use super::evaluate::EvalSettings;
 use super::predictors::PredictorSpec;
 use super::results::CaseRecords;
 use super::rollout::settings::{DEFAULT_REPLAN_S, RolloutSettings};
+use super::shard::{Shard, ShardRun};
 use super::stratify::{DEFAULT_STRATIFY_POOL, StratifySpec};
 use super::training::RunTraining;
 use crate::{Error, Result};
+
+/// The results file of a run that names none.
+const DEFAULT_OUT: &str = "results.json";
 
 /// The options of a run as given, each optional: the keys of the TOML experiment file
 /// (`--config`), and what the flags set. Unknown keys are errors.
@@ -146,6 +150,7 @@ pub struct RunPlan {
     pub(super) record: Option<RecordRequest>,
     pub(super) training: RunTraining,
     pub(super) stratify: Option<StratifySpec>,
+    pub(super) shard: Option<Shard>,
 }
 
 impl RunPlan {
@@ -232,9 +237,69 @@ impl RunPlan {
             },
             agents,
             mode,
-            out: options.out.unwrap_or_else(|| PathBuf::from("results.json")),
+            out: options.out.unwrap_or_else(|| PathBuf::from(DEFAULT_OUT)),
             case_records: options.case_records.unwrap_or_default(),
             record,
+            shard: None,
+        })
+    }
+
+    /// This plan run as `shard` of a sharded run ([`super::shard`]): its results file becomes a
+    /// shard file, `results.shard-I-of-N.json` unless an output was named. Refuses a plan whose
+    /// shards would not add up to the single run: TAP and TIP trained here (each shard would
+    /// train its own: train them once with `sim train` and name them with `--predictor`),
+    /// `--stratify` (its set is drawn, not split), `--record`, and the closed loop (not
+    /// sharded yet).
+    pub fn sharded(mut self, shard: Shard) -> Result<Self> {
+        let refuse = |reason: &str| Error::Shard {
+            reason: format!("--shard {shard}: {reason}"),
+        };
+        if matches!(self.predictors, Predictors::BuiltInAndTrained(_)) {
+            return Err(refuse(
+                "a sharded run needs named predictors (--predictor): without them each shard would train its own TAP and TIP; train them once with `sim train` and pass --predictor tap:PATH --predictor tip:PATH",
+            ));
+        }
+        if self.stratify.is_some() {
+            return Err(refuse(
+                "--stratify draws its own set, which is not split into shards",
+            ));
+        }
+        if self.record.is_some() {
+            return Err(refuse(
+                "--record records one process's cases; run it unsharded",
+            ));
+        }
+        if !matches!(self.mode, Mode::OpenLoop) {
+            return Err(refuse(
+                "closed-loop runs are not sharded yet; run them unsharded",
+            ));
+        }
+        if self.out == Path::new(DEFAULT_OUT) {
+            self.out = PathBuf::from(format!(
+                "results.shard-{}-of-{}.json",
+                shard.index, shard.count
+            ));
+        }
+        self.shard = Some(shard);
+        Ok(self)
+    }
+
+    /// The run's settings in words, the same in every shard of it: the sim version and the plan
+    /// less its output file and shard. A shard file keeps it and its hash
+    /// ([`super::shard::ShardHeader`]).
+    pub fn settings_text(&self) -> String {
+        let mut plan = self.clone();
+        plan.out = PathBuf::new();
+        plan.shard = None;
+        format!("sim {} {plan:?}", env!("CARGO_PKG_VERSION"))
+    }
+
+    /// The shard this plan runs, with what its file records.
+    pub fn shard_run(&self) -> Option<ShardRun> {
+        self.shard.map(|shard| ShardRun {
+            shard,
+            settings: self.settings_text(),
+            case_records: self.case_records,
         })
     }
 

@@ -17,6 +17,7 @@ use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
 use super::results::{CaseRecords, RunResults, Stratified};
 use super::rollout::{ClosedLoopResults, Forecaster, run_closed_loop_detailed};
+use super::shard::{ShardFile, score_shard};
 use super::stratify::draw;
 use super::training::{TrainProgress, train_for_run};
 use crate::Result;
@@ -30,6 +31,13 @@ pub enum RunOutcome {
         results: RunResults,
         /// Cases recorded (0 without a recording).
         recorded: usize,
+    },
+    /// One shard's one-shot scores (`--shard`).
+    Shard {
+        /// What `sim merge` reads of it.
+        file: Box<ShardFile>,
+        /// The results of its own cases alone, for the printed table.
+        own: Box<RunResults>,
     },
     /// Closed-loop rollouts.
     ClosedLoop {
@@ -45,6 +53,13 @@ impl RunOutcome {
     pub fn table(&self) -> String {
         match self {
             RunOutcome::OpenLoop { results, .. } => results.table(),
+            RunOutcome::Shard { file, own } => format!(
+                "shard {} ({} of {} cases; the metrics of these alone: `sim merge` gives the run's)\n{}",
+                file.header.shard,
+                file.header.cases,
+                file.header.set_cases,
+                own.table()
+            ),
             RunOutcome::ClosedLoop { results, .. } => results.table(),
         }
     }
@@ -53,14 +68,17 @@ impl RunOutcome {
     pub fn recorded(&self) -> String {
         match self {
             RunOutcome::OpenLoop { recorded, .. } => format!("{recorded} cases"),
+            RunOutcome::Shard { .. } => "0 cases".into(),
             RunOutcome::ClosedLoop { recorded, .. } => format!("{recorded} rollouts"),
         }
     }
 
-    /// Writes `results.json` atomically, its case records as `records` says.
+    /// Writes `results.json` atomically, its case records as `records` says (a shard: its
+    /// shard file, which keeps them for the merge).
     pub fn write_json(&mut self, path: &Path, records: CaseRecords) -> std::io::Result<()> {
         match self {
             RunOutcome::OpenLoop { results, .. } => results.write_json(path, records),
+            RunOutcome::Shard { file, .. } => file.write(path),
             RunOutcome::ClosedLoop { results, .. } => results.write_json(path, records),
         }
     }
@@ -143,8 +161,18 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             for model in trained_models(plan, &plan.agents, recorder.as_mut(), progress)? {
                 predictors.push(Scorer::Predictor(Box::new(model)));
             }
-            if predictors.iter().any(Scorer::needs_map) {
-                set = set.with_maps(&MapBudget::default())?;
+            let budget = MapBudget::default();
+            let maps = predictors.iter().any(Scorer::needs_map).then_some(&budget);
+            if let Some(run) = plan.shard_run() {
+                let set = std::mem::take(&mut set);
+                let (file, own) = score_shard(set, &plan.settings, &predictors, &run, maps)?;
+                return Ok(RunOutcome::Shard {
+                    file: Box::new(file),
+                    own: Box::new(own),
+                });
+            }
+            if let Some(budget) = maps {
+                set = set.with_maps(budget)?;
             }
             let (mut results, details) =
                 evaluate_detailed(&set, &plan.settings, &predictors, &recorded)?;

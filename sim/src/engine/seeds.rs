@@ -16,6 +16,9 @@ pub enum Stream {
     Split = 3,
     /// The order in which `--stratify` draws a class's cases from its pool.
     Stratify = 4,
+    /// Which shard of a sharded run evaluates a case (run seed 0: a case's shard depends on its
+    /// id alone).
+    Shard = 5,
 }
 
 /// The seed of one use for one case of a run.

@@ -232,7 +232,7 @@ pub(crate) fn write_results<T: CaseLists>(
 }
 
 /// Where a results file keeps its per-case records.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CaseRecords {
     /// In `results.json`, in each run's `cases` (closed loop: `rollouts`) list.

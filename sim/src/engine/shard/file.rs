@@ -1,0 +1,296 @@
+//! A shard's file: a small header (the run's settings, their hash, the shard, its case count)
+//! and what the merge needs of each of its cases: the place in the whole set, the truth's
+//! tally, every predictor's record with its accuracy, and what each masked.
+//!
+//! It is JSON, but with every float written exactly: serde_json parses floats to within one
+//! unit in the last place unless its `float_roundtrip` feature is on (which would rebuild every
+//! crate that uses serde_json), and a merge that must give the single run's bytes needs the
+//! very same floats back. So each float is written as `{"$f64": "<Rust's shortest repr>"}`,
+//! which Rust's `str::parse` reads back to the same bits ([`encode_floats`], [`decode_floats`]).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use planner::{Accuracy, Task};
+use predictor::SceneFlags;
+use reactors::ReactorKind;
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::super::evaluate::{CaseTally, EvalSettings, Scored, ScoredCase};
+use super::super::results::{CaseRecord, CaseRecords, write_atomic};
+use super::{Shard, ShardRun};
+use crate::{Error, Result};
+
+/// The key of an exactly written float.
+const FLOAT_KEY: &str = "$f64";
+
+/// A shard file's header.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardHeader {
+    /// This shard.
+    pub shard: Shard,
+    /// Cases this shard evaluated (parked egos not counted).
+    pub cases: usize,
+    /// Cases of the whole set, every shard's.
+    pub set_cases: usize,
+    /// FNV-1a of `settings`, 16 hex digits: shards of one run share it.
+    pub settings_hash: String,
+    /// The run's settings in words (the sim version, the plan less its output file and shard).
+    pub settings: String,
+}
+
+/// One case of a shard.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct ShardCase {
+    /// Its place in the whole set.
+    index: usize,
+    /// What the totals need of its truth.
+    tally: CaseTally,
+    /// Each predictor's record (accuracy apart: `results.json` leaves it out).
+    records: Vec<CaseRecord>,
+    /// Each predictor's accuracy on it.
+    accuracy: Vec<Option<Accuracy>>,
+    /// What each predictor masked.
+    masked: Vec<Option<SceneFlags>>,
+}
+
+/// A shard's file: its header, the run's settings the results file names, and its cases.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShardFile {
+    /// The header.
+    pub header: ShardHeader,
+    /// The run's task.
+    pub task: Task,
+    /// Its reactor.
+    pub reactor: ReactorKind,
+    /// Its seed.
+    pub seed: u64,
+    /// Where the cases came from, for the results file.
+    pub data: String,
+    /// Where the merged results file keeps its case records.
+    pub case_records: CaseRecords,
+    /// The predictors, in run order.
+    pub predictors: Vec<String>,
+    /// What the whole set skipped before the loop, by reason (the same in every shard).
+    pub skipped: BTreeMap<String, usize>,
+    /// Indices of this shard's cases skipped for a parked ego.
+    pub parked: Vec<usize>,
+    cases: Vec<ShardCase>,
+}
+
+/// FNV-1a of a run's settings text, as 16 hex digits.
+pub fn settings_hash(settings: &str) -> String {
+    format!("{:016x}", scenarios::seed::id_hash(settings))
+}
+
+impl ShardFile {
+    /// The file of `run`'s shard, which scored `scored` of a set of `set_cases` cases.
+    pub(super) fn new(
+        run: &ShardRun,
+        settings: &EvalSettings,
+        source: &str,
+        set_cases: usize,
+        skipped: BTreeMap<String, usize>,
+        predictors: Vec<String>,
+        scored: &Scored,
+    ) -> Self {
+        let cases = scored
+            .cases
+            .iter()
+            .map(|c| ShardCase {
+                index: c.index,
+                tally: c.tally,
+                accuracy: c.records.iter().map(|r| r.accuracy().copied()).collect(),
+                records: c.records.clone(),
+                masked: c.masked.clone(),
+            })
+            .collect::<Vec<_>>();
+        Self {
+            header: ShardHeader {
+                shard: run.shard,
+                cases: cases.len(),
+                set_cases,
+                settings_hash: settings_hash(&run.settings),
+                settings: run.settings.clone(),
+            },
+            task: settings.task,
+            reactor: settings.reactor,
+            seed: settings.seed,
+            data: source.to_owned(),
+            case_records: run.case_records,
+            predictors,
+            skipped,
+            parked: scored.parked.clone(),
+            cases,
+        }
+    }
+
+    /// The run's task, reactor and seed.
+    pub fn settings(&self) -> EvalSettings {
+        EvalSettings {
+            task: self.task,
+            reactor: self.reactor,
+            seed: self.seed,
+        }
+    }
+
+    /// Indices in the whole set of the cases this shard evaluated, in order.
+    pub fn case_indices(&self) -> impl Iterator<Item = usize> + '_ {
+        self.cases.iter().map(|c| c.index)
+    }
+
+    /// Its cases as the loop scored them, accuracies restored, by ascending index.
+    pub fn into_scored(self) -> Scored {
+        let cases = self
+            .cases
+            .into_iter()
+            .map(|c| ScoredCase {
+                index: c.index,
+                tally: c.tally,
+                records: c
+                    .records
+                    .into_iter()
+                    .zip(c.accuracy)
+                    .map(|(mut record, accuracy)| {
+                        match &mut record {
+                            CaseRecord::Plan(p) => p.accuracy = accuracy,
+                            CaseRecord::Warning(w) => w.accuracy = accuracy,
+                        }
+                        record
+                    })
+                    .collect(),
+                masked: c.masked,
+            })
+            .collect();
+        Scored {
+            cases,
+            parked: self.parked,
+        }
+    }
+
+    /// Writes the file to `path` atomically, the header first, every float exact.
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        /// The file as written: the header first, then the rest with its floats encoded.
+        #[derive(Serialize)]
+        struct Written<'a> {
+            header: &'a ShardHeader,
+            #[serde(flatten)]
+            rest: serde_json::Map<String, Value>,
+        }
+        let mut value = serde_json::to_value(self).map_err(std::io::Error::other)?;
+        encode_floats(&mut value);
+        let Value::Object(mut rest) = value else {
+            unreachable!("a struct serializes to an object")
+        };
+        rest.remove("header");
+        let written = Written {
+            header: &self.header,
+            rest,
+        };
+        let text = serde_json::to_vec(&written).map_err(std::io::Error::other)?;
+        write_atomic(path, &text)
+    }
+
+    /// Reads the shard file at `path`; errors name it.
+    pub fn read(path: &Path) -> Result<Self> {
+        let refuse = |reason: String| Error::Merge {
+            reason: format!("{}: {reason}", path.display()),
+        };
+        let text = std::fs::read(path).map_err(|e| refuse(format!("cannot read it: {e}")))?;
+        let mut value: Value = serde_json::from_slice(&text)
+            .map_err(|e| refuse(format!("not a JSON shard file: {e}")))?;
+        decode_floats(&mut value).map_err(refuse)?;
+        serde_json::from_value(value).map_err(|e| {
+            refuse(format!(
+                "not a shard file of `sim run --shard` (or of another sim version): {e}"
+            ))
+        })
+    }
+}
+
+/// Replaces every float of `value` by `{"$f64": "<shortest repr>"}` (integers stay numbers).
+fn encode_floats(value: &mut Value) {
+    match value {
+        Value::Number(n) if n.is_f64() => {
+            if let Some(x) = n.as_f64() {
+                let mut exact = serde_json::Map::new();
+                exact.insert(FLOAT_KEY.into(), Value::String(format!("{x:?}")));
+                *value = Value::Object(exact);
+            }
+        }
+        Value::Array(items) => items.iter_mut().for_each(encode_floats),
+        Value::Object(map) => map.values_mut().for_each(encode_floats),
+        _ => {}
+    }
+}
+
+/// The inverse of [`encode_floats`]: each `{"$f64": TEXT}` back to its float, bit for bit.
+fn decode_floats(value: &mut Value) -> std::result::Result<(), String> {
+    match value {
+        Value::Object(map) if map.len() == 1 && map.contains_key(FLOAT_KEY) => {
+            let text = map[FLOAT_KEY].as_str().unwrap_or_default();
+            let number = text
+                .parse::<f64>()
+                .ok()
+                .and_then(serde_json::Number::from_f64)
+                .ok_or_else(|| format!("{text:?} is not a finite float"))?;
+            *value = Value::Number(number);
+            Ok(())
+        }
+        Value::Array(items) => items.iter_mut().try_for_each(decode_floats),
+        Value::Object(map) => map.values_mut().try_for_each(decode_floats),
+        _ => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floats_come_back_bit_for_bit() {
+        // Floats that serde_json's default parser misreads by one unit in the last place
+        // (17 significant digits: the significand does not fit in 53 bits, so it rounds twice)
+        // and small, large and negative ones.
+        let floats = [
+            0.1f64,
+            2.638_344_616_030_823e-256,
+            1.0 / 3.0,
+            -123_456.789_012_345_68,
+            5e-324,
+            f64::MAX,
+            0.0,
+        ];
+        let many: Vec<f64> = (1..2000).map(|i| 1.0 / f64::from(i) * 7.3).collect();
+        let mut value = serde_json::json!({ "f": floats, "g": many, "n": 3, "s": "x" });
+        let original = value.clone();
+        // Without the encoding some of them come back another float (which is why it exists).
+        let plain: Value = serde_json::from_str(&serde_json::to_string(&value).unwrap()).unwrap();
+        let lost = plain["g"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(&many)
+            .filter(|(x, y)| x.as_f64().unwrap().to_bits() != y.to_bits())
+            .count();
+        assert!(lost > 0, "serde_json read every float back exactly");
+        encode_floats(&mut value);
+        let text = serde_json::to_string(&value).unwrap();
+        let mut back: Value = serde_json::from_str(&text).unwrap();
+        decode_floats(&mut back).unwrap();
+        let bits = |v: &Value, key: &str| -> Vec<u64> {
+            v[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap().to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&back, "f"), bits(&original, "f"));
+        assert_eq!(bits(&back, "g"), bits(&original, "g"));
+        assert_eq!(back["n"], 3);
+        assert!(back["n"].is_u64());
+        assert_eq!(back["s"], "x");
+    }
+}

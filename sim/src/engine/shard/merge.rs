@@ -1,0 +1,132 @@
+//! `sim merge`: the shard files of one run back into its results, every count and metric
+//! computed from the merged case records in the single run's case order ([`tally`]), never
+//! averaged over shards. The shards are checked first, and nothing is merged when they are
+//! not all there, each once, of one run.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use super::super::evaluate::{Scored, tally};
+use super::super::results::{CaseRecords, RunResults};
+use super::file::ShardFile;
+use crate::{Error, Result};
+
+fn refuse(reason: String) -> Error {
+    Error::Merge { reason }
+}
+
+/// The files' names, for a message.
+fn names<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> String {
+    paths
+        .into_iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The results of the run whose shard files are at `paths` (any order), and where its case
+/// records go. Refuses, naming the files, shards of different runs (another settings hash,
+/// shard count, source or skip count), a shard given twice, missing shards, and shards whose
+/// cases do not cover the set once each.
+pub fn merge(paths: &[PathBuf]) -> Result<(RunResults, CaseRecords)> {
+    let Some(first_path) = paths.first() else {
+        return Err(refuse("no shard files given".into()));
+    };
+    let files = paths
+        .iter()
+        .map(|p| ShardFile::read(p))
+        .collect::<Result<Vec<_>>>()?;
+    let first = &files[0];
+    for (path, file) in paths.iter().zip(&files).skip(1) {
+        let (a, b) = (&first.header, &file.header);
+        let differs = if a.settings_hash != b.settings_hash || a.settings != b.settings {
+            Some(format!(
+                "settings hash {} against {}",
+                b.settings_hash, a.settings_hash
+            ))
+        } else if a.shard.count != b.shard.count {
+            Some(format!(
+                "{} shards against {}",
+                b.shard.count, a.shard.count
+            ))
+        } else if a.set_cases != b.set_cases
+            || first.data != file.data
+            || first.skipped != file.skipped
+            || first.predictors != file.predictors
+        {
+            Some("the same settings but another case set".into())
+        } else {
+            None
+        };
+        if let Some(what) = differs {
+            return Err(refuse(format!(
+                "{} is a shard of another run than {} ({what})",
+                path.display(),
+                first_path.display()
+            )));
+        }
+    }
+    let count = first.header.shard.count;
+    let mut by_index: BTreeMap<usize, &Path> = BTreeMap::new();
+    for (path, file) in paths.iter().zip(&files) {
+        if let Some(other) = by_index.insert(file.header.shard.index, path) {
+            return Err(refuse(format!(
+                "{} and {} are both shard {}",
+                other.display(),
+                path.display(),
+                file.header.shard
+            )));
+        }
+    }
+    let missing: Vec<String> = (0..count)
+        .filter(|i| !by_index.contains_key(i))
+        .map(|i| format!("{i}/{count}"))
+        .collect();
+    if !missing.is_empty() {
+        return Err(refuse(format!(
+            "shard {} missing (given: {})",
+            missing.join(", "),
+            names(paths)
+        )));
+    }
+    let set_cases = first.header.set_cases;
+    let mut seen = vec![false; set_cases];
+    for (path, file) in paths.iter().zip(&files) {
+        for index in file.case_indices().chain(file.parked.iter().copied()) {
+            match seen.get_mut(index) {
+                Some(s) if !*s => *s = true,
+                _ => {
+                    return Err(refuse(format!(
+                        "{}: case {index} is out of the set of {set_cases} or in another shard too",
+                        path.display()
+                    )));
+                }
+            }
+        }
+    }
+    if let Some(index) = seen.iter().position(|s| !s) {
+        return Err(refuse(format!(
+            "case {index} of {set_cases} is in none of the shards {}",
+            names(paths)
+        )));
+    }
+    let settings = first.settings();
+    let (source, skipped, predictors, records) = (
+        first.data.clone(),
+        first.skipped.clone(),
+        first.predictors.clone(),
+        first.case_records,
+    );
+    let mut scored = Scored::default();
+    for file in files {
+        let part = file.into_scored();
+        scored.cases.extend(part.cases);
+        scored.parked.extend(part.parked);
+    }
+    scored.cases.sort_by_key(|c| c.index);
+    scored.parked.sort_unstable();
+    Ok((
+        tally(&settings, &source, skipped, predictors, scored),
+        records,
+    ))
+}

@@ -1,0 +1,243 @@
+//! Sharded runs: `sim run --shard I/N` and `sim merge` give the single run's bytes (planning
+//! inline, warning with JSON-lines records), incomplete, duplicate and foreign shards are
+//! refused by name with nothing written, the shard comes from Slurm's and Kubernetes' job-array
+//! variables, and a plan that cannot be split is refused.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use crate::common::text;
+
+/// The built-in predictors only: a sharded run needs named ones, and these take no training.
+const PREDICTORS: [&str; 6] = [
+    "--predictor",
+    "log",
+    "--predictor",
+    "blind",
+    "--predictor",
+    "cv",
+];
+
+/// The job-array variables a shard reads, cleared from every command here so that a test run
+/// inside a Slurm or Kubernetes job sees only what the test sets.
+const SHARD_VARS: [&str; 5] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_COUNT",
+    "JOB_COMPLETION_INDEX",
+    "TIPSIM_SHARD_COUNT",
+];
+
+/// `sim ARGS` in `dir` with the variables `env` (and no other shard variable).
+fn sim_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
+    command.current_dir(dir).args(args);
+    for var in SHARD_VARS {
+        command.env_remove(var);
+    }
+    command.envs(env.iter().copied());
+    command.output().expect("run sim")
+}
+
+/// `sim ARGS`, which must succeed.
+fn ok(dir: &Path, args: &[&str], env: &[(&str, &str)]) {
+    let out = sim_in(dir, args, env);
+    assert!(out.status.success(), "sim {args:?}: {}", text(&out.stderr));
+}
+
+/// `sim run` of `args` with the built-in predictors, to `out`, as `shard` when given.
+fn run(dir: &Path, args: &[&str], shard: Option<&str>, out: &str) {
+    let mut all = vec!["run", "--out", out];
+    all.extend_from_slice(args);
+    all.extend_from_slice(&PREDICTORS);
+    if let Some(shard) = shard {
+        all.extend_from_slice(&["--shard", shard]);
+    }
+    ok(dir, &all, &[]);
+}
+
+/// `sim merge SHARDS --out OUT`: its stderr when it fails, `None` when it succeeds.
+fn merge(dir: &Path, shards: &[&str], out: &str) -> Option<String> {
+    let mut args = vec!["merge", "--out", out];
+    args.extend_from_slice(shards);
+    let result = sim_in(dir, &args, &[]);
+    (!result.status.success()).then(|| text(&result.stderr))
+}
+
+fn bytes(path: PathBuf) -> Vec<u8> {
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn json(path: PathBuf) -> serde_json::Value {
+    serde_json::from_slice(&bytes(path)).expect("JSON")
+}
+
+#[test]
+fn four_shards_merge_to_the_single_runs_bytes_and_bad_sets_are_refused_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = ["--default-cases", "20000"];
+    run(d, &args, None, "single.json");
+    let shards = ["s0.json", "s1.json", "s2.json", "s3.json"];
+    for (i, shard) in shards.iter().enumerate() {
+        run(d, &args, Some(&format!("{i}/4")), shard);
+    }
+    // Given in any order, the merge is the single run, byte for byte.
+    assert_eq!(
+        merge(
+            d,
+            &["s2.json", "s0.json", "s3.json", "s1.json"],
+            "merged.json"
+        ),
+        None
+    );
+    assert_eq!(bytes(d.join("merged.json")), bytes(d.join("single.json")));
+    // Each shard holds about a quarter of the cases (20000/4 = 5000, binomial sd 61), and the
+    // merged metrics are the whole set's, not one shard's: cv's AUC over every case differs
+    // from its AUC over shard 0's alone (each is a ratio of pair counts over another set).
+    let header = json(d.join("s0.json"))["header"].clone();
+    let cases = header["cases"].as_u64().unwrap();
+    assert!(cases.abs_diff(5000) < 400, "shard 0 has {cases} cases");
+    assert_eq!(header["set_cases"], 20000);
+    assert_eq!(header["shard"], serde_json::json!({"index": 0, "count": 4}));
+    assert_eq!(header["settings_hash"].as_str().unwrap().len(), 16);
+    let single = json(d.join("single.json"));
+    let merged_cases = single["runs"][2]["cases"].as_array().unwrap().len() as u64;
+    assert_eq!(single["cases"].as_u64(), Some(merged_cases));
+    assert!(merged_cases > 3 * cases, "{merged_cases} cases merged");
+
+    // Three of four shards, a shard twice, a shard of another run: refused, naming the files,
+    // and no results file written.
+    let refused = |shards: &[&str], names: &[&str]| {
+        let error = merge(d, shards, "refused.json").expect("the merge is refused");
+        for name in names {
+            assert!(error.contains(name), "{error:?} does not name {name}");
+        }
+        assert!(!d.join("refused.json").exists());
+    };
+    refused(&["s0.json", "s1.json", "s3.json"], &["2/4", "missing"]);
+    refused(
+        &["s0.json", "s1.json", "s1.json", "s2.json", "s3.json"],
+        &["s1.json", "both shard 1/4"],
+    );
+    run(
+        d,
+        &["--default-cases", "20000", "--seed", "1"],
+        Some("3/4"),
+        "other.json",
+    );
+    refused(
+        &["s0.json", "s1.json", "s2.json", "other.json"],
+        &["other.json", "another run", "s0.json"],
+    );
+    std::fs::write(d.join("broken.json"), b"{\"header\": 1").unwrap();
+    refused(&["s0.json", "broken.json"], &["broken.json"]);
+    refused(&["single.json"], &["single.json", "not a shard file"]);
+}
+
+#[test]
+fn warning_shards_with_json_lines_records_merge_to_the_single_runs_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let (single, sharded) = (dir.path().join("single"), dir.path().join("sharded"));
+    std::fs::create_dir_all(&single).unwrap();
+    std::fs::create_dir_all(&sharded).unwrap();
+    let args = [
+        "--task",
+        "warning",
+        "--agents",
+        "3",
+        "--default-cases",
+        "3000",
+        "--case-records",
+        "jsonl",
+    ];
+    run(&single, &args, None, "results.json");
+    for i in 0..3 {
+        run(
+            &sharded,
+            &args,
+            Some(&format!("{i}/3")),
+            &format!("s{i}.json"),
+        );
+    }
+    assert_eq!(
+        merge(&sharded, &["s0.json", "s1.json", "s2.json"], "results.json"),
+        None
+    );
+    for name in ["results.json", "results.cases.jsonl"] {
+        assert_eq!(
+            bytes(sharded.join(name)),
+            bytes(single.join(name)),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn the_shard_comes_from_slurm_or_kubernetes_variables() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let args = ["--default-cases", "2000"];
+    let run_env = |env: &[(&str, &str)]| {
+        let mut all = vec!["run"];
+        all.extend_from_slice(&args);
+        all.extend_from_slice(&PREDICTORS);
+        sim_in(d, &all, env)
+    };
+    run(d, &args, Some("1/2"), "flag.json");
+    // A Slurm array `--array=4-5`: task 5 is shard 1 of 2, written to the default shard name.
+    let slurm = [
+        ("SLURM_ARRAY_TASK_ID", "5"),
+        ("SLURM_ARRAY_TASK_MIN", "4"),
+        ("SLURM_ARRAY_TASK_COUNT", "2"),
+    ];
+    let out = run_env(&slurm);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let default_name = d.join("results.shard-1-of-2.json");
+    assert_eq!(bytes(default_name.clone()), bytes(d.join("flag.json")));
+    std::fs::remove_file(&default_name).unwrap();
+    // A Kubernetes indexed job: JOB_COMPLETION_INDEX of TIPSIM_SHARD_COUNT.
+    let out = run_env(&[("JOB_COMPLETION_INDEX", "1"), ("TIPSIM_SHARD_COUNT", "2")]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    assert_eq!(bytes(default_name), bytes(d.join("flag.json")));
+    // The flag wins over the variables.
+    let mut flagged = vec!["run", "--out", "flagged.json", "--shard", "1/2"];
+    flagged.extend_from_slice(&args);
+    flagged.extend_from_slice(&PREDICTORS);
+    ok(
+        d,
+        &flagged,
+        &[("JOB_COMPLETION_INDEX", "0"), ("TIPSIM_SHARD_COUNT", "2")],
+    );
+    assert_eq!(bytes(d.join("flagged.json")), bytes(d.join("flag.json")));
+    // Errors name the variable and its value.
+    for (env, names) in [
+        (
+            vec![("JOB_COMPLETION_INDEX", "1")],
+            "TIPSIM_SHARD_COUNT is not",
+        ),
+        (
+            vec![
+                ("SLURM_ARRAY_TASK_ID", "2"),
+                ("SLURM_ARRAY_TASK_COUNT", "2"),
+            ],
+            "SLURM_ARRAY_TASK_ID=2",
+        ),
+        (
+            vec![("SLURM_ARRAY_TASK_ID", "one")],
+            "SLURM_ARRAY_TASK_ID=\"one\"",
+        ),
+    ] {
+        let out = run_env(&env);
+        assert!(!out.status.success());
+        assert!(text(&out.stderr).contains(names), "{}", text(&out.stderr));
+    }
+    // A plan whose shards would not add up is refused: each shard would train TAP and TIP.
+    let out = sim_in(d, &["run", "--shard", "0/2", "--default-cases", "100"], &[]);
+    assert!(!out.status.success());
+    assert!(
+        text(&out.stderr).contains("named predictors"),
+        "{}",
+        text(&out.stderr)
+    );
+}
