@@ -15,3 +15,27 @@ pub fn sim(args: &[&str]) -> Output {
 pub fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
+
+/// The Python named by the variable `var` (else `python3`) when it imports `modules`; else
+/// `None` after saying why in one line (the test is skipped), except under `CI`, where it
+/// fails, with `hint` (how CI provides it).
+pub fn python_with(var: &str, modules: &str, hint: &str) -> Option<String> {
+    let python = std::env::var(var).unwrap_or_else(|_| "python3".into());
+    let probe = Command::new(&python)
+        .args(["-c", &format!("import {modules}")])
+        .output();
+    let why = match probe {
+        Ok(out) if out.status.success() => return Some(python),
+        Ok(out) => format!(
+            "{python} cannot import {modules} ({})",
+            text(&out.stderr).lines().last().unwrap_or("")
+        ),
+        Err(e) => format!("no {python}: {e}"),
+    };
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI is set, but {why}: {hint}"
+    );
+    eprintln!("skipped: {why} (set {var} to a Python that can: {hint})");
+    None
+}

@@ -9,28 +9,15 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::common::{sim, text};
+use crate::common::{python_with, sim, text};
 
 /// The Python that runs the check, or `None` (after saying why) when it cannot run here.
 fn python() -> Option<String> {
-    let python = std::env::var("TIPSIM_PYTHON").unwrap_or_else(|_| "python3".into());
-    let probe = Command::new(&python)
-        .args(["-c", "import sklearn, numpy"])
-        .output();
-    let why = match probe {
-        Ok(out) if out.status.success() => return Some(python),
-        Ok(out) => format!(
-            "{python} has no scikit-learn or numpy ({})",
-            text(&out.stderr).lines().last().unwrap_or("")
-        ),
-        Err(e) => format!("no {python}: {e}"),
-    };
-    assert!(
-        std::env::var_os("CI").is_none(),
-        "CI is set, but {why}: .ci/run installs scripts/requirements-ci.txt and sets TIPSIM_PYTHON"
-    );
-    eprintln!("skipped: {why} (set TIPSIM_PYTHON to a Python with scripts/requirements-ci.txt)");
-    None
+    python_with(
+        "TIPSIM_PYTHON",
+        "sklearn, numpy",
+        ".ci/run installs scripts/requirements-ci.txt and sets TIPSIM_PYTHON",
+    )
 }
 
 /// `sim run ARGS --predictor log --predictor blind --predictor cv` into `dir/NAME.json`.
