@@ -6,7 +6,7 @@
 use std::sync::Arc;
 
 use rand::Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::case_map::{CaseMap, MapBudget};
 use crate::geometry::dist;
@@ -22,7 +22,7 @@ pub const WOMD_CURRENT: usize = 10;
 pub const MIN_OBSERVED_STEPS: usize = 2;
 
 /// The ego's three plans, in class order (the optimal-plan label is this index).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PlanKind {
     /// 0.8x progress along the logged path.

@@ -18,9 +18,9 @@ pub struct MergeArgs {
 
 /// Runs `sim merge`.
 pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
-    let (mut results, records) = sim::engine::merge(&args.shards)?;
-    println!("{}", results.table());
-    results
+    let (mut outcome, records) = sim::engine::merge(&args.shards)?;
+    println!("{}", outcome.table());
+    outcome
         .write_json(&args.out, records)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     match records {

@@ -248,8 +248,7 @@ impl RunPlan {
     /// shard file, `results.shard-I-of-N.json` unless an output was named. Refuses a plan whose
     /// shards would not add up to the single run: TAP and TIP trained here (each shard would
     /// train its own: train them once with `sim train` and name them with `--predictor`),
-    /// `--stratify` (its set is drawn, not split), `--record`, and the closed loop (not
-    /// sharded yet).
+    /// `--stratify` (its set is drawn, not split) and `--record`.
     pub fn sharded(mut self, shard: Shard) -> Result<Self> {
         let refuse = |reason: &str| Error::Shard {
             reason: format!("--shard {shard}: {reason}"),
@@ -267,11 +266,6 @@ impl RunPlan {
         if self.record.is_some() {
             return Err(refuse(
                 "--record records one process's cases; run it unsharded",
-            ));
-        }
-        if !matches!(self.mode, Mode::OpenLoop) {
-            return Err(refuse(
-                "closed-loop runs are not sharded yet; run them unsharded",
             ));
         }
         if self.out == Path::new(DEFAULT_OUT) {

@@ -17,7 +17,7 @@ use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
 use super::results::{CaseRecords, RunResults, Stratified};
 use super::rollout::{ClosedLoopResults, Forecaster, run_closed_loop_detailed};
-use super::shard::{ShardFile, score_shard};
+use super::shard::{ShardFile, roll_shard, score_shard};
 use super::stratify::draw;
 use super::training::{TrainProgress, train_for_run};
 use crate::Result;
@@ -32,12 +32,12 @@ pub enum RunOutcome {
         /// Cases recorded (0 without a recording).
         recorded: usize,
     },
-    /// One shard's one-shot scores (`--shard`).
+    /// One shard's scores or rollouts (`--shard`).
     Shard {
         /// What `sim merge` reads of it.
         file: Box<ShardFile>,
-        /// The results of its own cases alone, for the printed table.
-        own: Box<RunResults>,
+        /// The printed table of its own cases alone.
+        own: String,
     },
     /// Closed-loop rollouts.
     ClosedLoop {
@@ -55,10 +55,7 @@ impl RunOutcome {
             RunOutcome::OpenLoop { results, .. } => results.table(),
             RunOutcome::Shard { file, own } => format!(
                 "shard {} ({} of {} cases; the metrics of these alone: `sim merge` gives the run's)\n{}",
-                file.header.shard,
-                file.header.cases,
-                file.header.set_cases,
-                own.table()
+                file.header.shard, file.header.cases, file.header.set_cases, own
             ),
             RunOutcome::ClosedLoop { results, .. } => results.table(),
         }
@@ -168,7 +165,7 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
                 let (file, own) = score_shard(set, &plan.settings, &predictors, &run, maps)?;
                 return Ok(RunOutcome::Shard {
                     file: Box::new(file),
-                    own: Box::new(own),
+                    own,
                 });
             }
             if let Some(budget) = maps {
@@ -207,8 +204,21 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             for model in trained_models(plan, &pair, None, progress)? {
                 forecasters.push(Forecaster::Model(Box::new(model)));
             }
-            if forecasters.iter().any(Forecaster::needs_map) {
-                set = set.with_maps(&MapBudget::default())?;
+            let budget = MapBudget::default();
+            let maps = forecasters
+                .iter()
+                .any(Forecaster::needs_map)
+                .then_some(&budget);
+            if let Some(run) = plan.shard_run() {
+                let set = std::mem::take(&mut set);
+                let (file, own) = roll_shard(set, rollout, &forecasters, &run, maps)?;
+                return Ok(RunOutcome::Shard {
+                    file: Box::new(file),
+                    own,
+                });
+            }
+            if let Some(budget) = maps {
+                set = set.with_maps(budget)?;
             }
             let (results, details) =
                 run_closed_loop_detailed(&set, rollout, &forecasters, &recorded)?;

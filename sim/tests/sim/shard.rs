@@ -1,5 +1,5 @@
 //! Sharded runs: `sim run --shard I/N` and `sim merge` give the single run's bytes (planning
-//! inline, warning with JSON-lines records), incomplete, duplicate and foreign shards are
+//! inline, warning with JSON-lines records, closed-loop rollouts), incomplete, duplicate and foreign shards are
 //! refused by name with nothing written, the shard comes from Slurm's and Kubernetes' job-array
 //! variables, and a plan that cannot be split is refused.
 
@@ -239,5 +239,32 @@ fn the_shard_comes_from_slurm_or_kubernetes_variables() {
         text(&out.stderr).contains("named predictors"),
         "{}",
         text(&out.stderr)
+    );
+}
+
+#[test]
+fn closed_loop_shards_merge_to_the_single_runs_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 1000 cases: one of the first 400 has a parked ego (a skip the merge must count once).
+    let args = ["--closed-loop", "--default-cases", "1000"];
+    run(d, &args, None, "single.json");
+    for i in 0..3 {
+        run(d, &args, Some(&format!("{i}/3")), &format!("s{i}.json"));
+    }
+    assert_eq!(
+        merge(d, &["s1.json", "s2.json", "s0.json"], "merged.json"),
+        None
+    );
+    assert_eq!(bytes(d.join("merged.json")), bytes(d.join("single.json")));
+    let single = json(d.join("single.json"));
+    assert_eq!(single["mode"], "closed_loop");
+    assert!(single["skipped"]["parked_ego"].as_u64() >= Some(1));
+    // A closed-loop shard is another run than an open-loop one.
+    run(d, &["--default-cases", "1000"], Some("2/3"), "open.json");
+    let error = merge(d, &["s0.json", "s1.json", "open.json"], "refused.json").unwrap();
+    assert!(
+        error.contains("open.json") && error.contains("another run"),
+        "{error}"
     );
 }

@@ -10,7 +10,7 @@
 use planner::{Accuracy, AccuracyMean, Forecast, accuracy};
 use scenarios::case::PlanKind;
 use scenarios::geometry::OrientedBox;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::history::{EGO, OBJECT, RolloutHistory};
 use super::state::World;
@@ -57,7 +57,7 @@ pub fn rms_and_max_abs(x: &[f64]) -> (f64, f64) {
 }
 
 /// The first collision of the ego.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Collision {
     /// Step of the first overlap.
     pub step: usize,
@@ -68,7 +68,7 @@ pub struct Collision {
 }
 
 /// The scores of one rollout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutMetrics {
     /// The ego's first collision with the object or another agent, if any.
     pub collision: Option<Collision>,

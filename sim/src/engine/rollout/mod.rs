@@ -50,7 +50,9 @@ pub use metrics::RolloutMetrics;
 pub use results::{
     ClosedLoopResults, PredictorRollouts, Rollout, RolloutAggregates, RolloutRecord,
 };
-pub use run::{RecordedRollouts, rollout_case, run_closed_loop, run_closed_loop_detailed};
+pub use run::{
+    RecordedRollouts, RolledOut, roll_out, rollout_case, run_closed_loop, run_closed_loop_detailed,
+};
 pub use settings::{DEFAULT_REPLAN_S, RolloutSettings};
 pub use state::{SimState, World};
 pub use step::step;

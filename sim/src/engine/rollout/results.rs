@@ -6,15 +6,12 @@ use std::path::Path;
 
 use planner::{Accuracy, AccuracyMean, Task};
 use reactors::ReactorKind;
-use scenarios::case::SkipReason;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::history::RolloutHistory;
 use super::metrics::RolloutMetrics;
 use super::settings::RolloutSettings;
-use crate::engine::results::{
-    CaseLists, CaseRecords, name_width, reason_name, skipped_line, write_results,
-};
+use crate::engine::results::{CaseLists, CaseRecords, name_width, skipped_line, write_results};
 
 /// One scored rollout.
 #[derive(Debug, Clone)]
@@ -26,7 +23,7 @@ pub struct Rollout {
 }
 
 /// One rollout as results record it (its metrics; the history stays in memory).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutRecord {
     /// Case id.
     pub case_id: String,
@@ -159,11 +156,12 @@ pub struct ClosedLoopResults {
 }
 
 impl ClosedLoopResults {
-    /// The results of a run with `settings` on cases from `data`.
+    /// The results of a run with `settings` on cases from `data`, `skipped` by reason name
+    /// (parked egos included), the aggregates computed from each predictor's `runs`.
     pub fn new(
         settings: &RolloutSettings,
         data: &str,
-        skipped: &BTreeMap<SkipReason, usize>,
+        skipped: BTreeMap<String, usize>,
         runs: Vec<(String, Vec<RolloutRecord>)>,
     ) -> Self {
         Self {
@@ -174,7 +172,7 @@ impl ClosedLoopResults {
             replan_s: settings.replan_s(),
             data: data.to_owned(),
             cases: runs.first().map_or(0, |r| r.1.len()),
-            skipped: skipped.iter().map(|(r, n)| (reason_name(*r), *n)).collect(),
+            skipped,
             runs: runs
                 .into_iter()
                 .map(|(predictor, rollouts)| PredictorRollouts {

@@ -5,6 +5,8 @@
 use planner::{TaskUtility, is_parked, plan_candidates};
 use rayon::prelude::*;
 use reactors::Reactor;
+use std::collections::BTreeMap;
+
 use scenarios::case::{Case, SkipReason};
 
 use super::forecaster::Forecaster;
@@ -15,6 +17,8 @@ use super::settings::RolloutSettings;
 use super::state::{SimState, World};
 use super::step::step;
 use crate::engine::dataset::CaseSet;
+use crate::engine::evaluate::skipped_names;
+use crate::engine::results::reason_name;
 use crate::engine::seeds::{Stream, case_seed};
 use crate::{Error, Result};
 
@@ -69,6 +73,47 @@ pub fn run_closed_loop(
 /// recorded; `None` for a parked ego.
 type CaseRollouts = Option<(Vec<RolloutRecord>, Option<RecordedRollouts>)>;
 
+/// The cases of a set rolled out, in case order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RolledOut {
+    /// Each rolled-out case's index in its set (a shard's: in the whole set) and its record
+    /// per forecaster, by ascending index.
+    pub cases: Vec<(usize, Vec<RolloutRecord>)>,
+    /// Indices of the cases skipped for a parked ego, ascending.
+    pub parked: Vec<usize>,
+}
+
+impl RolledOut {
+    /// The results of these rollouts by the forecasters `names`, of a run with `settings` on
+    /// cases from `source` that skipped `skipped` (by reason name) before the loop: the
+    /// single run and `sim merge` of its shards both end here.
+    pub fn results(
+        self,
+        settings: &RolloutSettings,
+        source: &str,
+        mut skipped: BTreeMap<String, usize>,
+        names: Vec<String>,
+    ) -> ClosedLoopResults {
+        let mut runs: Vec<Vec<RolloutRecord>> = names.iter().map(|_| Vec::new()).collect();
+        for (_, records) in self.cases {
+            for (run, r) in runs.iter_mut().zip(records) {
+                run.push(r);
+            }
+        }
+        if !self.parked.is_empty() {
+            *skipped
+                .entry(reason_name(SkipReason::ParkedEgo))
+                .or_default() += self.parked.len();
+        }
+        ClosedLoopResults::new(
+            settings,
+            source,
+            skipped,
+            names.into_iter().zip(runs).collect(),
+        )
+    }
+}
+
 /// [`run_closed_loop`], also returning the rollouts (histories and metrics) of the cases at
 /// `recorded` (indices into `set.cases`, ascending), in case order; parked egos, which have no
 /// rollout, give none. The other cases' histories are dropped as soon as they are scored.
@@ -78,6 +123,25 @@ pub fn run_closed_loop_detailed(
     forecasters: &[Forecaster],
     recorded: &[usize],
 ) -> Result<(ClosedLoopResults, Vec<RecordedRollouts>)> {
+    let (rolled, details) = roll_out(set, settings, forecasters, recorded)?;
+    let results = rolled.results(
+        settings,
+        &set.source,
+        skipped_names(&set.skipped),
+        forecasters.iter().map(Forecaster::name).collect(),
+    );
+    Ok((results, details))
+}
+
+/// Every case of `set` rolled out with every forecaster, cases in parallel (the result is in
+/// case order and does not depend on the number of threads), with the rollouts of the cases
+/// at `recorded` ([`run_closed_loop_detailed`]).
+pub fn roll_out(
+    set: &CaseSet,
+    settings: &RolloutSettings,
+    forecasters: &[Forecaster],
+    recorded: &[usize],
+) -> Result<(RolledOut, Vec<RecordedRollouts>)> {
     let utility = settings.utility();
     let reactor = settings.reactor().reactor();
     let per_case: Vec<CaseRollouts> = set
@@ -106,24 +170,16 @@ pub fn run_closed_loop_detailed(
             Ok(Some((records, detail)))
         })
         .collect::<Result<_>>()?;
-    let mut skipped = set.skipped.clone();
-    let mut runs: Vec<Vec<RolloutRecord>> = forecasters.iter().map(|_| Vec::new()).collect();
+    let mut rolled = RolledOut::default();
     let mut details = Vec::new();
-    for item in per_case {
-        let Some((records, detail)) = item else {
-            *skipped.entry(SkipReason::ParkedEgo).or_default() += 1;
-            continue;
-        };
-        for (run, r) in runs.iter_mut().zip(records) {
-            run.push(r);
+    for (index, item) in per_case.into_iter().enumerate() {
+        match item {
+            Some((records, detail)) => {
+                rolled.cases.push((index, records));
+                details.extend(detail);
+            }
+            None => rolled.parked.push(index),
         }
-        details.extend(detail);
     }
-    let results = ClosedLoopResults::new(
-        settings,
-        &set.source,
-        &skipped,
-        forecasters.iter().map(Forecaster::name).zip(runs).collect(),
-    );
-    Ok((results, details))
+    Ok((rolled, details))
 }

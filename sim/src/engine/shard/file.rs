@@ -1,6 +1,7 @@
 //! A shard's file: a small header (the run's settings, their hash, the shard, its case count)
-//! and what the merge needs of each of its cases: the place in the whole set, the truth's
-//! tally, every predictor's record with its accuracy, and what each masked.
+//! and what the merge needs of each of its cases: the place in the whole set and, open loop,
+//! the truth's tally, every predictor's record with its accuracy and what each masked, or,
+//! closed loop, every predictor's rollout record.
 //!
 //! It is JSON, but with every float written exactly: serde_json parses floats to within one
 //! unit in the last place unless its `float_roundtrip` feature is on (which would rebuild every
@@ -19,6 +20,7 @@ use serde_json::Value;
 
 use super::super::evaluate::{CaseTally, EvalSettings, Scored, ScoredCase};
 use super::super::results::{CaseRecord, CaseRecords, write_atomic};
+use super::super::rollout::{RolledOut, RolloutRecord};
 use super::{Shard, ShardRun};
 use crate::{Error, Result};
 
@@ -40,9 +42,9 @@ pub struct ShardHeader {
     pub settings: String,
 }
 
-/// One case of a shard.
+/// One case of an open-loop shard.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct ShardCase {
+pub(super) struct ShardCase {
     /// Its place in the whole set.
     index: usize,
     /// What the totals need of its truth.
@@ -53,6 +55,61 @@ struct ShardCase {
     accuracy: Vec<Option<Accuracy>>,
     /// What each predictor masked.
     masked: Vec<Option<SceneFlags>>,
+}
+
+/// A shard's cases: open-loop records, or closed-loop rollouts.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub(super) enum ShardCases {
+    /// One-shot scores.
+    OpenLoop(Vec<ShardCase>),
+    /// Rollouts, with the run's replan interval.
+    ClosedLoop {
+        /// Time between replans, s.
+        replan_s: f32,
+        /// Each case's place in the whole set and its rollout record per predictor.
+        rollouts: Vec<(usize, Vec<RolloutRecord>)>,
+    },
+}
+
+impl ShardCases {
+    /// The open-loop cases of `scored`.
+    pub(super) fn open_loop(scored: &Scored) -> Self {
+        ShardCases::OpenLoop(
+            scored
+                .cases
+                .iter()
+                .map(|c| ShardCase {
+                    index: c.index,
+                    tally: c.tally,
+                    accuracy: c.records.iter().map(|r| r.accuracy().copied()).collect(),
+                    records: c.records.clone(),
+                    masked: c.masked.clone(),
+                })
+                .collect(),
+        )
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            ShardCases::OpenLoop(cases) => cases.len(),
+            ShardCases::ClosedLoop { rollouts, .. } => rollouts.len(),
+        }
+    }
+}
+
+/// What a shard's cases are once read back.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ShardPart {
+    /// One-shot scores, accuracies restored.
+    OpenLoop(Scored),
+    /// Rollouts.
+    ClosedLoop {
+        /// Time between replans, s.
+        replan_s: f32,
+        /// The rollouts.
+        rolled: RolledOut,
+    },
 }
 
 /// A shard's file: its header, the run's settings the results file names, and its cases.
@@ -76,7 +133,7 @@ pub struct ShardFile {
     pub skipped: BTreeMap<String, usize>,
     /// Indices of this shard's cases skipped for a parked ego.
     pub parked: Vec<usize>,
-    cases: Vec<ShardCase>,
+    cases: ShardCases,
 }
 
 /// FNV-1a of a run's settings text, as 16 hex digits.
@@ -84,44 +141,41 @@ pub fn settings_hash(settings: &str) -> String {
     format!("{:016x}", scenarios::seed::id_hash(settings))
 }
 
+/// What every shard file of a run says of it besides its cases.
+pub(super) struct ShardOf<'a> {
+    /// The shard and the run's settings text.
+    pub run: &'a ShardRun,
+    /// The run's task, reactor and seed.
+    pub settings: EvalSettings,
+    /// Where the cases came from.
+    pub source: &'a str,
+    /// Cases of the whole set.
+    pub set_cases: usize,
+    /// What the whole set skipped before the loop, by reason name.
+    pub skipped: BTreeMap<String, usize>,
+    /// The predictors, in run order.
+    pub predictors: Vec<String>,
+}
+
 impl ShardFile {
-    /// The file of `run`'s shard, which scored `scored` of a set of `set_cases` cases.
-    pub(super) fn new(
-        run: &ShardRun,
-        settings: &EvalSettings,
-        source: &str,
-        set_cases: usize,
-        skipped: BTreeMap<String, usize>,
-        predictors: Vec<String>,
-        scored: &Scored,
-    ) -> Self {
-        let cases = scored
-            .cases
-            .iter()
-            .map(|c| ShardCase {
-                index: c.index,
-                tally: c.tally,
-                accuracy: c.records.iter().map(|r| r.accuracy().copied()).collect(),
-                records: c.records.clone(),
-                masked: c.masked.clone(),
-            })
-            .collect::<Vec<_>>();
+    /// The file of the shard `of`, with its `cases` and the indices of its `parked` ones.
+    pub(super) fn new(of: ShardOf<'_>, cases: ShardCases, parked: Vec<usize>) -> Self {
         Self {
             header: ShardHeader {
-                shard: run.shard,
+                shard: of.run.shard,
                 cases: cases.len(),
-                set_cases,
-                settings_hash: settings_hash(&run.settings),
-                settings: run.settings.clone(),
+                set_cases: of.set_cases,
+                settings_hash: settings_hash(&of.run.settings),
+                settings: of.run.settings.clone(),
             },
-            task: settings.task,
-            reactor: settings.reactor,
-            seed: settings.seed,
-            data: source.to_owned(),
-            case_records: run.case_records,
-            predictors,
-            skipped,
-            parked: scored.parked.clone(),
+            task: of.settings.task,
+            reactor: of.settings.reactor,
+            seed: of.settings.seed,
+            data: of.source.to_owned(),
+            case_records: of.run.case_records,
+            predictors: of.predictors,
+            skipped: of.skipped,
+            parked,
             cases,
         }
     }
@@ -136,14 +190,28 @@ impl ShardFile {
     }
 
     /// Indices in the whole set of the cases this shard evaluated, in order.
-    pub fn case_indices(&self) -> impl Iterator<Item = usize> + '_ {
-        self.cases.iter().map(|c| c.index)
+    pub fn case_indices(&self) -> Vec<usize> {
+        match &self.cases {
+            ShardCases::OpenLoop(cases) => cases.iter().map(|c| c.index).collect(),
+            ShardCases::ClosedLoop { rollouts, .. } => rollouts.iter().map(|r| r.0).collect(),
+        }
     }
 
-    /// Its cases as the loop scored them, accuracies restored, by ascending index.
-    pub fn into_scored(self) -> Scored {
-        let cases = self
-            .cases
+    /// Its cases as the loop left them, by ascending index (open-loop accuracies restored).
+    pub fn into_part(self) -> ShardPart {
+        let cases = match self.cases {
+            ShardCases::ClosedLoop { replan_s, rollouts } => {
+                return ShardPart::ClosedLoop {
+                    replan_s,
+                    rolled: RolledOut {
+                        cases: rollouts,
+                        parked: self.parked,
+                    },
+                };
+            }
+            ShardCases::OpenLoop(cases) => cases,
+        };
+        let cases = cases
             .into_iter()
             .map(|c| ScoredCase {
                 index: c.index,
@@ -163,10 +231,10 @@ impl ShardFile {
                 masked: c.masked,
             })
             .collect();
-        Scored {
+        ShardPart::OpenLoop(Scored {
             cases,
             parked: self.parked,
-        }
+        })
     }
 
     /// Writes the file to `path` atomically, the header first, every float exact.

@@ -1,5 +1,6 @@
 //! `sim merge`: the shard files of one run back into its results, every count and metric
-//! computed from the merged case records in the single run's case order ([`tally`]), never
+//! computed from the merged case records in the single run's case order ([`tally`]; closed
+//! loop: [`RolledOut::results`]), never
 //! averaged over shards. The shards are checked first, and nothing is merged when they are
 //! not all there, each once, of one run.
 
@@ -7,8 +8,10 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::super::evaluate::{Scored, tally};
-use super::super::results::{CaseRecords, RunResults};
-use super::file::ShardFile;
+use super::super::results::CaseRecords;
+use super::super::rollout::{RolledOut, RolloutSettings};
+use super::super::run::RunOutcome;
+use super::file::{ShardFile, ShardPart};
 use crate::{Error, Result};
 
 fn refuse(reason: String) -> Error {
@@ -24,11 +27,11 @@ fn names<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> String {
         .join(", ")
 }
 
-/// The results of the run whose shard files are at `paths` (any order), and where its case
-/// records go. Refuses, naming the files, shards of different runs (another settings hash,
+/// The results of the run whose shard files are at `paths` (any order; open or closed loop),
+/// and where its case records go. Refuses, naming the files, shards of different runs (another settings hash,
 /// shard count, source or skip count), a shard given twice, missing shards, and shards whose
 /// cases do not cover the set once each.
-pub fn merge(paths: &[PathBuf]) -> Result<(RunResults, CaseRecords)> {
+pub fn merge(paths: &[PathBuf]) -> Result<(RunOutcome, CaseRecords)> {
     let Some(first_path) = paths.first() else {
         return Err(refuse("no shard files given".into()));
     };
@@ -92,7 +95,11 @@ pub fn merge(paths: &[PathBuf]) -> Result<(RunResults, CaseRecords)> {
     let set_cases = first.header.set_cases;
     let mut seen = vec![false; set_cases];
     for (path, file) in paths.iter().zip(&files) {
-        for index in file.case_indices().chain(file.parked.iter().copied()) {
+        for index in file
+            .case_indices()
+            .into_iter()
+            .chain(file.parked.iter().copied())
+        {
             match seen.get_mut(index) {
                 Some(s) if !*s => *s = true,
                 _ => {
@@ -117,16 +124,41 @@ pub fn merge(paths: &[PathBuf]) -> Result<(RunResults, CaseRecords)> {
         first.predictors.clone(),
         first.case_records,
     );
-    let mut scored = Scored::default();
-    for file in files {
-        let part = file.into_scored();
-        scored.cases.extend(part.cases);
-        scored.parked.extend(part.parked);
+    // One kind in every shard: the mode is part of the settings, whose hashes agree.
+    let mut open = Scored::default();
+    let mut closed: Option<(f32, RolledOut)> = None;
+    for part in files.into_iter().map(ShardFile::into_part) {
+        match part {
+            ShardPart::OpenLoop(part) => {
+                open.cases.extend(part.cases);
+                open.parked.extend(part.parked);
+            }
+            ShardPart::ClosedLoop { replan_s, rolled } => {
+                let (_, all) = closed.get_or_insert_with(|| (replan_s, RolledOut::default()));
+                all.cases.extend(rolled.cases);
+                all.parked.extend(rolled.parked);
+            }
+        }
     }
-    scored.cases.sort_by_key(|c| c.index);
-    scored.parked.sort_unstable();
-    Ok((
-        tally(&settings, &source, skipped, predictors, scored),
-        records,
-    ))
+    let outcome = match closed {
+        None => {
+            open.cases.sort_by_key(|c| c.index);
+            open.parked.sort_unstable();
+            RunOutcome::OpenLoop {
+                results: tally(&settings, &source, skipped, predictors, open),
+                recorded: 0,
+            }
+        }
+        Some((replan_s, mut rolled)) => {
+            rolled.cases.sort_by_key(|c| c.0);
+            rolled.parked.sort_unstable();
+            let rollout =
+                RolloutSettings::new(settings.task, settings.reactor, settings.seed, replan_s)?;
+            RunOutcome::ClosedLoop {
+                results: rolled.results(&rollout, &source, skipped, predictors),
+                recorded: 0,
+            }
+        }
+    };
+    Ok((outcome, records))
 }

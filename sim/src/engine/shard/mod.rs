@@ -1,4 +1,4 @@
-//! Sharded runs: `sim run --shard I/N` evaluates the cases whose id hashes to shard I of N
+//! Sharded runs: `sim run --shard I/N` evaluates (open loop) or rolls out (closed loop) the cases whose id hashes to shard I of N
 //! ([`shard_of`]: a pure function of the id, so every shard agrees on the split without talking
 //! to the others) and writes a shard file ([`file`]); `sim merge` checks that the shards are
 //! all there, once each, of one run, and computes the run's results from their case records
@@ -17,10 +17,12 @@ use serde::{Deserialize, Serialize};
 
 use super::dataset::CaseSet;
 use super::evaluate::{EvalSettings, Scorer, score_cases, skipped_names, tally};
+use super::rollout::{Forecaster, RolloutSettings, roll_out};
 use super::seeds::{Stream, case_seed};
 use crate::{Error, Result};
 
-pub use file::{ShardFile, ShardHeader};
+use file::{ShardCases, ShardOf};
+pub use file::{ShardFile, ShardHeader, ShardPart};
 pub use merge::merge;
 
 /// The variable that gives the shard count beside Kubernetes' `JOB_COMPLETION_INDEX` (set it to
@@ -137,27 +139,38 @@ pub struct ShardRun {
     pub case_records: super::results::CaseRecords,
 }
 
+/// `shard`'s cases of `set` (given their maps when `maps`), their places in the whole set, and
+/// the whole set's size.
+fn shard_set(
+    set: CaseSet,
+    shard: Shard,
+    maps: Option<&MapBudget>,
+) -> Result<(CaseSet, Vec<usize>, usize)> {
+    let set_cases = set.cases.len();
+    let (kept, cases): (Vec<usize>, Vec<_>) = set
+        .cases
+        .into_iter()
+        .enumerate()
+        .filter(|(_, case)| shard.owns(&case.id))
+        .unzip();
+    let mut set = CaseSet { cases, ..set };
+    if let Some(budget) = maps {
+        set = set.with_maps(budget)?;
+    }
+    Ok((set, kept, set_cases))
+}
+
 /// The open-loop scoring of `run.shard`'s cases of `set` with `predictors` (the kept cases
-/// given their maps first when `maps`): its shard file, and the results of its own cases (for
-/// the printed table).
+/// given their maps first when `maps`): its shard file, and the table of its own cases.
 pub fn score_shard(
     set: CaseSet,
     settings: &EvalSettings,
     predictors: &[Scorer],
     run: &ShardRun,
     maps: Option<&MapBudget>,
-) -> Result<(ShardFile, super::RunResults)> {
-    let set_cases = set.cases.len();
-    let (kept, cases): (Vec<usize>, Vec<_>) = set
-        .cases
-        .into_iter()
-        .enumerate()
-        .filter(|(_, case)| run.shard.owns(&case.id))
-        .unzip();
-    let mut set = CaseSet { cases, ..set };
-    if let Some(budget) = maps {
-        set = set.with_maps(budget)?;
-    }
+) -> Result<(ShardFile, String)> {
+    let names: Vec<String> = predictors.iter().map(Scorer::name).collect();
+    let (set, kept, set_cases) = shard_set(set, run.shard, maps)?;
     let (mut scored, _) = score_cases(&set, settings, predictors, &[])?;
     for case in &mut scored.cases {
         case.index = kept[case.index];
@@ -165,19 +178,60 @@ pub fn score_shard(
     for index in &mut scored.parked {
         *index = kept[*index];
     }
-    let names: Vec<String> = predictors.iter().map(Scorer::name).collect();
-    let skipped = skipped_names(&set.skipped);
-    let file = ShardFile::new(
+    let of = ShardOf {
         run,
-        settings,
-        &set.source,
+        settings: *settings,
+        source: &set.source,
         set_cases,
-        skipped.clone(),
-        names.clone(),
-        &scored,
+        skipped: skipped_names(&set.skipped),
+        predictors: names.clone(),
+    };
+    let file = ShardFile::new(of, ShardCases::open_loop(&scored), scored.parked.clone());
+    let own = tally(settings, &set.source, file.skipped.clone(), names, scored);
+    Ok((file, own.table()))
+}
+
+/// The closed-loop rollouts of `run.shard`'s cases of `set` with `forecasters` (the kept cases
+/// given their maps first when `maps`): its shard file, and the table of its own cases.
+pub fn roll_shard(
+    set: CaseSet,
+    settings: &RolloutSettings,
+    forecasters: &[Forecaster],
+    run: &ShardRun,
+    maps: Option<&MapBudget>,
+) -> Result<(ShardFile, String)> {
+    let names: Vec<String> = forecasters.iter().map(Forecaster::name).collect();
+    let eval = EvalSettings {
+        task: settings.task(),
+        reactor: settings.reactor(),
+        seed: settings.seed(),
+    };
+    let (set, kept, set_cases) = shard_set(set, run.shard, maps)?;
+    let (mut rolled, _) = roll_out(&set, settings, forecasters, &[])?;
+    for (index, _) in &mut rolled.cases {
+        *index = kept[*index];
+    }
+    for index in &mut rolled.parked {
+        *index = kept[*index];
+    }
+    let of = ShardOf {
+        run,
+        settings: eval,
+        source: &set.source,
+        set_cases,
+        skipped: skipped_names(&set.skipped),
+        predictors: names.clone(),
+    };
+    let file = ShardFile::new(
+        of,
+        ShardCases::ClosedLoop {
+            replan_s: settings.replan_s(),
+            rollouts: rolled.cases.clone(),
+        },
+        rolled.parked.clone(),
     );
-    let own = tally(settings, &set.source, skipped, names, scored);
-    Ok((file, own))
+    let own = rolled.results(settings, &set.source, file.skipped.clone(), names);
+    Ok((file, own.table()))
 }
 
 #[cfg(test)]
