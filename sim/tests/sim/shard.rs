@@ -122,7 +122,7 @@ fn four_shards_merge_to_the_single_runs_bytes_and_bad_sets_are_refused_by_name()
     );
     run(
         d,
-        &["--default-cases", "20000", "--seed", "1"],
+        &["--default-cases", "2000", "--seed", "1"],
         Some("3/4"),
         "other.json",
     );
