@@ -425,7 +425,7 @@ pub fn score_cases(
                 scored.into_iter().unzip();
             let masked = predictors.iter().map(|p| p.masked_inputs(case)).collect();
             let tally = CaseTally::of(&truth);
-            let detail = keep.then(|| CaseDetail {
+            let detail = keep.then_some(CaseDetail {
                 index,
                 truth,
                 forecasts,
