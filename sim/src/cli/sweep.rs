@@ -6,7 +6,8 @@ use anyhow::Context;
 use planner::Task;
 use predictor::{AccNorm, Backbone, TrainConfig};
 use reactors::ReactorKind;
-use sim::engine::sweep::{SweepAxis, SweepSpec, run_sweep};
+use sim::engine::Shard;
+use sim::engine::sweep::{SweepAxis, SweepSpec, missing_models, run_sweep, train_sweep_shard};
 
 use super::progress::progress;
 use super::train::AgentArgs;
@@ -70,6 +71,16 @@ pub struct SweepArgs {
     out: PathBuf,
     #[command(flatten)]
     agents: AgentArgs,
+    /// Train only shard I (from 0) of N of the models (model i of the sweep's list is shard
+    /// i % N's) into OUT/models, then stop; the same `sim sweep` without it (and with
+    /// --trained) scores them all and writes the tables. Without the flag, Slurm's and
+    /// Kubernetes' job-array variables as for `sim run --shard`.
+    #[arg(long, value_name = "I/N")]
+    shard: Option<Shard>,
+    /// Score only: refuse, naming them, models whose checkpoint is not in OUT/models (the
+    /// last step after `--shard` runs).
+    #[arg(long, conflicts_with = "shard")]
+    trained: bool,
 }
 
 /// Runs `sim sweep`.
@@ -99,7 +110,43 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
         eval_cases: args.eval_cases,
         agents: args.agents.agents(args.task)?,
     };
+    let shard = match args.shard {
+        Some(shard) => Some(shard),
+        None if args.trained => None,
+        None => Shard::from_env(|name| std::env::var(name).ok())?,
+    };
+    if args.trained {
+        let missing = missing_models(&spec, &args.out)?;
+        anyhow::ensure!(
+            missing.is_empty(),
+            "sweep --trained: {} of the models are not in {}: {}",
+            missing.len(),
+            args.out.join("models").display(),
+            missing.join(", ")
+        );
+    }
     let total = sim::engine::sweep::jobs(&spec)?.len();
+    let report = |job: &sim::engine::sweep::SweepJob, took: std::time::Duration, reused: bool| {
+        eprintln!(
+            "{} {} {} alpha {} k {} seed {} in {:.1} s",
+            if reused { "checkpoint of" } else { "trained" },
+            job.reactor,
+            job.kind.name(),
+            job.config.alpha,
+            job.config.k,
+            job.config.seed,
+            took.as_secs_f64()
+        )
+    };
+    if let Some(shard) = shard {
+        let mine = train_sweep_shard(&spec, &args.out, shard, &report)
+            .with_context(|| format!("sweep shard {shard} into {}", args.out.display()))?;
+        eprintln!(
+            "shard {shard}: {mine} of {total} models in {}; score them all with the same sweep, --trained, without --shard",
+            args.out.join("models").display()
+        );
+        return Ok(());
+    }
     eprintln!(
         "sweep over {}: {total} models into {}",
         spec.axis.name(),
@@ -107,18 +154,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<()> {
     );
     let bar = progress(total as u64, "models");
     let results = run_sweep(&spec, &args.out, &|job, took, reused| {
-        bar.suspend(|| {
-            eprintln!(
-                "{} {} {} alpha {} k {} seed {} in {:.1} s",
-                if reused { "checkpoint of" } else { "trained" },
-                job.reactor,
-                job.kind.name(),
-                job.config.alpha,
-                job.config.k,
-                job.config.seed,
-                took.as_secs_f64()
-            )
-        });
+        bar.suspend(|| report(job, took, reused));
         bar.inc(1);
     })
     .with_context(|| format!("sweep into {}", args.out.display()))?;

@@ -1,7 +1,8 @@
 //! The Ray driver, `scripts/ray_run.py`: 4 shards on a local cluster of 3 one-CPU workers merge
 //! to the single run's bytes, and a worker killed during its task (the driver's test hook,
 //! `TIPSIM_RAY_KILL_FIRST`) is retried with the same bytes at the end, while without retries
-//! the run fails and writes nothing.
+//! the run fails and writes nothing; a sweep's models trained one Ray task each are the
+//! unsharded sweep's, bit for bit, and so are its tables.
 //!
 //! The driver needs a Python with Ray: `TIPSIM_RAY_PYTHON` (which `.ci/run` points at the venv
 //! of `scripts/ray_venv.sh`), else `python3`. Without one the tests say so in one line and are
@@ -49,16 +50,29 @@ fn ray_python() -> Option<String> {
 /// `scripts/ray_run.py --shards 4 --local-workers 3 --out DIR/OUT EXTRA -- SIM_ARGS` with the
 /// variables `env`.
 fn driver(python: &str, dir: &Path, out: &str, extra: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut args = vec!["--shards", "4", "--out", out];
+    args.extend_from_slice(extra);
+    ray_run(python, dir, &args, &SIM_ARGS, env)
+}
+
+/// `scripts/ray_run.py --local-workers 3 ARGS -- SIM_ARGS` in `dir` with the variables `env`.
+fn ray_run(
+    python: &str,
+    dir: &Path,
+    args: &[&str],
+    sim_args: &[&str],
+    env: &[(&str, &str)],
+) -> Output {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/ray_run.py");
     let mut command = Command::new(python);
     command
         .current_dir(dir)
         .arg(script)
-        .args(["--shards", "4", "--local-workers", "3", "--out", out])
+        .args(["--local-workers", "3"])
         .args(["--sim", env!("CARGO_BIN_EXE_sim")])
-        .args(extra)
+        .args(args)
         .arg("--")
-        .args(SIM_ARGS);
+        .args(sim_args);
     for var in CLEARED {
         command.env_remove(var);
     }
@@ -134,4 +148,65 @@ fn a_worker_killed_during_its_task_is_retried_and_the_merge_is_identical() {
     assert!(!out.status.success());
     assert!(d.join("lost").exists());
     assert!(!d.join("lost.json").exists());
+}
+
+#[test]
+fn the_ray_driver_trains_a_sweeps_models_one_task_each_and_scores_them() {
+    let Some(python) = ray_python() else { return };
+    let _one = CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A tiny alpha sweep: 3 models (TAP; TIP_P and TIP_Pa at alpha 20), 1 epoch each.
+    let sweep = [
+        "--alpha",
+        "0,20",
+        "--reactor",
+        "idm",
+        "--seeds",
+        "0",
+        "--epochs",
+        "1",
+        "--train-cases",
+        "200",
+        "--validation-cases",
+        "100",
+        "--eval-cases",
+        "400",
+    ];
+    let mut whole = vec!["sweep", "--out", "whole"];
+    whole.extend_from_slice(&sweep);
+    let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
+    command.current_dir(d).args(&whole);
+    for var in CLEARED {
+        command.env_remove(var);
+    }
+    let out = command.output().expect("run sim");
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = ray_run(
+        &python,
+        d,
+        &["--sweep", "--shards", "3", "--out", "ray"],
+        &sweep,
+        &[],
+    );
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // The same three checkpoints, bit for bit, and the same tables.
+    let models = |name: &str| {
+        let mut found: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(d.join(name).join("models"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
+            .map(|p| (PathBuf::from(p.file_name().unwrap()), read(p)))
+            .collect();
+        found.sort();
+        found
+    };
+    assert_eq!(models("ray").len(), 3);
+    assert_eq!(models("ray"), models("whole"));
+    for table in ["tables.md", "summary.csv"] {
+        assert_eq!(
+            read(d.join("ray").join(table)),
+            read(d.join("whole").join(table))
+        );
+    }
 }

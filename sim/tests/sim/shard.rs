@@ -1,7 +1,8 @@
 //! Sharded runs: `sim run --shard I/N` and `sim merge` give the single run's bytes (planning
 //! inline, warning with JSON-lines records, closed-loop rollouts), incomplete, duplicate and foreign shards are
 //! refused by name with nothing written, the shard comes from Slurm's and Kubernetes' job-array
-//! variables, and a plan that cannot be split is refused.
+//! variables, and a plan that cannot be split is refused; a sweep's models trained in shards
+//! are the unsharded sweep's, bit for bit.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -267,4 +268,80 @@ fn closed_loop_shards_merge_to_the_single_runs_bytes() {
         error.contains("open.json") && error.contains("another run"),
         "{error}"
     );
+}
+
+/// `sim sweep` of a tiny alpha sweep (3 models, 1 epoch each) into `dir` with `extra`.
+fn tiny_sweep(dir: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "sweep",
+        "--alpha",
+        "0,20",
+        "--reactor",
+        "idm",
+        "--seeds",
+        "0",
+        "--epochs",
+        "1",
+        "--train-cases",
+        "200",
+        "--validation-cases",
+        "100",
+        "--eval-cases",
+        "400",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    sim_in(dir.parent().unwrap(), &args, &[])
+}
+
+/// The names and bytes of the checkpoints in `dir/models`.
+fn checkpoints(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut found: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("models"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                bytes(p),
+            )
+        })
+        .collect();
+    found.sort();
+    found
+}
+
+#[test]
+fn sweep_shards_train_the_models_the_unsharded_sweep_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let (whole, sharded) = (dir.path().join("whole"), dir.path().join("sharded"));
+    let out = tiny_sweep(&whole, &[]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = tiny_sweep(&sharded, &["--shard", "0/2"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // A shard trains its models and writes no tables; models 0 and 2 of 3 are shard 0's.
+    assert!(!sharded.join("tables.md").exists());
+    assert_eq!(checkpoints(&sharded).len(), 2);
+    // Scoring before every shard is in is refused, naming the missing model.
+    let refused = tiny_sweep(&sharded, &["--trained"]);
+    assert!(!refused.status.success());
+    let message = text(&refused.stderr);
+    assert!(
+        message.contains("1 of the models") && message.contains(".safetensors"),
+        "{message}"
+    );
+    assert!(!sharded.join("tables.md").exists());
+    let out = tiny_sweep(&sharded, &["--shard", "1/2"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let out = tiny_sweep(&sharded, &["--trained"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    // The same models, bit for bit, and the same tables (runs.csv and sweep.json also hold
+    // the seconds each model trained, which differ).
+    let (a, b) = (checkpoints(&whole), checkpoints(&sharded));
+    assert_eq!(a.len(), 3);
+    assert_eq!(a, b);
+    for name in ["tables.md", "summary.csv"] {
+        assert_eq!(bytes(sharded.join(name)), bytes(whole.join(name)), "{name}");
+    }
 }

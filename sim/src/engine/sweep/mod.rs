@@ -27,5 +27,5 @@ pub mod spec;
 pub mod tables;
 
 pub use report::{SweepResults, SweepRow, TaskScores, mean_sd};
-pub use run::run_sweep;
+pub use run::{missing_models, run_sweep, shard_jobs, train_sweep_shard};
 pub use spec::{AucTask, Axis, ModelKind, SweepAxis, SweepJob, SweepSpec, jobs};

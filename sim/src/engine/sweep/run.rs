@@ -20,6 +20,7 @@ use crate::engine::dataset::{
 };
 use crate::engine::evaluate::{EvalSettings, Scorer, evaluate};
 use crate::engine::predictors::PredictorSpec;
+use crate::engine::shard::Shard;
 use crate::engine::training::{Quiet, TrainingSets, Watch, train_model, training_sets};
 use crate::{Error, Result};
 
@@ -130,36 +131,7 @@ pub fn run_sweep(
     on_trained: &(dyn Fn(&SweepJob, Duration, bool) + Sync),
 ) -> Result<SweepResults> {
     let jobs = jobs(spec)?;
-    let models_dir = dir.join("models");
-    std::fs::create_dir_all(&models_dir).map_err(|error| Error::Write {
-        path: models_dir.clone(),
-        error,
-    })?;
-    // The case sets of each seed (the seed drives the ego choice), shared by its models.
-    let mut sets: BTreeMap<u64, TrainingSets> = BTreeMap::new();
-    for &seed in &spec.seeds {
-        let seed_sets = training_sets(
-            &[],
-            spec.train_cases,
-            spec.validation_cases,
-            seed,
-            &spec.agents,
-        )?
-        .for_backbone(spec.train.backbone)?;
-        sets.insert(seed, seed_sets);
-    }
-    let trained = train_all(&jobs, |job| {
-        let start = Instant::now();
-        let (model, epochs, reused) = train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
-        let took = start.elapsed();
-        on_trained(job, took, reused);
-        Ok(Trained {
-            model,
-            epochs,
-            seconds: took.as_secs_f64(),
-        })
-    })?;
-    drop(sets);
+    let trained = train_jobs(spec, &jobs, dir, on_trained)?;
     let mut rows: Vec<Option<SweepRow>> = vec![None; jobs.len()];
     let mut baselines: Vec<SweepRow> = Vec::new();
     for &seed in &spec.seeds {
@@ -212,6 +184,82 @@ pub fn run_sweep(
         },
         rows: rows.into_iter().flatten().chain(baselines).collect(),
     })
+}
+
+/// Trains (or continues, or reuses) every model of `jobs` into `dir/models`, a few at a time
+/// ([`train_all`]), on the case sets of their seeds.
+fn train_jobs(
+    spec: &SweepSpec,
+    jobs: &[SweepJob],
+    dir: &Path,
+    on_trained: &(dyn Fn(&SweepJob, Duration, bool) + Sync),
+) -> Result<Vec<Trained>> {
+    let models_dir = dir.join("models");
+    std::fs::create_dir_all(&models_dir).map_err(|error| Error::Write {
+        path: models_dir.clone(),
+        error,
+    })?;
+    // The case sets of each seed (the seed drives the ego choice), shared by its models.
+    let mut sets: BTreeMap<u64, TrainingSets> = BTreeMap::new();
+    for seed in jobs.iter().map(|j| j.config.seed) {
+        if sets.contains_key(&seed) {
+            continue;
+        }
+        let seed_sets = training_sets(
+            &[],
+            spec.train_cases,
+            spec.validation_cases,
+            seed,
+            &spec.agents,
+        )?
+        .for_backbone(spec.train.backbone)?;
+        sets.insert(seed, seed_sets);
+    }
+    train_all(jobs, |job| {
+        let start = Instant::now();
+        let (model, epochs, reused) = train_job(job, spec, &sets[&job.config.seed], &models_dir)?;
+        let took = start.elapsed();
+        on_trained(job, took, reused);
+        Ok(Trained {
+            model,
+            epochs,
+            seconds: took.as_secs_f64(),
+        })
+    })
+}
+
+/// The jobs of `shard`: job `i` of the sweep's list ([`jobs`]) is shard `i % N`'s, so N shards
+/// of an M-model sweep hold M/N models each, rounded (one each when N = M).
+pub fn shard_jobs(jobs: Vec<SweepJob>, shard: Shard) -> Vec<SweepJob> {
+    jobs.into_iter()
+        .enumerate()
+        .filter(|(i, _)| i % shard.count == shard.index)
+        .map(|(_, job)| job)
+        .collect()
+}
+
+/// Trains (or continues, or reuses) the models of `shard` of `spec` into `dir/models`, and
+/// nothing else: the unsharded sweep then finds every checkpoint, reuses it, scores the models
+/// and writes the tables ([`run_sweep`], [`missing_models`]). Returns the shard's job count.
+pub fn train_sweep_shard(
+    spec: &SweepSpec,
+    dir: &Path,
+    shard: Shard,
+    on_trained: &(dyn Fn(&SweepJob, Duration, bool) + Sync),
+) -> Result<usize> {
+    let mine = shard_jobs(jobs(spec)?, shard);
+    train_jobs(spec, &mine, dir, on_trained)?;
+    Ok(mine.len())
+}
+
+/// The checkpoints of `spec`'s models that are not in `dir/models` yet (a shard that did not
+/// run, or has not finished), by file name.
+pub fn missing_models(spec: &SweepSpec, dir: &Path) -> Result<Vec<String>> {
+    Ok(jobs(spec)?
+        .iter()
+        .map(|job| job.file_name(spec))
+        .filter(|name| !checkpoint::sidecar_path(&dir.join("models").join(name)).exists())
+        .collect())
 }
 
 /// Scores the models of one (reactor, seed) and the baselines on `eval` under every AUC task
