@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+use sim::engine::RunOutcome;
 use sim::engine::results::{CaseRecords, case_lines_path};
 
 /// Arguments of `sim merge`.
@@ -18,7 +19,8 @@ pub struct MergeArgs {
 
 /// Runs `sim merge`.
 pub fn run(args: &MergeArgs) -> anyhow::Result<()> {
-    let (mut outcome, records) = sim::engine::merge(&args.shards)?;
+    let (merged, records) = sim::engine::merge(&args.shards)?;
+    let mut outcome = RunOutcome::from(merged);
     println!("{}", outcome.table());
     outcome
         .write_json(&args.out, records)

@@ -5,6 +5,7 @@ pub mod agents;
 pub mod dataset;
 pub mod evaluate;
 pub mod oracle;
+pub mod outcome;
 pub mod plan;
 pub mod plot;
 pub mod predictors;
@@ -29,12 +30,13 @@ pub use evaluate::{
     evaluate_detailed, score_cases, tally,
 };
 pub use oracle::Oracle;
+pub use outcome::RunOutcome;
 pub use plan::{Mode, Predictors, RecordRequest, RunData, RunOptions, RunPlan};
 pub use predictors::PredictorSpec;
 pub use recording::{Layout, Recorder};
 pub use results::RunResults;
 pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
-pub use run::{RunOutcome, run};
+pub use run::run;
 pub use shard::{Shard, ShardFile, merge};
 pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};
 pub use training::{TrainProgress, model_name, train_model};

@@ -12,74 +12,16 @@ use scenarios::case_map::MapBudget;
 use super::agents::Agents;
 use super::dataset::{CaseSet, DEFAULT_SET_SEED, load_case_set};
 use super::evaluate::{Scorer, evaluate, evaluate_detailed};
+use super::outcome::RunOutcome;
 use super::plan::{Mode, Predictors, RecordRequest, RunData, RunPlan};
 use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
-use super::results::{CaseRecords, RunResults, Stratified};
-use super::rollout::{ClosedLoopResults, Forecaster, run_closed_loop_detailed};
-use super::shard::{ShardFile, roll_shard, score_shard};
+use super::results::Stratified;
+use super::rollout::{Forecaster, run_closed_loop_detailed};
+use super::shard::{roll_shard, score_shard};
 use super::stratify::draw;
 use super::training::{TrainProgress, train_for_run};
 use crate::Result;
-
-/// What a run measured, and how many cases its recording holds.
-#[derive(Debug)]
-pub enum RunOutcome {
-    /// One-shot scores.
-    OpenLoop {
-        /// The results.
-        results: RunResults,
-        /// Cases recorded (0 without a recording).
-        recorded: usize,
-    },
-    /// One shard's scores or rollouts (`--shard`).
-    Shard {
-        /// What `sim merge` reads of it.
-        file: Box<ShardFile>,
-        /// The printed table of its own cases alone.
-        own: String,
-    },
-    /// Closed-loop rollouts.
-    ClosedLoop {
-        /// The results.
-        results: ClosedLoopResults,
-        /// Cases whose rollouts were recorded (0 without a recording).
-        recorded: usize,
-    },
-}
-
-impl RunOutcome {
-    /// The printed summary.
-    pub fn table(&self) -> String {
-        match self {
-            RunOutcome::OpenLoop { results, .. } => results.table(),
-            RunOutcome::Shard { file, own } => format!(
-                "shard {} ({} of {} cases; the metrics of these alone: `sim merge` gives the run's)\n{}",
-                file.header.shard, file.header.cases, file.header.set_cases, own
-            ),
-            RunOutcome::ClosedLoop { results, .. } => results.table(),
-        }
-    }
-
-    /// What the recording holds, in words: `N cases` or `N rollouts`.
-    pub fn recorded(&self) -> String {
-        match self {
-            RunOutcome::OpenLoop { recorded, .. } => format!("{recorded} cases"),
-            RunOutcome::Shard { .. } => "0 cases".into(),
-            RunOutcome::ClosedLoop { recorded, .. } => format!("{recorded} rollouts"),
-        }
-    }
-
-    /// Writes `results.json` atomically, its case records as `records` says (a shard: its
-    /// shard file, which keeps them for the merge).
-    pub fn write_json(&mut self, path: &Path, records: CaseRecords) -> std::io::Result<()> {
-        match self {
-            RunOutcome::OpenLoop { results, .. } => results.write_json(path, records),
-            RunOutcome::Shard { file, .. } => file.write(path),
-            RunOutcome::ClosedLoop { results, .. } => results.write_json(path, records),
-        }
-    }
-}
 
 /// Indices of the cases to record: the first `count` of the set whose id contains `filter`.
 fn recorded_cases(set: &CaseSet, record: Option<&RecordRequest>) -> Vec<usize> {

@@ -39,3 +39,41 @@ pub fn python_with(var: &str, modules: &str, hint: &str) -> Option<String> {
     eprintln!("skipped: {why} (set {var} to a Python that can: {hint})");
     None
 }
+
+/// The built-in predictors as `sim run` arguments: they need no training.
+pub const BUILT_IN: [&str; 6] = [
+    "--predictor",
+    "log",
+    "--predictor",
+    "blind",
+    "--predictor",
+    "cv",
+];
+
+/// The job-array variables a shard reads (`sim run --shard`'s fallback), for a test to clear.
+pub const JOB_ARRAY_VARS: [&str; 5] = [
+    "SLURM_ARRAY_TASK_ID",
+    "SLURM_ARRAY_TASK_MIN",
+    "SLURM_ARRAY_TASK_COUNT",
+    "JOB_COMPLETION_INDEX",
+    "TIPSIM_SHARD_COUNT",
+];
+
+/// The names and bytes of the checkpoints in `dir/models`, by name.
+pub fn checkpoints(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut found: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("models"))
+        .expect("a models folder")
+        .map(|e| e.expect("a folder entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
+        .map(|p| {
+            let name = p
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned();
+            (name, std::fs::read(&p).expect("a checkpoint"))
+        })
+        .collect();
+    found.sort();
+    found
+}

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::common::{python_with, sim, text};
+use crate::common::{BUILT_IN, python_with, sim, text};
 
 /// The Python that runs the check, or `None` (after saying why) when it cannot run here.
 fn python() -> Option<String> {
@@ -25,14 +25,7 @@ fn run(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
     let out = dir.join(format!("{name}.json"));
     let mut all = vec!["run", "--out", out.to_str().unwrap()];
     all.extend_from_slice(args);
-    all.extend_from_slice(&[
-        "--predictor",
-        "log",
-        "--predictor",
-        "blind",
-        "--predictor",
-        "cv",
-    ]);
+    all.extend_from_slice(&BUILT_IN);
     let output = sim(&all);
     assert!(output.status.success(), "{}", text(&output.stderr));
     out

@@ -12,32 +12,28 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::Mutex;
 
-use crate::common::{python_with, text};
+use crate::common::{BUILT_IN, JOB_ARRAY_VARS, checkpoints, python_with, text};
+use crate::shard::THREE_MODELS;
+use crate::studies::TINY;
 
 /// One local cluster at a time.
 static CLUSTER: Mutex<()> = Mutex::new(());
 
 /// The run the tests shard: the built-in predictors (a sharded run needs named ones).
-const SIM_ARGS: [&str; 8] = [
-    "--default-cases",
-    "4000",
-    "--predictor",
-    "log",
-    "--predictor",
-    "blind",
-    "--predictor",
-    "cv",
-];
+fn sim_args() -> Vec<&'static str> {
+    let mut args = vec!["--default-cases", "4000"];
+    args.extend_from_slice(&BUILT_IN);
+    args
+}
 
-/// Variables that would change what the driver or a shard does, cleared for every run.
-const CLEARED: [&str; 6] = [
-    "TIPSIM_RAY_KILL_FIRST",
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_COUNT",
-    "JOB_COMPLETION_INDEX",
-    "TIPSIM_SHARD_COUNT",
-];
+/// Variables that would change what the driver or a shard does, cleared for every run: the
+/// kill hook here, and the job-array variables.
+fn clear(command: &mut Command) {
+    command.env_remove("TIPSIM_RAY_KILL_FIRST");
+    for var in JOB_ARRAY_VARS {
+        command.env_remove(var);
+    }
+}
 
 fn ray_python() -> Option<String> {
     python_with(
@@ -52,7 +48,7 @@ fn ray_python() -> Option<String> {
 fn driver(python: &str, dir: &Path, out: &str, extra: &[&str], env: &[(&str, &str)]) -> Output {
     let mut args = vec!["--shards", "4", "--out", out];
     args.extend_from_slice(extra);
-    ray_run(python, dir, &args, &SIM_ARGS, env)
+    ray_run(python, dir, &args, &sim_args(), env)
 }
 
 /// `scripts/ray_run.py --local-workers 3 ARGS -- SIM_ARGS` in `dir` with the variables `env`.
@@ -73,9 +69,7 @@ fn ray_run(
         .args(args)
         .arg("--")
         .args(sim_args);
-    for var in CLEARED {
-        command.env_remove(var);
-    }
+    clear(&mut command);
     command.envs(env.iter().copied());
     command.output().expect("run scripts/ray_run.py")
 }
@@ -86,10 +80,8 @@ fn single_run(dir: &Path) -> Vec<u8> {
     let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
     command
         .args(["run", "--out", out.to_str().unwrap()])
-        .args(SIM_ARGS);
-    for var in CLEARED {
-        command.env_remove(var);
-    }
+        .args(sim_args());
+    clear(&mut command);
     let result = command.output().expect("run sim");
     assert!(result.status.success(), "{}", text(&result.stderr));
     std::fs::read(out).unwrap()
@@ -156,30 +148,12 @@ fn the_ray_driver_trains_a_sweeps_models_one_task_each_and_scores_them() {
     let _one = CLUSTER.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    // A tiny alpha sweep: 3 models (TAP; TIP_P and TIP_Pa at alpha 20), 1 epoch each.
-    let sweep = [
-        "--alpha",
-        "0,20",
-        "--reactor",
-        "idm",
-        "--seeds",
-        "0",
-        "--epochs",
-        "1",
-        "--train-cases",
-        "200",
-        "--validation-cases",
-        "100",
-        "--eval-cases",
-        "400",
-    ];
+    let sweep: Vec<&str> = THREE_MODELS.iter().chain(&TINY).copied().collect();
     let mut whole = vec!["sweep", "--out", "whole"];
     whole.extend_from_slice(&sweep);
     let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
     command.current_dir(d).args(&whole);
-    for var in CLEARED {
-        command.env_remove(var);
-    }
+    clear(&mut command);
     let out = command.output().expect("run sim");
     assert!(out.status.success(), "{}", text(&out.stderr));
     let out = ray_run(
@@ -191,18 +165,8 @@ fn the_ray_driver_trains_a_sweeps_models_one_task_each_and_scores_them() {
     );
     assert!(out.status.success(), "{}", text(&out.stderr));
     // The same three checkpoints, bit for bit, and the same tables.
-    let models = |name: &str| {
-        let mut found: Vec<(PathBuf, Vec<u8>)> = std::fs::read_dir(d.join(name).join("models"))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
-            .map(|p| (PathBuf::from(p.file_name().unwrap()), read(p)))
-            .collect();
-        found.sort();
-        found
-    };
-    assert_eq!(models("ray").len(), 3);
-    assert_eq!(models("ray"), models("whole"));
+    assert_eq!(checkpoints(&d.join("ray")).len(), 3);
+    assert_eq!(checkpoints(&d.join("ray")), checkpoints(&d.join("whole")));
     for table in ["tables.md", "summary.csv"] {
         assert_eq!(
             read(d.join("ray").join(table)),

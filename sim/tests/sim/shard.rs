@@ -7,33 +7,14 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use crate::common::text;
-
-/// The built-in predictors only: a sharded run needs named ones, and these take no training.
-const PREDICTORS: [&str; 6] = [
-    "--predictor",
-    "log",
-    "--predictor",
-    "blind",
-    "--predictor",
-    "cv",
-];
-
-/// The job-array variables a shard reads, cleared from every command here so that a test run
-/// inside a Slurm or Kubernetes job sees only what the test sets.
-const SHARD_VARS: [&str; 5] = [
-    "SLURM_ARRAY_TASK_ID",
-    "SLURM_ARRAY_TASK_MIN",
-    "SLURM_ARRAY_TASK_COUNT",
-    "JOB_COMPLETION_INDEX",
-    "TIPSIM_SHARD_COUNT",
-];
+use crate::common::{BUILT_IN, JOB_ARRAY_VARS, checkpoints, text};
+use crate::studies::tiny_sweep;
 
 /// `sim ARGS` in `dir` with the variables `env` (and no other shard variable).
 fn sim_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
     command.current_dir(dir).args(args);
-    for var in SHARD_VARS {
+    for var in JOB_ARRAY_VARS {
         command.env_remove(var);
     }
     command.envs(env.iter().copied());
@@ -50,7 +31,7 @@ fn ok(dir: &Path, args: &[&str], env: &[(&str, &str)]) {
 fn run(dir: &Path, args: &[&str], shard: Option<&str>, out: &str) {
     let mut all = vec!["run", "--out", out];
     all.extend_from_slice(args);
-    all.extend_from_slice(&PREDICTORS);
+    all.extend_from_slice(&BUILT_IN);
     if let Some(shard) = shard {
         all.extend_from_slice(&["--shard", shard]);
     }
@@ -182,7 +163,7 @@ fn the_shard_comes_from_slurm_or_kubernetes_variables() {
     let run_env = |env: &[(&str, &str)]| {
         let mut all = vec!["run"];
         all.extend_from_slice(&args);
-        all.extend_from_slice(&PREDICTORS);
+        all.extend_from_slice(&BUILT_IN);
         sim_in(d, &all, env)
     };
     run(d, &args, Some("1/2"), "flag.json");
@@ -204,7 +185,7 @@ fn the_shard_comes_from_slurm_or_kubernetes_variables() {
     // The flag wins over the variables.
     let mut flagged = vec!["run", "--out", "flagged.json", "--shard", "1/2"];
     flagged.extend_from_slice(&args);
-    flagged.extend_from_slice(&PREDICTORS);
+    flagged.extend_from_slice(&BUILT_IN);
     ok(
         d,
         &flagged,
@@ -270,61 +251,22 @@ fn closed_loop_shards_merge_to_the_single_runs_bytes() {
     );
 }
 
-/// `sim sweep` of a tiny alpha sweep (3 models, 1 epoch each) into `dir` with `extra`.
-fn tiny_sweep(dir: &Path, extra: &[&str]) -> Output {
-    let mut args = vec![
-        "sweep",
-        "--alpha",
-        "0,20",
-        "--reactor",
-        "idm",
-        "--seeds",
-        "0",
-        "--epochs",
-        "1",
-        "--train-cases",
-        "200",
-        "--validation-cases",
-        "100",
-        "--eval-cases",
-        "400",
-        "--out",
-        dir.to_str().unwrap(),
-    ];
-    args.extend_from_slice(extra);
-    sim_in(dir.parent().unwrap(), &args, &[])
-}
-
-/// The names and bytes of the checkpoints in `dir/models`.
-fn checkpoints(dir: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut found: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir.join("models"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "safetensors"))
-        .map(|p| {
-            (
-                p.file_name().unwrap().to_string_lossy().into_owned(),
-                bytes(p),
-            )
-        })
-        .collect();
-    found.sort();
-    found
-}
+/// The axis of a tiny alpha sweep of 3 models: TAP, and TIP_P and TIP_Pa at alpha 20.
+pub(crate) const THREE_MODELS: [&str; 6] = ["--alpha", "0,20", "--reactor", "idm", "--seeds", "0"];
 
 #[test]
 fn sweep_shards_train_the_models_the_unsharded_sweep_trains() {
     let dir = tempfile::tempdir().unwrap();
     let (whole, sharded) = (dir.path().join("whole"), dir.path().join("sharded"));
-    let out = tiny_sweep(&whole, &[]);
+    let out = tiny_sweep(&whole, &THREE_MODELS, &[]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let out = tiny_sweep(&sharded, &["--shard", "0/2"]);
+    let out = tiny_sweep(&sharded, &THREE_MODELS, &["--shard", "0/2"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     // A shard trains its models and writes no tables; models 0 and 2 of 3 are shard 0's.
     assert!(!sharded.join("tables.md").exists());
     assert_eq!(checkpoints(&sharded).len(), 2);
     // Scoring before every shard is in is refused, naming the missing model.
-    let refused = tiny_sweep(&sharded, &["--trained"]);
+    let refused = tiny_sweep(&sharded, &THREE_MODELS, &["--trained"]);
     assert!(!refused.status.success());
     let message = text(&refused.stderr);
     assert!(
@@ -332,9 +274,9 @@ fn sweep_shards_train_the_models_the_unsharded_sweep_trains() {
         "{message}"
     );
     assert!(!sharded.join("tables.md").exists());
-    let out = tiny_sweep(&sharded, &["--shard", "1/2"]);
+    let out = tiny_sweep(&sharded, &THREE_MODELS, &["--shard", "1/2"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let out = tiny_sweep(&sharded, &["--trained"]);
+    let out = tiny_sweep(&sharded, &THREE_MODELS, &["--trained"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
     // The same models, bit for bit, and the same tables (runs.csv and sweep.json also hold
     // the seconds each model trained, which differ).

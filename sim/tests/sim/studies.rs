@@ -11,22 +11,24 @@ pub(crate) fn read(dir: &Path, name: &str) -> String {
     std::fs::read_to_string(dir.join(name)).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-/// A tiny sweep (one epoch on a few hundred cases) into `out`, with `extra` arguments.
+/// What makes a sweep tiny: one epoch on a few hundred cases.
+pub(crate) const TINY: [&str; 8] = [
+    "--epochs",
+    "1",
+    "--train-cases",
+    "200",
+    "--validation-cases",
+    "100",
+    "--eval-cases",
+    "400",
+];
+
+/// A tiny sweep ([`TINY`]) into `out`, with `extra` arguments.
 pub(crate) fn tiny_sweep(out: &Path, axis: &[&str], extra: &[&str]) -> Output {
     let mut args = vec!["sweep"];
     args.extend_from_slice(axis);
-    args.extend_from_slice(&[
-        "--epochs",
-        "1",
-        "--train-cases",
-        "200",
-        "--validation-cases",
-        "100",
-        "--eval-cases",
-        "400",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    args.extend_from_slice(&TINY);
+    args.extend_from_slice(&["--out", out.to_str().unwrap()]);
     args.extend_from_slice(extra);
     sim(&args)
 }

@@ -9,10 +9,20 @@ use std::path::{Path, PathBuf};
 
 use super::super::evaluate::{Scored, tally};
 use super::super::results::CaseRecords;
+use super::super::results::RunResults;
+use super::super::rollout::ClosedLoopResults;
 use super::super::rollout::{RolledOut, RolloutSettings};
-use super::super::run::RunOutcome;
 use super::file::{ShardFile, ShardPart};
 use crate::{Error, Result};
+
+/// A merged run's results.
+#[derive(Debug)]
+pub enum Merged {
+    /// One-shot scores.
+    OpenLoop(RunResults),
+    /// Closed-loop rollouts.
+    ClosedLoop(ClosedLoopResults),
+}
 
 fn refuse(reason: String) -> Error {
     Error::Merge { reason }
@@ -31,7 +41,7 @@ fn names<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> String {
 /// and where its case records go. Refuses, naming the files, shards of different runs (another settings hash,
 /// shard count, source or skip count), a shard given twice, missing shards, and shards whose
 /// cases do not cover the set once each.
-pub fn merge(paths: &[PathBuf]) -> Result<(RunOutcome, CaseRecords)> {
+pub fn merge(paths: &[PathBuf]) -> Result<(Merged, CaseRecords)> {
     let Some(first_path) = paths.first() else {
         return Err(refuse("no shard files given".into()));
     };
@@ -144,20 +154,14 @@ pub fn merge(paths: &[PathBuf]) -> Result<(RunOutcome, CaseRecords)> {
         None => {
             open.cases.sort_by_key(|c| c.index);
             open.parked.sort_unstable();
-            RunOutcome::OpenLoop {
-                results: tally(&settings, &source, skipped, predictors, open),
-                recorded: 0,
-            }
+            Merged::OpenLoop(tally(&settings, &source, skipped, predictors, open))
         }
         Some((replan_s, mut rolled)) => {
             rolled.cases.sort_by_key(|c| c.0);
             rolled.parked.sort_unstable();
             let rollout =
                 RolloutSettings::new(settings.task, settings.reactor, settings.seed, replan_s)?;
-            RunOutcome::ClosedLoop {
-                results: rolled.results(&rollout, &source, skipped, predictors),
-                recorded: 0,
-            }
+            Merged::ClosedLoop(rolled.results(&rollout, &source, skipped, predictors))
         }
     };
     Ok((outcome, records))

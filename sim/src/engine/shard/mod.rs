@@ -23,7 +23,7 @@ use crate::{Error, Result};
 
 use file::{ShardCases, ShardOf};
 pub use file::{ShardFile, ShardHeader, ShardPart};
-pub use merge::merge;
+pub use merge::{Merged, merge};
 
 /// The variable that gives the shard count beside Kubernetes' `JOB_COMPLETION_INDEX` (set it to
 /// the job's `completions`).
