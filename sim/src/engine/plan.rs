@@ -441,4 +441,59 @@ mod tests {
         let file: RunOptions = toml::from_str("backbone = \"vector\"\n").unwrap();
         assert_eq!(file.backbone, Some(Backbone::Vector));
     }
+
+    #[test]
+    fn a_shard_needs_a_plan_whose_shards_add_up() {
+        let shard = Shard { index: 1, count: 4 };
+        let named = RunOptions {
+            predictors: vec![PredictorSpec::Cv],
+            ..RunOptions::default()
+        };
+        let plan = RunPlan::new(named.clone(), 2, None, None)
+            .unwrap()
+            .sharded(shard)
+            .unwrap();
+        assert_eq!(plan.out(), Path::new("results.shard-1-of-4.json"));
+        let run = plan.shard_run().unwrap();
+        assert_eq!(run.shard, shard);
+        // Every shard of the run has the same settings, whatever its output file.
+        let elsewhere = RunOptions {
+            out: Some(PathBuf::from("elsewhere/s1.json")),
+            ..named.clone()
+        };
+        let other = RunPlan::new(elsewhere, 2, None, None).unwrap();
+        assert_eq!(
+            other.clone().sharded(shard).unwrap().out(),
+            Path::new("elsewhere/s1.json")
+        );
+        assert_eq!(other.settings_text(), run.settings);
+        let seed = RunOptions {
+            seed: Some(1),
+            ..named.clone()
+        };
+        assert_ne!(
+            RunPlan::new(seed, 2, None, None).unwrap().settings_text(),
+            run.settings
+        );
+        // Refused: trained here, a drawn set, a recording.
+        let record = RecordRequest {
+            path: PathBuf::from("r.rrd"),
+            cases: 1,
+            filter: None,
+        };
+        let stratified = RunOptions {
+            stratify: Some(5),
+            ..named.clone()
+        };
+        for plan in [
+            RunPlan::new(RunOptions::default(), 2, None, None),
+            RunPlan::new(stratified, 2, None, None),
+            RunPlan::new(named, 2, None, Some(record)),
+        ] {
+            assert!(matches!(
+                plan.unwrap().sharded(shard),
+                Err(Error::Shard { .. })
+            ));
+        }
+    }
 }
