@@ -10,7 +10,7 @@
 
 use scenarios::ObjectType;
 use scenarios::geometry::{OrientedBox, dot, norm, sub};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Speeds at or below this are standing still, m/s (nuPlan's `stopped_speed_threshold = 5e-02`,
 /// the noise floor of a speed).
@@ -32,7 +32,7 @@ pub struct Mover {
 }
 
 /// nuPlan's kinds of collision (`CollisionType`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CollisionType {
     /// The ego stood still (not its fault).

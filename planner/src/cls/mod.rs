@@ -29,7 +29,7 @@ pub mod lanes;
 pub mod progress;
 pub mod ttc;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Weight of progress along the route (`ego_progress_along_expert_route`, nuPlan: 5).
 pub const PROGRESS_WEIGHT: f64 = 5.0;
@@ -39,7 +39,7 @@ pub const TTC_WEIGHT: f64 = 5.0;
 pub const COMFORT_WEIGHT: f64 = 2.0;
 
 /// The terms of one score: multipliers (0, 0.5 or 1) and weighted metrics (in [0, 1]).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ScoreTerms {
     /// `no_ego_at_fault_collisions` ([`collision::no_at_fault_collisions`]).
     pub no_at_fault_collisions: f64,

@@ -5,6 +5,7 @@ pub mod agents;
 pub mod dataset;
 pub mod evaluate;
 pub mod oracle;
+pub mod outcome;
 pub mod plan;
 pub mod plot;
 pub mod predictors;
@@ -14,6 +15,7 @@ pub mod results;
 pub mod rollout;
 pub mod run;
 pub mod seeds;
+pub mod shard;
 pub mod stratify;
 pub mod sweep;
 pub mod training;
@@ -23,13 +25,18 @@ pub use dataset::{
     CaseSet, DEFAULT_SET_CASES, DEFAULT_SET_SEED, DEFAULT_TRAIN_SEED, DEFAULT_VALIDATION_SEED,
     ScenarioSource, default_case_set, load_case_set, split_for_validation, synthetic_case_set,
 };
-pub use evaluate::{CaseDetail, CaseForecast, EvalSettings, Truth, evaluate, evaluate_detailed};
+pub use evaluate::{
+    CaseDetail, CaseForecast, CaseTally, EvalSettings, Scored, ScoredCase, Truth, evaluate,
+    evaluate_detailed, score_cases, tally,
+};
 pub use oracle::Oracle;
+pub use outcome::RunOutcome;
 pub use plan::{Mode, Predictors, RecordRequest, RunData, RunOptions, RunPlan};
 pub use predictors::PredictorSpec;
 pub use recording::{Layout, Recorder};
 pub use results::RunResults;
 pub use rollout::{ClosedLoopResults, Forecaster, RolloutSettings, run_closed_loop};
-pub use run::{RunOutcome, run};
+pub use run::run;
+pub use shard::{Shard, ShardFile, merge};
 pub use sweep::{SweepAxis, SweepResults, SweepSpec, run_sweep};
 pub use training::{TrainProgress, model_name, train_model};

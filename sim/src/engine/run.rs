@@ -12,59 +12,16 @@ use scenarios::case_map::MapBudget;
 use super::agents::Agents;
 use super::dataset::{CaseSet, DEFAULT_SET_SEED, load_case_set};
 use super::evaluate::{Scorer, evaluate, evaluate_detailed};
+use super::outcome::RunOutcome;
 use super::plan::{Mode, Predictors, RecordRequest, RunData, RunPlan};
 use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
-use super::results::{CaseRecords, RunResults, Stratified};
-use super::rollout::{ClosedLoopResults, Forecaster, run_closed_loop_detailed};
+use super::results::Stratified;
+use super::rollout::{Forecaster, run_closed_loop_detailed};
+use super::shard::{roll_shard, score_shard};
 use super::stratify::draw;
 use super::training::{TrainProgress, train_for_run};
 use crate::Result;
-
-/// What a run measured, and how many cases its recording holds.
-#[derive(Debug)]
-pub enum RunOutcome {
-    /// One-shot scores.
-    OpenLoop {
-        /// The results.
-        results: RunResults,
-        /// Cases recorded (0 without a recording).
-        recorded: usize,
-    },
-    /// Closed-loop rollouts.
-    ClosedLoop {
-        /// The results.
-        results: ClosedLoopResults,
-        /// Cases whose rollouts were recorded (0 without a recording).
-        recorded: usize,
-    },
-}
-
-impl RunOutcome {
-    /// The printed summary.
-    pub fn table(&self) -> String {
-        match self {
-            RunOutcome::OpenLoop { results, .. } => results.table(),
-            RunOutcome::ClosedLoop { results, .. } => results.table(),
-        }
-    }
-
-    /// What the recording holds, in words: `N cases` or `N rollouts`.
-    pub fn recorded(&self) -> String {
-        match self {
-            RunOutcome::OpenLoop { recorded, .. } => format!("{recorded} cases"),
-            RunOutcome::ClosedLoop { recorded, .. } => format!("{recorded} rollouts"),
-        }
-    }
-
-    /// Writes `results.json` atomically, its case records as `records` says.
-    pub fn write_json(&mut self, path: &Path, records: CaseRecords) -> std::io::Result<()> {
-        match self {
-            RunOutcome::OpenLoop { results, .. } => results.write_json(path, records),
-            RunOutcome::ClosedLoop { results, .. } => results.write_json(path, records),
-        }
-    }
-}
 
 /// Indices of the cases to record: the first `count` of the set whose id contains `filter`.
 fn recorded_cases(set: &CaseSet, record: Option<&RecordRequest>) -> Vec<usize> {
@@ -150,8 +107,18 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             for model in trained_models(plan, &plan.agents, recorder.as_mut(), progress)? {
                 predictors.push(Scorer::Predictor(Box::new(model)));
             }
-            if predictors.iter().any(Scorer::needs_map) {
-                set = set.with_maps(&MapBudget::default())?;
+            let budget = MapBudget::default();
+            let maps = predictors.iter().any(Scorer::needs_map).then_some(&budget);
+            if let Some(run) = plan.shard_run() {
+                let set = std::mem::take(&mut set);
+                let (file, own) = score_shard(set, &plan.settings, &predictors, &run, maps)?;
+                return Ok(RunOutcome::Shard {
+                    file: Box::new(file),
+                    own,
+                });
+            }
+            if let Some(budget) = maps {
+                set = set.with_maps(budget)?;
             }
             let (mut results, details) =
                 evaluate_detailed(&set, &plan.settings, &predictors, &recorded)?;
@@ -186,8 +153,21 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             for model in trained_models(plan, &pair, None, progress)? {
                 forecasters.push(Forecaster::Model(Box::new(model)));
             }
-            if forecasters.iter().any(Forecaster::needs_map) {
-                set = set.with_maps(&MapBudget::default())?;
+            let budget = MapBudget::default();
+            let maps = forecasters
+                .iter()
+                .any(Forecaster::needs_map)
+                .then_some(&budget);
+            if let Some(run) = plan.shard_run() {
+                let set = std::mem::take(&mut set);
+                let (file, own) = roll_shard(set, rollout, &forecasters, &run, maps)?;
+                return Ok(RunOutcome::Shard {
+                    file: Box::new(file),
+                    own,
+                });
+            }
+            if let Some(budget) = maps {
+                set = set.with_maps(budget)?;
             }
             let (results, details) =
                 run_closed_loop_detailed(&set, rollout, &forecasters, &recorded)?;

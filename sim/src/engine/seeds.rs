@@ -19,6 +19,9 @@ pub enum Stream {
     Bootstrap = 4,
     /// The order in which `--stratify` draws a class's cases from its pool.
     Stratify = 5,
+    /// Which shard of a sharded run evaluates a case (run seed 0: a case's shard depends on its
+    /// id alone).
+    Shard = 6,
 }
 
 /// The seed of one use for one case of a run.

@@ -9,10 +9,12 @@
 
 use planner::{Accuracy, AccuracyMean, Forecast, accuracy};
 use scenarios::geometry::OrientedBox;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::history::{EGO, OBJECT, RolloutHistory};
+use super::policy::labels;
 use super::score::{RolloutScore, rollout_score};
+use super::settings::PlannerKind;
 use super::state::World;
 
 /// Deceleration beyond which a step counts as hard braking, m/s^2: 3 m/s^2, about 0.3 g, the
@@ -57,7 +59,7 @@ pub fn rms_and_max_abs(x: &[f64]) -> (f64, f64) {
 }
 
 /// The first collision of the ego.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Collision {
     /// Step of the first overlap.
     pub step: usize,
@@ -68,7 +70,7 @@ pub struct Collision {
 }
 
 /// The scores of one rollout.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutMetrics {
     /// The ego's first collision with the object or another agent, if any.
     pub collision: Option<Collision>,
@@ -102,6 +104,7 @@ pub struct RolloutMetrics {
     pub dynamic: Option<Accuracy>,
     /// What was driven after each replan: the chosen candidate's label (the paper's plan kind,
     /// a PDM proposal), or `brake`.
+    #[serde(deserialize_with = "known_labels")]
     pub chosen: Vec<&'static str>,
     /// nuPlan's closed-loop score and its parts ([`RolloutScore`]).
     #[serde(flatten)]
@@ -281,6 +284,22 @@ impl RolloutMetrics {
             others_on_log: 0,
         })
     }
+}
+
+/// Reads [`RolloutMetrics::chosen`] back (a shard file): each label must be one of the
+/// planners' own ([`labels`]), which are static.
+fn known_labels<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<&'static str>, D::Error> {
+    let names = Vec::<String>::deserialize(d)?;
+    names
+        .iter()
+        .map(|n| {
+            [PlannerKind::Paper, PlannerKind::Pdm]
+                .into_iter()
+                .flat_map(labels)
+                .find(|l| l == n)
+                .ok_or_else(|| serde::de::Error::custom(format!("unknown plan label {n:?}")))
+        })
+        .collect()
 }
 
 #[cfg(test)]

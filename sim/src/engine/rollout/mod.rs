@@ -66,7 +66,8 @@ pub use metrics::RolloutMetrics;
 pub use pose::{EgoPose, Pose};
 pub use results::{ClosedLoopResults, PredictorRollouts, Rollout, RolloutRecord};
 pub use run::{
-    CaseRollout, RecordedRollouts, rollout_case, run_closed_loop, run_closed_loop_detailed,
+    CaseRollout, RecordedRollouts, RolledOut, roll_out, rollout_case, run_closed_loop,
+    run_closed_loop_detailed,
 };
 pub use score::RolloutScore;
 pub use settings::{DEFAULT_REPLAN_S, OthersMode, PlannerKind, RolloutSettings};

@@ -6,17 +6,14 @@ use std::path::Path;
 
 use planner::Task;
 use reactors::ReactorKind;
-use scenarios::case::SkipReason;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::aggregates::{Interval, RolloutAggregates, VsOracle, bootstrap_means, headline_series};
 use super::history::RolloutHistory;
 use super::metrics::RolloutMetrics;
 use super::policy::labels;
 use super::settings::{OthersMode, PlannerKind, RolloutSettings};
-use crate::engine::results::{
-    CaseLists, CaseRecords, name_width, reason_name, skipped_line, write_results,
-};
+use crate::engine::results::{CaseLists, CaseRecords, name_width, skipped_line, write_results};
 
 /// One scored rollout.
 #[derive(Debug, Clone)]
@@ -28,7 +25,7 @@ pub struct Rollout {
 }
 
 /// One rollout as results record it (its metrics; the history stays in memory).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutRecord {
     /// Case id.
     pub case_id: String,
@@ -94,13 +91,13 @@ pub struct ClosedLoopResults {
 }
 
 impl ClosedLoopResults {
-    /// The results of a run with `settings` on cases from `data`: each run's aggregates, their
-    /// bootstrap intervals from the run's seed, and each predictor's paired differences from
-    /// the oracle (`log`) when the run has one.
+    /// The results of a run with `settings` on cases from `data`, `skipped` by reason name:
+    /// each run's aggregates, their bootstrap intervals from the run's seed, and each
+    /// predictor's paired differences from the oracle (`log`) when the run has one.
     pub fn new(
         settings: &RolloutSettings,
         data: &str,
-        skipped: &BTreeMap<SkipReason, usize>,
+        skipped: BTreeMap<String, usize>,
         runs: Vec<(String, Vec<RolloutRecord>)>,
     ) -> Self {
         let seed = settings.seed();
@@ -152,7 +149,7 @@ impl ClosedLoopResults {
             others: settings.others(),
             data: data.to_owned(),
             cases: series.first().map_or(0, |s| s[0].len()),
-            skipped: skipped.iter().map(|(r, n)| (reason_name(*r), *n)).collect(),
+            skipped,
             runs,
         }
     }

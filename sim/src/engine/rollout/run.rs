@@ -9,6 +9,7 @@ use rayon::prelude::*;
 use reactors::{Idm, Reactor, ReactorError};
 use scenarios::case::{Case, SkipReason};
 use scenarios::case_map::MapBudget;
+use std::collections::BTreeMap;
 
 use super::advance::{Action, advance};
 use super::forecaster::Forecaster;
@@ -21,6 +22,8 @@ use super::score::rollout_score;
 use super::settings::{OthersMode, PlannerKind, RolloutSettings};
 use super::state::{OtherAgent, SimState, World};
 use crate::engine::dataset::CaseSet;
+use crate::engine::evaluate::skipped_names;
+use crate::engine::results::reason_name;
 use crate::engine::seeds::{Stream, case_seed};
 use crate::{Error, Result};
 
@@ -172,17 +175,75 @@ pub fn run_closed_loop(
 /// recorded; or why the case was skipped.
 type CaseRollouts = std::result::Result<(Vec<RolloutRecord>, Option<RecordedRollouts>), SkipReason>;
 
+/// The cases of a set rolled out, in case order.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RolledOut {
+    /// Each rolled-out case's index in its set (a shard's: in the whole set) and its record
+    /// per forecaster, by ascending index.
+    pub cases: Vec<(usize, Vec<RolloutRecord>)>,
+    /// The cases the loop skipped (a parked ego, a route too short, missing states): index
+    /// and reason, by ascending index.
+    pub skipped: Vec<(usize, SkipReason)>,
+}
+
+impl RolledOut {
+    /// The results of these rollouts by the forecasters `names`, of a run with `settings` on
+    /// cases from `source` that skipped `skipped` (by reason name) before the loop: the
+    /// single run and `sim merge` of its shards both end here.
+    pub fn results(
+        self,
+        settings: &RolloutSettings,
+        source: &str,
+        mut skipped: BTreeMap<String, usize>,
+        names: Vec<String>,
+    ) -> ClosedLoopResults {
+        let mut runs: Vec<Vec<RolloutRecord>> = names.iter().map(|_| Vec::new()).collect();
+        for (_, records) in self.cases {
+            for (run, r) in runs.iter_mut().zip(records) {
+                run.push(r);
+            }
+        }
+        for (_, reason) in self.skipped {
+            *skipped.entry(reason_name(reason)).or_default() += 1;
+        }
+        ClosedLoopResults::new(
+            settings,
+            source,
+            skipped,
+            names.into_iter().zip(runs).collect(),
+        )
+    }
+}
+
 /// [`run_closed_loop`], also returning the rollouts (histories and metrics) of the cases at
 /// `recorded` (indices into `set.cases`, ascending), in case order; skipped cases, which have
 /// no rollout, give none. The other cases' histories are dropped as soon as they are scored.
-/// Each case's world, start and [`RolloutMetrics::unavoidable`] are made once, for all the
-/// forecasters.
 pub fn run_closed_loop_detailed(
     set: &CaseSet,
     settings: &RolloutSettings,
     forecasters: &[Forecaster],
     recorded: &[usize],
 ) -> Result<(ClosedLoopResults, Vec<RecordedRollouts>)> {
+    let (rolled, details) = roll_out(set, settings, forecasters, recorded)?;
+    let results = rolled.results(
+        settings,
+        &set.source,
+        skipped_names(&set.skipped),
+        forecasters.iter().map(Forecaster::name).collect(),
+    );
+    Ok((results, details))
+}
+
+/// Every case of `set` rolled out with every forecaster, cases in parallel (the result is in
+/// case order and does not depend on the number of threads), with the rollouts of the cases
+/// at `recorded` ([`run_closed_loop_detailed`]). Each case's world, start and
+/// [`RolloutMetrics::unavoidable`] are made once, for all the forecasters.
+pub fn roll_out(
+    set: &CaseSet,
+    settings: &RolloutSettings,
+    forecasters: &[Forecaster],
+    recorded: &[usize],
+) -> Result<(RolledOut, Vec<RecordedRollouts>)> {
     let utility = settings.utility();
     let reactor = settings.reactor().reactor();
     let budget = settings.map_budget();
@@ -220,27 +281,16 @@ pub fn run_closed_loop_detailed(
             Ok(Ok((records, detail)))
         })
         .collect::<Result<_>>()?;
-    let mut skipped = set.skipped.clone();
-    let mut runs: Vec<Vec<RolloutRecord>> = forecasters.iter().map(|_| Vec::new()).collect();
+    let mut rolled = RolledOut::default();
     let mut details = Vec::new();
-    for item in per_case {
-        let (records, detail) = match item {
-            Ok(x) => x,
-            Err(reason) => {
-                *skipped.entry(reason).or_default() += 1;
-                continue;
+    for (index, item) in per_case.into_iter().enumerate() {
+        match item {
+            Ok((records, detail)) => {
+                rolled.cases.push((index, records));
+                details.extend(detail);
             }
-        };
-        for (run, r) in runs.iter_mut().zip(records) {
-            run.push(r);
+            Err(reason) => rolled.skipped.push((index, reason)),
         }
-        details.extend(detail);
     }
-    let results = ClosedLoopResults::new(
-        settings,
-        &set.source,
-        &skipped,
-        forecasters.iter().map(Forecaster::name).zip(runs).collect(),
-    );
-    Ok((results, details))
+    Ok((rolled, details))
 }

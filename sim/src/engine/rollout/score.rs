@@ -16,13 +16,13 @@ use planner::cls::lanes::{DIRECTION_WINDOW_S, EgoArea, drivable_area, driving_di
 use planner::cls::progress::{making_progress, progress_ratio};
 use planner::cls::ttc::{is_relevant, time_to_collision_s, ttc_within_bound};
 use scenarios::geometry::{OrientedBox, dist};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::history::{EGO, OBJECT, RolloutHistory};
 use super::state::World;
 
 /// The closed-loop score of one rollout and what it is made of.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RolloutScore {
     /// Whether the ego's box overlapped any other agent's at a simulated step.
     pub collided: bool,
