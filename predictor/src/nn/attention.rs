@@ -456,8 +456,9 @@ impl CustomOp3 for Projected {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::{Device, Var};
-    use rand::{Rng, SeedableRng};
+    use crate::nn::test_support::{assert_all_close, host, random_var};
+    use candle_core::Device;
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
     #[test]
@@ -486,11 +487,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(22);
         let (b, nq, nk, heads, d) = (2, 3, 5, 2, 2);
         let h = heads * d;
-        let mut var = |dims: &[usize]| {
-            let n = dims.iter().product();
-            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
-        };
+        let mut var = |dims: &[usize]| random_var(&mut rng, dims, 1.0);
         let (q, tokens, w, bias) = (
             var(&[b, nq, h]),
             var(&[b, nk, h]),
@@ -521,19 +518,13 @@ mod tests {
                 .unwrap()
                 .backward()
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
             [&q, &tokens, &w, &bias]
                 .into_iter()
                 .map(|v| host(g.get(v.as_tensor()).unwrap()))
                 .chain(std::iter::once(host(&o)))
                 .collect::<Vec<_>>()
         };
-        for (fused, plain) in run(true).iter().zip(run(false).iter()) {
-            assert_eq!(fused.len(), plain.len());
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
-            }
-        }
+        assert_all_close(&run(true), &run(false), 1e-5);
     }
 
     #[test]
@@ -542,11 +533,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(21);
         let (b, nq, nk, heads, d) = (3, 4, 7, 2, 3);
         let h = heads * d;
-        let mut var = |dims: &[usize]| {
-            let n = dims.iter().product();
-            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.5..1.5)).collect();
-            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
-        };
+        let mut var = |dims: &[usize]| random_var(&mut rng, dims, 1.5);
         let (q, kv) = (var(&[b, nq, h]), var(&[b, nk, 2 * h]));
         // Some keys masked in every example, never all; one query in four masked.
         let mask = AttentionMask {
@@ -571,18 +558,12 @@ mod tests {
                 .unwrap()
                 .backward()
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
             [
                 host(&o),
                 host(g.get(q.as_tensor()).unwrap()),
                 host(g.get(kv.as_tensor()).unwrap()),
             ]
         };
-        for (fused, plain) in run(true).iter().zip(run(false).iter()) {
-            assert_eq!(fused.len(), plain.len());
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-5, "{p} vs {q}");
-            }
-        }
+        assert_all_close(&run(true), &run(false), 1e-5);
     }
 }

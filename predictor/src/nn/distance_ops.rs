@@ -511,19 +511,10 @@ pub fn joint_min_distance(a: &Tensor, gap: &Tensor, dims: [usize; 3]) -> Result<
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::test_support::{host, random_var};
     use candle_core::{D, Device, Var};
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
-
-    fn random(shape: &[usize], rng: &mut ChaCha8Rng) -> Var {
-        let n: usize = shape.iter().product();
-        let v: Vec<f32> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
-        Var::from_tensor(&Tensor::from_vec(v, shape, &Device::Cpu).unwrap()).unwrap()
-    }
-
-    fn host(t: &Tensor) -> Vec<f32> {
-        t.flatten_all().unwrap().to_vec1::<f32>().unwrap()
-    }
 
     /// The same norm in elementary tensor operations (candle's autograd as the reference).
     fn norm(d: &Tensor) -> Tensor {
@@ -570,9 +561,9 @@ mod tests {
     fn reduced_distances_match_composed_tensor_ops() {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let (n, k, t) = (3, 4, 5);
-        let a = random(&[n, k, t, 2], &mut rng);
+        let a = random_var(&mut rng, &[n, k, t, 2], 3.0);
         for refs in [1, k] {
-            let b = random(&[n, refs, t, 2], &mut rng);
+            let b = random_var(&mut rng, &[n, refs, t, 2], 3.0);
             let d = norm(&a.broadcast_sub(&b).unwrap());
             let mean = reduced_distance(&a, &b, [n, k, t], Reduce::Mean).unwrap();
             assert_same(&mean, &d.mean(D::Minus1).unwrap(), &[&a, &b]);
@@ -587,7 +578,7 @@ mod tests {
             let whole = reduced_distance(&a, &b, [n, k, t], Reduce::Trajectory).unwrap();
             assert_same(&whole, &composed, &[&a, &b]);
         }
-        let b = random(&[n, 2, t, 2], &mut rng);
+        let b = random_var(&mut rng, &[n, 2, t, 2], 3.0);
         assert!(reduced_distance(&a, &b, [n, k, t], Reduce::Mean).is_err());
     }
 
@@ -595,8 +586,8 @@ mod tests {
     fn path_length_matches_composed_tensor_ops() {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let (n, k, t) = (2, 3, 6);
-        let a = random(&[n, k, t, 2], &mut rng);
-        let start = random(&[n, 2], &mut rng);
+        let a = random_var(&mut rng, &[n, k, t, 2], 3.0);
+        let start = random_var(&mut rng, &[n, 2], 3.0);
         let s = start
             .reshape((n, 1, 1, 2))
             .unwrap()
@@ -617,8 +608,8 @@ mod tests {
     fn joint_min_distance_matches_composed_tensor_ops() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let (n, k, t) = (2, 3, 7);
-        let a = random(&[n, k, t, 2, 2], &mut rng);
-        let gap = random(&[n, 2], &mut rng);
+        let a = random_var(&mut rng, &[n, k, t, 2, 2], 3.0);
+        let gap = random_var(&mut rng, &[n, 2], 3.0);
         let ego = a
             .narrow(3, 0, 1)
             .unwrap()

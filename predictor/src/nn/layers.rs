@@ -285,6 +285,7 @@ pub fn dropout_mask(n: usize, p: f32, rng: Option<&mut ChaCha8Rng>) -> Option<Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::test_support::{assert_all_close, host, random_var};
     use candle_core::{DType, Device};
     use rand::SeedableRng;
 
@@ -317,11 +318,7 @@ mod tests {
         use candle_core::Var;
         let dev = Device::Cpu;
         let mut rng = ChaCha8Rng::seed_from_u64(11);
-        let mut var = |dims: &[usize]| {
-            let n = dims.iter().product();
-            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
-            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
-        };
+        let mut var = |dims: &[usize]| random_var(&mut rng, dims, 1.0);
         let (w, b) = (var(&[9, 5]), var(&[9]));
         // 7 rows for 9 outputs multiply transposed (fewer than 16 rows); 20 rows do not.
         for x in [var(&[7, 5]), var(&[20, 5])] {
@@ -339,17 +336,11 @@ mod tests {
                     .unwrap()
                     .backward()
                     .unwrap();
-                let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
                 let g = |v: &Var| host(grads.get(v.as_tensor()).unwrap());
                 [host(&y), g(&x), g(&w), g(&b)]
             };
             let close = |fused: [Vec<f32>; 4], plain: [Vec<f32>; 4]| {
-                for (fused, plain) in fused.iter().zip(plain.iter()) {
-                    assert_eq!(fused.len(), plain.len());
-                    for (p, q) in fused.iter().zip(plain) {
-                        assert!((p - q).abs() < 1e-4, "{rows} rows: {p} vs {q}");
-                    }
-                }
+                assert_all_close(&fused, &plain, 1e-4);
             };
             close(run(affine), run(affine_unfused));
             // The fused ReLU against candle's affine then relu: some outputs are cut.

@@ -29,3 +29,5 @@ pub mod norm;
 pub mod pointnet;
 pub mod seed;
 pub mod segment;
+#[cfg(test)]
+pub(crate) mod test_support;

@@ -157,19 +157,16 @@ impl CustomOp3 for LayerNormOp {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use candle_core::{DType, Device, Var};
-    use rand::{Rng, SeedableRng};
+    use crate::nn::test_support::{assert_all_close, host, random_var};
+    use candle_core::{DType, Device};
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
     #[test]
     fn fused_layer_norm_matches_candle_values_and_gradients() {
         let dev = Device::Cpu;
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let mut var = |dims: &[usize], spread: f32| {
-            let n = dims.iter().product();
-            let v: Vec<f32> = (0..n).map(|_| rng.random_range(-spread..spread)).collect();
-            Var::from_tensor(&Tensor::from_vec(v, dims, &dev).unwrap()).unwrap()
-        };
+        let mut var = |dims: &[usize], spread: f32| random_var(&mut rng, dims, spread);
         let (x, w, b) = (var(&[3, 5, 8], 3.0), var(&[8], 1.0), var(&[8], 1.0));
         let norm = LayerNorm {
             weight: w.as_tensor().clone(),
@@ -193,7 +190,6 @@ mod tests {
                 .unwrap()
                 .backward()
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
             [
                 host(&y),
                 host(g.get(x.as_tensor()).unwrap()),
@@ -201,12 +197,7 @@ mod tests {
                 host(g.get(b.as_tensor()).unwrap()),
             ]
         };
-        for (fused, plain) in run(true).iter().zip(run(false).iter()) {
-            assert_eq!(fused.len(), plain.len());
-            for (p, q) in fused.iter().zip(plain) {
-                assert!((p - q).abs() < 1e-4, "{p} vs {q}");
-            }
-        }
+        assert_all_close(&run(true), &run(false), 1e-4);
     }
 
     #[test]

@@ -335,9 +335,10 @@ impl CustomOp2 for PointOp {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::nn::test_support::{assert_all_close, host, random_var};
     use candle_core::{DType, Device, Var};
     use candle_nn::VarMap;
-    use rand::{Rng, SeedableRng};
+    use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
     #[test]
@@ -352,11 +353,7 @@ mod tests {
         }
         let segments = Arc::new(s);
         let mut rng = ChaCha8Rng::seed_from_u64(12);
-        let v: Vec<f32> = (0..segments.rows() * 5)
-            .map(|_| rng.random_range(-2.0..2.0))
-            .collect();
-        let x =
-            Var::from_tensor(&Tensor::from_vec(v, (segments.rows(), 5), &dev).unwrap()).unwrap();
+        let x = random_var(&mut rng, &[segments.rows(), 5], 2.0);
         let weights = Tensor::arange(0f32, 28.0, &dev)
             .unwrap()
             .reshape((7, 4))
@@ -377,7 +374,6 @@ mod tests {
                 .unwrap()
                 .backward()
                 .unwrap();
-            let host = |t: &Tensor| t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
             let mut out = vec![host(&y), host(g.get(x.as_tensor()).unwrap())];
             out.extend(
                 vars.iter()
@@ -389,11 +385,6 @@ mod tests {
         assert_eq!(fused.len(), 6);
         // Some pooled maxima are off (0) and some on: both paths are exercised.
         assert!(fused[0].contains(&0.0) && fused[0].iter().any(|&v| v > 0.0));
-        for (f, q) in fused.iter().zip(&plain) {
-            assert_eq!(f.len(), q.len());
-            for (a, b) in f.iter().zip(q) {
-                assert!((a - b).abs() < 1e-5, "{a} vs {b}");
-            }
-        }
+        assert_all_close(&fused, &plain, 1e-5);
     }
 }
