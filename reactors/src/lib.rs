@@ -69,6 +69,21 @@ pub trait Reactor: Send + Sync {
         case_seed: u64,
     ) -> Result<Vec<[f32; 2]>, ReactorError>;
 
+    /// [`Reactor::react`] to each of `plans` (kind and planned future) in order: the same
+    /// answers and the same first error; a reactor may share its per-case work between the
+    /// plans (IDM builds its driver once).
+    fn react_each(
+        &self,
+        case: &Case,
+        plans: &[(PlanKind, &[[f32; 2]])],
+        case_seed: u64,
+    ) -> Result<Vec<Vec<[f32; 2]>>, ReactorError> {
+        plans
+            .iter()
+            .map(|&(kind, plan_xy_m)| self.react(case, kind, plan_xy_m, case_seed))
+            .collect()
+    }
+
     /// The object of `case` as a closed-loop driver ([`ObjectDriver`]), from its current step:
     /// the same behaviour as [`Reactor::react`], one step at a time against the ego's actual
     /// motion. Errors like `react`, or when the reactor has no step-by-step form.

@@ -11,7 +11,6 @@ use serde::{Deserialize, Serialize};
 use crate::case_map::{CaseMap, MapBudget};
 use crate::geometry::dist;
 use crate::interaction::{Relation, analyse_pair};
-use crate::mining::objects_of_interest_pair;
 use crate::model::{ObjectType, RoadMap, Scenario, Track};
 
 /// WOMD's steps per scenario (91 at 10 Hz).
@@ -292,23 +291,138 @@ impl Case {
 /// picked with `rng` (as in the paper); otherwise the vehicle is the ego. The frame is
 /// translated to the centre of the two agents' current positions (the paper's normalisation).
 pub fn build_case(s: &Scenario, rng: &mut impl Rng) -> Result<Case, SkipReason> {
-    s.expect_layout(WOMD_STEPS, WOMD_CURRENT)
-        .map_err(|_| SkipReason::WrongLayout)?;
-    let pair = objects_of_interest_pair(s).ok_or(SkipReason::NoInteractivePair)?;
-    let [a, b] = pair.tracks;
-    let is_vehicle = |i: usize| s.tracks[i].object_type == ObjectType::Vehicle;
-    let (ego, object) = match (is_vehicle(a), is_vehicle(b)) {
-        (true, true) => {
-            if rng.random_bool(0.5) {
-                (a, b)
-            } else {
-                (b, a)
+    CasePair::of(s)?.into_case(rng)
+}
+
+/// Which agent of a [`CasePair`] can be the ego.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EgoChoice {
+    /// Both are vehicles: a seeded coin picks (heads: the first).
+    Coin,
+    /// Only the first is a vehicle.
+    First,
+    /// Only the second is a vehicle.
+    Second,
+}
+
+/// A scenario's interactive pair before the ego is picked: everything its [`Case`] needs, for
+/// either ego the pair allows, so that a case set can be kept without its scenarios and turned
+/// into the cases of any run seed ([`CasePair::into_case`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CasePair {
+    /// The scenario id.
+    pub id: String,
+    /// Mean step period over the log, s.
+    pub step_s: f32,
+    /// Index of the current step.
+    pub current: usize,
+    /// Centre of the pair's current positions, world frame, m (the case frame's origin).
+    pub origin_m: [f64; 2],
+    /// The pair in `objects_of_interest` order, case frame.
+    pub agents: [CaseAgent; 2],
+    /// Which of them can be the ego.
+    pub choice: EgoChoice,
+    /// With agent `i` as the ego: who passes first, or why there is no case (`None` where
+    /// [`CasePair::choice`] rules agent `i` out).
+    pub outcome: [Option<Result<ObjectRelation, SkipReason>>; 2],
+    /// The other tracks valid at the current step, in track order, case frame.
+    pub others: Vec<CaseAgent>,
+    /// Current centre distance of each other track to agent 0 and to agent 1, m (the order in
+    /// which a case keeps them: nearest to its ego first).
+    pub others_distance_m: [Vec<f64>; 2],
+}
+
+impl CasePair {
+    /// The pair of `s`, with the outcome of every ego it allows. Skip reasons that hold for
+    /// every ego (layout, no pair, no vehicle) are errors here.
+    pub fn of(s: &Scenario) -> Result<CasePair, SkipReason> {
+        s.expect_layout(WOMD_STEPS, WOMD_CURRENT)
+            .map_err(|_| SkipReason::WrongLayout)?;
+        let pair = objects_of_interest_tracks(s).ok_or(SkipReason::NoInteractivePair)?;
+        let is_vehicle = |i: usize| s.tracks[i].object_type == ObjectType::Vehicle;
+        let choice = match (is_vehicle(pair[0]), is_vehicle(pair[1])) {
+            (true, true) => EgoChoice::Coin,
+            (true, false) => EgoChoice::First,
+            (false, true) => EgoChoice::Second,
+            (false, false) => return Err(SkipReason::NoVehicle),
+        };
+        let current = s.current_time_index;
+        let allowed = [choice != EgoChoice::Second, choice != EgoChoice::First];
+        let mut outcome = [None, None];
+        for (i, slot) in outcome.iter_mut().enumerate() {
+            if allowed[i] {
+                *slot = Some(relation_of(s, pair[i], pair[1 - i]));
             }
         }
-        (true, false) => (a, b),
-        (false, true) => (b, a),
-        (false, false) => return Err(SkipReason::NoVehicle),
+        let (pa, pb) = (
+            s.tracks[pair[0]].states[current].xy_m(),
+            s.tracks[pair[1]].states[current].xy_m(),
+        );
+        // Any ego gives the same origin: IEEE addition commutes.
+        let origin_m = [(pa[0] + pb[0]) / 2.0, (pa[1] + pb[1]) / 2.0];
+        let (others, others_distance_m) = others_of(s, pair, origin_m);
+        Ok(CasePair {
+            id: s.id.clone(),
+            // The mean step over the log: real timestamps jitter around 0.1 s.
+            step_s: ((s.timestamps_s[WOMD_STEPS - 1] - s.timestamps_s[0]) / (WOMD_STEPS - 1) as f64)
+                as f32,
+            current,
+            origin_m,
+            agents: pair.map(|i| CaseAgent::of(i, &s.tracks[i], origin_m, current)),
+            choice,
+            outcome,
+            others,
+            others_distance_m,
+        })
+    }
+
+    /// The case with the ego this pair allows, drawn with `rng` when both are vehicles (one
+    /// draw, as [`build_case`] always did).
+    pub fn into_case(self, rng: &mut impl Rng) -> Result<Case, SkipReason> {
+        let ego = match self.choice {
+            EgoChoice::Coin => usize::from(!rng.random_bool(0.5)),
+            EgoChoice::First => 0,
+            EgoChoice::Second => 1,
+        };
+        let Some(outcome) = self.outcome[ego] else {
+            unreachable!("CasePair::of fills the outcome of every ego its choice allows")
+        };
+        let relation = outcome?;
+        let mut order: Vec<usize> = (0..self.others.len()).collect();
+        let distance = &self.others_distance_m[ego];
+        order.sort_by(|&a, &b| distance[a].total_cmp(&distance[b]).then(a.cmp(&b)));
+        let mut others: Vec<Option<CaseAgent>> = self.others.into_iter().map(Some).collect();
+        let [a, b] = self.agents;
+        let (ego, object) = if ego == 0 { (a, b) } else { (b, a) };
+        Ok(Case {
+            id: self.id,
+            step_s: self.step_s,
+            current: self.current,
+            ego,
+            object,
+            others: order.into_iter().filter_map(|i| others[i].take()).collect(),
+            relation,
+            origin_m: self.origin_m,
+            map: None,
+        })
+    }
+}
+
+/// The track indices of `objects_of_interest`, when they name two tracks valid together at some
+/// step from the current one on (the pairs [`analyse_pair`] analyses).
+fn objects_of_interest_tracks(s: &Scenario) -> Option<[usize; 2]> {
+    let [a, b] = s.objects_of_interest[..] else {
+        return None;
     };
+    let tracks = [s.track_index(a)?, s.track_index(b)?];
+    let (sa, sb) = (&s.tracks[tracks[0]].states, &s.tracks[tracks[1]].states);
+    (s.current_time_index..s.timestamps_s.len())
+        .any(|t| sa[t].valid && sb[t].valid)
+        .then_some(tracks)
+}
+
+/// The relation with `ego` as the ego, or why the pair gives no case.
+fn relation_of(s: &Scenario, ego: usize, object: usize) -> Result<ObjectRelation, SkipReason> {
     let current = s.current_time_index;
     for &i in &[ego, object] {
         let states = &s.tracks[i].states;
@@ -320,52 +434,36 @@ pub fn build_case(s: &Scenario, rng: &mut impl Rng) -> Result<Case, SkipReason> 
             return Err(SkipReason::IncompleteFuture);
         }
     }
-    let (pe, po) = (
-        s.tracks[ego].states[current].xy_m(),
-        s.tracks[object].states[current].xy_m(),
-    );
-    let origin_m = [(pe[0] + po[0]) / 2.0, (pe[1] + po[1]) / 2.0];
-    let relation = match analyse_pair(s, ego, object).map(|a| a.relation) {
+    Ok(match analyse_pair(s, ego, object).map(|a| a.relation) {
         Some(Relation::FirstPassesFirst) => ObjectRelation::ObjectYields,
         Some(Relation::SecondPassesFirst) => ObjectRelation::ObjectLeads,
         Some(Relation::Following) => ObjectRelation::Following,
         Some(Relation::None) | None => ObjectRelation::None,
-    };
-    Ok(Case {
-        id: s.id.clone(),
-        // The mean step over the log: real timestamps jitter around 0.1 s.
-        step_s: ((s.timestamps_s[WOMD_STEPS - 1] - s.timestamps_s[0]) / (WOMD_STEPS - 1) as f64)
-            as f32,
-        current,
-        ego: CaseAgent::of(ego, &s.tracks[ego], origin_m, current),
-        object: CaseAgent::of(object, &s.tracks[object], origin_m, current),
-        others: others_by_distance(s, [ego, object], origin_m),
-        relation,
-        origin_m,
-        map: None,
     })
 }
 
-/// The tracks other than `pair` that are valid at the current step, in the case frame, nearest
-/// to the ego (`pair[0]`) first.
-fn others_by_distance(s: &Scenario, pair: [usize; 2], origin_m: [f64; 2]) -> Vec<CaseAgent> {
+/// The tracks other than `pair` that are valid at the current step, in track order, case
+/// frame, with their current centre distances to each agent of the pair, m.
+fn others_of(
+    s: &Scenario,
+    pair: [usize; 2],
+    origin_m: [f64; 2],
+) -> (Vec<CaseAgent>, [Vec<f64>; 2]) {
     let current = s.current_time_index;
-    let ego_m = s.tracks[pair[0]].states[current].xy_m();
-    let mut others: Vec<(f64, usize)> = s
-        .tracks
-        .iter()
-        .enumerate()
-        .filter(|&(i, t)| !pair.contains(&i) && t.states[current].valid)
-        .map(|(i, t)| {
-            let p = t.states[current].xy_m();
-            (dist(p, ego_m), i)
-        })
-        .collect();
-    others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    others
-        .into_iter()
-        .map(|(_, i)| CaseAgent::of(i, &s.tracks[i], origin_m, current))
-        .collect()
+    let pair_m = pair.map(|i| s.tracks[i].states[current].xy_m());
+    let mut others = Vec::new();
+    let mut distance_m = [Vec::new(), Vec::new()];
+    for (i, t) in s.tracks.iter().enumerate() {
+        if pair.contains(&i) || !t.states[current].valid {
+            continue;
+        }
+        let p = t.states[current].xy_m();
+        for (d, q) in distance_m.iter_mut().zip(pair_m) {
+            d.push(dist(p, q));
+        }
+        others.push(CaseAgent::of(i, t, origin_m, current));
+    }
+    (others, distance_m)
 }
 
 #[cfg(test)]

@@ -183,7 +183,12 @@ impl IdmDriver {
         let lookahead_m = p.lookahead_m(v, self.ego_length_m);
         let ego_box = EgoBox::of(ego.centre_m, ego.heading_rad, self.ego_half_m, ego.vel_mps);
         let reach_m = self.object.half_length_m + lookahead_m;
-        let here = self.position_m();
+        // Where it is now matters only for traffic (a search along the lane per step).
+        let here = if traffic.is_empty() {
+            [0.0; 2]
+        } else {
+            self.position_m()
+        };
         let others = traffic
             .iter()
             .filter(|f| {

@@ -14,6 +14,25 @@ pub(super) struct Lane {
     pub(super) dir: Vec<[f32; 2]>,
     /// Heading of each segment, rad.
     pub(super) heading_rad: Vec<f32>,
+    /// Bounds of every [`CHUNK_SEGMENTS`] segments but the last, which goes on forever: what the leader
+    /// test skips the ego's far pieces of the corridor by.
+    pub(super) chunks: Vec<Chunk>,
+}
+
+/// Segments per [`Chunk`].
+pub(super) const CHUNK_SEGMENTS: usize = 8;
+
+/// Slack of the far test, m: far more than the rounding of f32 coordinates of a case frame
+/// (a few hundred metres across, 3e-5 m apart), so a skipped piece is one the exact test
+/// would have rejected.
+const FAR_SLACK_M: f32 = 0.05;
+
+/// The bounding box of some consecutive segments and their longest length.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Chunk {
+    lo_m: [f32; 2],
+    hi_m: [f32; 2],
+    longest_m: f32,
 }
 
 impl Lane {
@@ -34,12 +53,52 @@ impl Lane {
             dir.push([d[0] / len, d[1] / len]);
             heading_rad.push(d[1].atan2(d[0]));
         }
+        let bounded = points.len() - 2;
+        let chunks = (0..bounded)
+            .step_by(CHUNK_SEGMENTS)
+            .map(|first| {
+                let end = (first + CHUNK_SEGMENTS).min(bounded);
+                let mut chunk = Chunk {
+                    lo_m: points[first],
+                    hi_m: points[first],
+                    longest_m: 0.0,
+                };
+                for k in first..end {
+                    let q = points[k + 1];
+                    chunk.lo_m = [chunk.lo_m[0].min(q[0]), chunk.lo_m[1].min(q[1])];
+                    chunk.hi_m = [chunk.hi_m[0].max(q[0]), chunk.hi_m[1].max(q[1])];
+                    chunk.longest_m = chunk.longest_m.max(arc_m[k + 1] - arc_m[k]);
+                }
+                chunk
+            })
+            .collect();
         Some(Self {
             line,
             arc_m,
             dir,
             heading_rad,
+            chunks,
         })
+    }
+
+    /// Where the segments after `i` begin that may lie within `reach_m` of `centre_m`: the end
+    /// of `i`'s chunk when no piece of it (a piece is at most half its segment long around a
+    /// point of it) comes within `reach_m` plus its half length; `None` when `i` may.
+    pub(super) fn skip_far(&self, i: usize, centre_m: [f32; 2], reach_m: f32) -> Option<usize> {
+        if i + 1 >= self.segments() {
+            return None;
+        }
+        let chunk = self.chunks.get(i / CHUNK_SEGMENTS)?;
+        let dx = (chunk.lo_m[0] - centre_m[0])
+            .max(centre_m[0] - chunk.hi_m[0])
+            .max(0.0);
+        let dy = (chunk.lo_m[1] - centre_m[1])
+            .max(centre_m[1] - chunk.hi_m[1])
+            .max(0.0);
+        let near_m = reach_m + 0.5 * chunk.longest_m + FAR_SLACK_M;
+        // The chunk's end, which for the last chunk is the unbounded last segment.
+        let end = ((i / CHUNK_SEGMENTS + 1) * CHUNK_SEGMENTS).min(self.segments() - 1);
+        (dx * dx + dy * dy > near_m * near_m).then_some(end)
     }
 
     pub(super) fn segments(&self) -> usize {
@@ -61,5 +120,31 @@ impl Lane {
         } else {
             self.arc_m[i + 1]
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn far_chunks_are_skipped_and_the_last_segment_never() {
+        // 21 points 1 m apart along y = 0: 20 segments, the first 19 in chunks of 8 (x 0-8,
+        // 8-16, 16-19) and the last one going on forever.
+        let line = Polyline::new((0..=20).map(|i| [i as f32, 0.0])).unwrap();
+        let lane = Lane::new(line).unwrap();
+        assert_eq!(lane.chunks.len(), 3);
+        // On the first chunk: searched.
+        assert_eq!(lane.skip_far(0, [4.0, 0.0], 1.0), None);
+        // 1.5 m off it: within 1 m + half a 1 m segment + the slack (1.55 m), searched; 1.6 m
+        // off, skipped to the next chunk, from any of its segments.
+        assert_eq!(lane.skip_far(0, [4.0, 1.5], 1.0), None);
+        assert_eq!(lane.skip_far(0, [4.0, 1.6], 1.0), Some(8));
+        assert_eq!(lane.skip_far(5, [4.0, 10.0], 1.0), Some(8));
+        // The third chunk (x 16-19) is 10 m above and 12 m beside (4, 10): skipped to its end,
+        // the last segment, which is searched.
+        assert_eq!(lane.skip_far(17, [4.0, 10.0], 1.0), Some(19));
+        // The last segment is unbounded: never skipped.
+        assert_eq!(lane.skip_far(19, [100.0, 100.0], 1.0), None);
     }
 }

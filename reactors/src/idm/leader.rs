@@ -9,8 +9,6 @@ use super::lane::Lane;
 pub(super) struct EgoBox {
     /// Its footprint.
     pub(super) body: OrientedBox<f32>,
-    /// Unit heading.
-    pub(super) dir: [f32; 2],
     /// Velocity, m/s.
     pub(super) vel_mps: [f32; 2],
 }
@@ -24,18 +22,27 @@ impl EgoBox {
         half_m: [f32; 2],
         vel_mps: [f32; 2],
     ) -> Self {
-        let (sin, cos) = heading_rad.sin_cos();
         Self {
             body: OrientedBox {
                 centre_m,
                 heading_rad,
                 half_m,
             },
-            dir: [cos, sin],
             vel_mps,
         }
     }
+
+    /// Unit heading (only a box found on the corridor needs it: most steps find none).
+    fn dir(&self) -> [f32; 2] {
+        let (sin, cos) = self.body.heading_rad.sin_cos();
+        [cos, sin]
+    }
 }
+
+/// Gap between the projections of a piece of the corridor and a box on one of the piece's
+/// axes beyond which they are apart, m: far above the rounding of f32 case-frame coordinates
+/// (3e-5 m a few hundred metres out), so the cheap test never disagrees with parry2d's.
+const SEPARATED_M: f32 = 0.01;
 
 /// Sizes of the object that the step needs.
 #[derive(Debug, Clone, Copy)]
@@ -60,7 +67,14 @@ pub(super) fn leader(
     let radius_m = body.radius_m();
     let points = lane.line.points_m();
     let mut i = lane.segment_at(from_m);
+    let mut ego_dir: Option<[f32; 2]> = None;
     while i < lane.segments() && lane.arc_m[i] < to_m {
+        // Whole chunks of the corridor far from the box go at once: each of their pieces
+        // would fail the distance test below.
+        if let Some(next) = lane.skip_far(i, body.centre_m, object.half_width_m + radius_m) {
+            i = next;
+            continue;
+        }
         let lo = from_m.max(lane.arc_m[i]);
         let hi = to_m.min(lane.segment_end_m(i));
         let (p, d) = (points[i], lane.dir[i]);
@@ -81,6 +95,18 @@ pub(super) fn leader(
         if dot(apart, apart) > reach_m * reach_m {
             continue;
         }
+        // The two axes of the piece separate most boxes near the corridor but not on it; a
+        // gap over SEPARATED_M on either means parry2d's test below would find none.
+        let dir = *ego_dir.get_or_insert_with(|| ego.dir());
+        let rel = sub(body.centre_m, centre_m);
+        let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
+        let ego_along_m = body.half_m[0] * along + body.half_m[1] * across;
+        let ego_across_m = body.half_m[0] * across + body.half_m[1] * along;
+        if dot(rel, d).abs() > half_m + ego_along_m + SEPARATED_M
+            || cross(d, rel).abs() > object.half_width_m + ego_across_m + SEPARATED_M
+        {
+            continue;
+        }
         let piece = OrientedBox {
             centre_m,
             heading_rad: lane.heading_rad[seg],
@@ -94,7 +120,7 @@ pub(super) fn leader(
             continue;
         }
         let extent_m =
-            (body.half_m[0] * dot(ego.dir, d)).abs() + (body.half_m[1] * cross(d, ego.dir)).abs();
+            (body.half_m[0] * dot(dir, d)).abs() + (body.half_m[1] * cross(d, dir)).abs();
         let gap_m = ego_s_m - extent_m - (s_m + object.half_length_m);
         return Some((gap_m, dot(ego.vel_mps, d)));
     }

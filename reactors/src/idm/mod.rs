@@ -230,6 +230,31 @@ impl Reactor for Idm {
         Ok(drive(&mut driver, &start, plan_xy_m, case.step_s))
     }
 
+    fn react_each(
+        &self,
+        case: &Case,
+        plans: &[(PlanKind, &[[f32; 2]])],
+        _case_seed: u64,
+    ) -> Result<Vec<Vec<[f32; 2]>>, ReactorError> {
+        // The driver depends on the case alone: built once, cloned for each plan.
+        let mut built: Option<ObjectDriver> = None;
+        plans
+            .iter()
+            .map(|&(_, plan_xy_m)| {
+                check_inputs(case, plan_xy_m)?;
+                if built.is_none() {
+                    built = Some(self.driver_of(case)?);
+                }
+                let driver = built.as_ref().expect("built above");
+                if plan_xy_m.is_empty() {
+                    return Ok(logged_future(case));
+                }
+                let start = EgoStart::of_case(case, plan_xy_m);
+                Ok(drive(&mut driver.clone(), &start, plan_xy_m, case.step_s))
+            })
+            .collect()
+    }
+
     fn driver(&self, case: &Case, _case_seed: u64) -> Result<ObjectDriver, ReactorError> {
         check_inputs(case, &logged_future(case))?;
         self.driver_of(case)

@@ -86,6 +86,10 @@ pub struct GenerateConfig {
     pub background_agents: usize,
 }
 
+/// Version of what [`Generator::scenario`] makes: bump it with any change that alters a
+/// generated scenario, so that caches of generated sets (`sim`'s case cache) are not reused.
+pub const GENERATOR_VERSION: u32 = 1;
+
 /// Most background agents a config may ask for.
 pub const MAX_BACKGROUND_AGENTS: usize = 64;
 

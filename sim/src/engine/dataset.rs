@@ -5,11 +5,12 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use rayon::prelude::*;
-use scenarios::case::{Case, SkipReason, build_case};
+use scenarios::case::{Case, CasePair, SkipReason, build_case};
 use scenarios::case_map::MapBudget;
 use scenarios::synth::{GenerateConfig, Generator, MapSource};
 use scenarios::{RoadMap, Scenario, ScenarioReader};
 
+use super::case_cache;
 use super::seeds::{Stream, case_rng};
 use crate::{Error, Result};
 
@@ -268,7 +269,6 @@ pub fn synthetic_case_set_with_background(
         maps: MapSource::Procedural,
         background_agents,
     };
-    let indices: Vec<u64> = (0..count).collect();
     let source = if background_agents > 0 {
         format!(
             "synthetic set ({count} procedural pairs with {background_agents} background vehicles, generator seed {generator_seed})"
@@ -276,7 +276,49 @@ pub fn synthetic_case_set_with_background(
     } else {
         format!("synthetic set ({count} procedural pairs, generator seed {generator_seed})")
     };
+    if background_agents == 0
+        && count >= case_cache::CACHE_MIN_CASES
+        && let Some(dir) = case_cache::cache_dir()
+    {
+        return cached_case_set(&dir, config, count, run_seed, source);
+    }
+    let indices: Vec<u64> = (0..count).collect();
     synthetic_cases_at(config, &indices, run_seed, source)
+}
+
+/// The first `count` pairs of `config` from the case cache in `dir` ([`super::case_cache`]),
+/// generated and stored there first when the cache has no valid file of them: the same set as
+/// [`synthetic_cases_at`] over `0..count`.
+pub fn cached_case_set(
+    dir: &std::path::Path,
+    config: GenerateConfig,
+    count: u64,
+    run_seed: u64,
+    source: String,
+) -> Result<CaseSet> {
+    let generator = Generator::new(config, &[])?;
+    let path = case_cache::cache_file(dir, config.seed, count);
+    let entries = match case_cache::load(&path, &generator, count) {
+        Some(entries) => entries,
+        None => {
+            let entries: Vec<case_cache::Entry> = (0..count)
+                .into_par_iter()
+                .map(|i| CasePair::of(&generator.scenario(i)))
+                .collect();
+            // The cache only saves time: a folder that cannot be written changes nothing.
+            let _ = case_cache::store(&path, config.seed, &entries);
+            entries
+        }
+    };
+    let cases: Vec<Result<Case, SkipReason>> = entries
+        .into_par_iter()
+        .map(|entry| {
+            let pair = entry?;
+            let mut rng = case_rng(run_seed, &pair.id, Stream::EgoChoice);
+            pair.into_case(&mut rng)
+        })
+        .collect();
+    Ok(set_of(cases, ScenarioSource::Synthetic(config), source))
 }
 
 /// The synthetic pairs of generator `config` at `indices` (in that order), generated in
@@ -292,15 +334,23 @@ pub fn synthetic_cases_at(
         .par_iter()
         .map(|&i| case_of(&generator.scenario(i), run_seed))
         .collect();
+    Ok(set_of(cases, ScenarioSource::Synthetic(config), source))
+}
+
+fn set_of(
+    cases: Vec<Result<Case, SkipReason>>,
+    scenarios: ScenarioSource,
+    source: String,
+) -> CaseSet {
     let mut set = CaseSet {
         source,
-        scenarios: ScenarioSource::Synthetic(config),
+        scenarios,
         ..CaseSet::default()
     };
     for case in cases {
         set.push(case);
     }
-    Ok(set)
+    set
 }
 
 /// Splits a set into training and validation cases by a stable hash of the case id: about one
@@ -382,6 +432,28 @@ mod tests {
         .with_maps(&budget)
         .unwrap_err();
         assert!(e.to_string().contains("has no source"), "{e}");
+    }
+
+    #[test]
+    fn cached_sets_are_the_generated_sets() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = GenerateConfig {
+            seed: 9,
+            maps: MapSource::Procedural,
+            background_agents: 0,
+        };
+        let indices: Vec<u64> = (0..40).collect();
+        for run_seed in [0, 3] {
+            let want = synthetic_cases_at(config, &indices, run_seed, "s".into()).unwrap();
+            // The first call generates and stores, the second reads the file back.
+            for _ in 0..2 {
+                let got = cached_case_set(dir.path(), config, 40, run_seed, "s".into()).unwrap();
+                assert_eq!(got.cases, want.cases);
+                assert_eq!(got.skipped, want.skipped);
+                assert_eq!(got.scenarios, want.scenarios);
+            }
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
     #[test]

@@ -16,7 +16,7 @@ use scenarios::case::{Case, PlanKind, SkipReason};
 use serde::{Deserialize, Serialize};
 
 use super::dataset::CaseSet;
-use super::oracle::{ego_future, truth};
+use super::oracle::{ego_future, truth, truths_of_three};
 use super::results::{
     CaseRecord, Metrics, PlanCaseRecord, PredictorRun, RunResults, WarningCaseRecord,
 };
@@ -159,11 +159,8 @@ pub(crate) fn case_truth(
             if is_parked(&plans) {
                 return Ok(None);
             }
-            let truths = [
-                react(plans[0].kind, &plans[0].xy_m)?,
-                react(plans[1].kind, &plans[1].xy_m)?,
-                react(plans[2].kind, &plans[2].xy_m)?,
-            ];
+            let truths = truths_of_three(reactor, settings.seed, case, &plans)
+                .map_err(Error::reactor(case))?;
             let optimal = optimal_plan(
                 utility,
                 &plans,

@@ -2,6 +2,7 @@
 //! studies, recordings, reports and closed-loop rollouts, and the plan that `sim run` runs.
 
 pub mod agents;
+pub mod case_cache;
 pub mod dataset;
 pub mod evaluate;
 pub mod oracle;

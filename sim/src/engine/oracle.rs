@@ -41,6 +41,32 @@ pub fn truth(
     )
 }
 
+/// [`truth`] of each of `plans`, in order ([`Reactor::react_each`]: the reactor shares its
+/// per-case work between them).
+pub fn truths(
+    reactor: &dyn Reactor,
+    run_seed: u64,
+    case: &Case,
+    plans: &[Plan],
+) -> Result<Vec<Vec<[f32; 2]>>, reactors::ReactorError> {
+    let each: Vec<(PlanKind, &[[f32; 2]])> =
+        plans.iter().map(|p| (p.kind, p.xy_m.as_slice())).collect();
+    reactor.react_each(case, &each, case_seed(run_seed, &case.id, Stream::Reactor))
+}
+
+/// [`truths`] of a case's three plans.
+pub fn truths_of_three(
+    reactor: &dyn Reactor,
+    run_seed: u64,
+    case: &Case,
+    plans: &[Plan; 3],
+) -> Result<[Vec<[f32; 2]>; 3], reactors::ReactorError> {
+    let [a, b, c]: [Vec<[f32; 2]>; 3] = truths(reactor, run_seed, case, plans)?
+        .try_into()
+        .expect("one answer per plan");
+    Ok([a, b, c])
+}
+
 /// The ego's logged future, steps after the current one: the ego's truth for warning.
 pub fn ego_future(case: &Case) -> Vec<[f32; 2]> {
     case.ego.xy_m[case.current + 1..].to_vec()
@@ -60,13 +86,10 @@ impl Predictor for Oracle {
 
     /// The reactor's answer to each plan (the heuristic answers by the plan's kind).
     fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
-        plans
-            .iter()
-            .map(|p| {
-                let t = truth(self.reactor.as_ref(), self.run_seed, case, p.kind, &p.xy_m)
-                    .map_err(|e| reactor_failed(case, e))?;
-                Ok(Forecast::certain(t)?)
-            })
+        truths(self.reactor.as_ref(), self.run_seed, case, plans)
+            .map_err(|e| reactor_failed(case, e))?
+            .into_iter()
+            .map(|t| Ok(Forecast::certain(t)?))
             .collect()
     }
 

@@ -13,7 +13,11 @@ use crate::studies::tiny_sweep;
 /// `sim ARGS` in `dir` with the variables `env` (and no other shard variable).
 fn sim_in(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_sim"));
-    command.current_dir(dir).args(args);
+    // The 20,000-case runs fill the case cache: the test's folder, not the user's.
+    command
+        .current_dir(dir)
+        .args(args)
+        .env("TIPSIM_CACHE_DIR", dir.join("case-cache"));
     for var in JOB_ARRAY_VARS {
         command.env_remove(var);
     }

@@ -323,8 +323,10 @@ pub(crate) fn write_split<S: Serialize, R: Serialize>(
 
 /// Writes `value` as pretty JSON to `path` atomically ([`write_atomic`]).
 pub fn write_json_atomic(value: &impl Serialize, path: &Path) -> std::io::Result<()> {
-    let text = serde_json::to_vec_pretty(value).map_err(std::io::Error::other)?;
-    write_atomic(path, &text)
+    // Streamed: a 50,000-case file is not held whole in memory first.
+    write_atomic_with(path, |w| {
+        serde_json::to_writer_pretty(w, value).map_err(std::io::Error::other)
+    })
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, renamed into place, so a
