@@ -244,6 +244,8 @@ fn run_json(args: &[&str], threads: &str) -> (serde_json::Value, Vec<u8>) {
     let output = Command::new(env!("CARGO_BIN_EXE_sim"))
         .args(&all)
         .env("RAYON_NUM_THREADS", threads)
+        // Tests leave the user's case cache alone (shard.rs tests the cache in its folder).
+        .env("TIPSIM_CACHE_DIR", "")
         .output()
         .expect("run sim");
     assert!(output.status.success(), "{}", text(&output.stderr));
@@ -609,6 +611,7 @@ fn train(dir: &Path, name: &str, alpha: &str) -> PathBuf {
         "4",
     ];
     let output = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .env("TIPSIM_CACHE_DIR", "")
         .args(args)
         .args(sizes)
         .args(["--out", out.to_str().unwrap()])

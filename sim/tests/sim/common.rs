@@ -6,6 +6,8 @@ use std::process::{Command, Output};
 /// `sim ARGS`, run to the end.
 pub fn sim(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_sim"))
+        // Tests leave the user's case cache alone (shard.rs tests the cache in its folder).
+        .env("TIPSIM_CACHE_DIR", "")
         .args(args)
         .output()
         .expect("run sim")
