@@ -1,8 +1,10 @@
 //! A trained TIP/TAP model behind the [`Predictor`] interface: planning models forecast the
 //! object under every plan asked for as one batch; the joint (warning) model forecasts ego and
-//! object together. Inference runs without dropout.
+//! object together. Inference runs without dropout, on host buffers ([`HostModel`]: the
+//! graph's forecasts, bit for bit, without building a graph per call).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
@@ -13,6 +15,7 @@ use crate::batch::{joint_input, plan_input};
 use crate::checkpoint;
 use crate::error::PredictorError;
 use crate::example::Observed;
+use crate::model::host::HostModel;
 use crate::model::{Backbone, BackboneConfig, Head, ModelConfig, ModelInput, TipModel};
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{Stream, rng};
@@ -25,6 +28,8 @@ pub struct LearnedPredictor {
     name: String,
     task: Task,
     model: TipModel,
+    /// The model's weights on the host, for inference.
+    host: Arc<HostModel>,
 }
 
 impl LearnedPredictor {
@@ -61,7 +66,13 @@ impl LearnedPredictor {
                 reason: format!("a {} model cannot serve the {task} task", head.name()),
             });
         }
-        Ok(Self { name, task, model })
+        let host = Arc::new(HostModel::of(&model)?);
+        Ok(Self {
+            name,
+            task,
+            model,
+            host,
+        })
     }
 
     /// The task the model was trained for.
@@ -149,12 +160,11 @@ impl Predictor for LearnedPredictor {
         let observed = self.observed(case)?;
         let input = plan_input(&case.id, &observed, plans)?;
         let out = self
-            .model
+            .host
             .forward(&self.with_scene(input, case, Some(plans))?)?;
         let cfg = self.model.config();
         let (k, t) = (cfg.k, cfg.future_steps);
-        let xy = out.xy_m_vec()?;
-        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
+        let (xy, w) = (out.xy_m, out.weights);
         (0..plans.len())
             .map(|p| {
                 let samples = (0..k)
@@ -177,10 +187,10 @@ impl Predictor for LearnedPredictor {
         };
         let observed = self.observed(case)?;
         let input = joint_input(&case.id, &observed)?;
-        let out = self.model.forward(&self.with_scene(input, case, None)?)?;
+        let out = self.host.forward(&self.with_scene(input, case, None)?)?;
         let (k, t) = (cfg.k, cfg.future_steps);
         // [1, 1, K, T, N (ego, object, others), 2].
-        let xy = out.xy_m_vec()?;
+        let xy = out.xy_m;
         let agent = |a: usize| -> Vec<Vec<[f32; 2]>> {
             (0..k)
                 .map(|s| {
@@ -193,7 +203,7 @@ impl Predictor for LearnedPredictor {
                 })
                 .collect()
         };
-        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
+        let w = out.weights;
         Ok(JointForecast::new(agent(0), agent(1), w)?.with_others((2..n).map(agent).collect())?)
     }
 
@@ -206,5 +216,76 @@ impl Predictor for LearnedPredictor {
             BackboneConfig::Vector(v) => Scene::of_case(case, v).ok().map(|s| s.flags),
             BackboneConfig::Paper => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::PlanBatch;
+    use crate::model::VectorConfig;
+    use crate::nn::init::SeededInit;
+    use crate::toy;
+    use candle_nn::VarMap;
+    use planner::{PlanningUtility, plan_candidates};
+
+    /// A vector model of `task`'s head with seeded weights.
+    fn vector_model(task: Task, seed: u64) -> TipModel {
+        let cfg = ModelConfig {
+            backbone: BackboneConfig::Vector(VectorConfig::default()),
+            ..ModelConfig::paper(task, 6, 11, 80)
+        };
+        let vm = VarMap::new();
+        TipModel::new(&cfg, SeededInit::var_builder(&vm, rng(seed, Stream::Init))).unwrap()
+    }
+
+    #[test]
+    fn the_vector_backbone_on_the_host_gives_the_graphs_bits() {
+        // One procedural case with its map and three plans, as `sim run` forecasts it, and a
+        // batch of three examples of different agents and map elements (padding slots).
+        let model = vector_model(Task::Planning, 4);
+        let predictor = LearnedPredictor::from_model("v".into(), Task::Planning, model).unwrap();
+        let case = toy::synthetic_case(2023).unwrap();
+        let plans = plan_candidates(&case).unwrap();
+        let observed = predictor.observed(&case).unwrap();
+        let input = plan_input(&case.id, &observed, &plans).unwrap();
+        let input = predictor.with_scene(input, &case, Some(&plans)).unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        let host = predictor.host.forward(&input).unwrap();
+        assert_eq!(host.xy_m, graph.xy_m_vec().unwrap());
+        let w = graph.weights().unwrap().flatten_all().unwrap();
+        assert_eq!(host.weights, w.to_vec1::<f32>().unwrap());
+        let utility = PlanningUtility::default();
+        let v = VectorConfig::default();
+        let examples = toy::synthetic_plan_examples(3, 77, &utility, Some(&v)).unwrap();
+        let refs: Vec<&_> = examples.iter().collect();
+        let batch = PlanBatch::new(&refs)
+            .unwrap()
+            .with_scenes(&refs, predictor.model_config())
+            .unwrap();
+        let input = batch.input().unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        assert_eq!(
+            predictor.host.forward(&input).unwrap().xy_m,
+            graph.xy_m_vec().unwrap()
+        );
+    }
+
+    #[test]
+    fn a_joint_vector_model_on_the_host_gives_the_graphs_bits() {
+        let model = vector_model(Task::Warning, 6);
+        let predictor = LearnedPredictor::from_model("w".into(), Task::Warning, model).unwrap();
+        let case = toy::synthetic_case(2024).unwrap();
+        let observed = predictor.observed(&case).unwrap();
+        let input = joint_input(&case.id, &observed).unwrap();
+        let input = predictor.with_scene(input, &case, None).unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        let host = predictor.host.forward(&input).unwrap();
+        assert_eq!(host.xy_m, graph.xy_m_vec().unwrap());
+        let w = graph.weights().unwrap().flatten_all().unwrap();
+        assert_eq!(host.weights, w.to_vec1::<f32>().unwrap());
+        // The predictor's forecast is the host's.
+        let forecast = predictor.forecast_joint(&case).unwrap();
+        assert_eq!(forecast.weights(), host.weights.as_slice());
     }
 }

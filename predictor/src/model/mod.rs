@@ -17,6 +17,7 @@
 //! Files: [`config`] (the shape), [`input`] (what the model reads), `paper`, `vector`.
 
 pub mod config;
+pub mod host;
 pub mod input;
 mod paper;
 mod vector;
@@ -59,18 +60,7 @@ impl ModelOutput {
         let mut xy = self.offsets_m.flatten_all()?.to_vec1::<f32>()?;
         let start = self.start_xy_m.flatten_all()?.to_vec1::<f32>()?;
         let (b, a) = (self.start_xy_m.dim(0)?, self.start_xy_m.dim(1)?);
-        // Each example's block of P K T_f steps holds A points per step.
-        let per_example = xy.len() / b.max(1);
-        for (block, origin) in xy
-            .chunks_exact_mut(per_example)
-            .zip(start.chunks_exact(2 * a))
-        {
-            for step in block.chunks_exact_mut(2 * a) {
-                for (v, o) in step.iter_mut().zip(origin) {
-                    *v += o;
-                }
-            }
-        }
+        add_starts(&mut xy, &start, b, a);
         Ok(xy)
     }
 
@@ -82,6 +72,25 @@ impl ModelOutput {
     /// Log-weights, log-softmax of the logits over K [B, P, K].
     pub fn log_weights(&self) -> candle_core::Result<Tensor> {
         candle_nn::ops::log_softmax(&self.logits, D::Minus1)
+    }
+}
+
+/// Adds each example's current positions `start` [B, A, 2] to its offsets `xy` [B, .., A, 2]
+/// (row-major): each example's block of P K T_f steps holds A points per step.
+fn add_starts(xy: &mut [f32], start: &[f32], b: usize, a: usize) {
+    let per_example = xy.len() / b.max(1);
+    if per_example == 0 || a == 0 {
+        return;
+    }
+    for (block, origin) in xy
+        .chunks_exact_mut(per_example)
+        .zip(start.chunks_exact(2 * a))
+    {
+        for step in block.chunks_exact_mut(2 * a) {
+            for (v, o) in step.iter_mut().zip(origin) {
+                *v += o;
+            }
+        }
     }
 }
 

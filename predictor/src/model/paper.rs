@@ -34,13 +34,13 @@ use crate::nn::lstm::Lstm;
 /// with PyTorch's `weight_ih`, `weight_hh`, `bias_ih`, `bias_hh`).
 #[derive(Debug, Clone)]
 pub(super) struct PaperNet {
-    cfg: ModelConfig,
-    state_embed: Linear,
-    state_lstm: Lstm,
-    task_embed: Option<Linear>,
-    decoder_hidden: Linear,
-    decoder_traj: Linear,
-    decoder_logits: Linear,
+    pub(super) cfg: ModelConfig,
+    pub(super) state_embed: Linear,
+    pub(super) state_lstm: Lstm,
+    pub(super) task_embed: Option<Linear>,
+    pub(super) decoder_hidden: Linear,
+    pub(super) decoder_traj: Linear,
+    pub(super) decoder_logits: Linear,
 }
 
 impl PaperNet {

@@ -43,9 +43,9 @@ use crate::nn::segment::Segments;
 /// A PointNet encoder of polylines: per point two layers, max over the polyline (one fused
 /// operation, [`PointNet`]), then one layer.
 #[derive(Debug, Clone)]
-struct PolylineEncoder {
-    points: PointNet,
-    out: Linear,
+pub(super) struct PolylineEncoder {
+    pub(super) points: PointNet,
+    pub(super) out: Linear,
 }
 
 impl PolylineEncoder {
@@ -69,15 +69,15 @@ impl PolylineEncoder {
 
 /// One pre-norm attention block: agents attend to every token, then a feed-forward layer.
 #[derive(Debug, Clone)]
-struct AttentionLayer {
-    norm_q: LayerNorm,
-    norm_kv: LayerNorm,
-    q: Linear,
-    kv: Linear,
-    out: Linear,
-    norm_ff: LayerNorm,
-    ff1: Linear,
-    ff2: Linear,
+pub(super) struct AttentionLayer {
+    pub(super) norm_q: LayerNorm,
+    pub(super) norm_kv: LayerNorm,
+    pub(super) q: Linear,
+    pub(super) kv: Linear,
+    pub(super) out: Linear,
+    pub(super) norm_ff: LayerNorm,
+    pub(super) ff1: Linear,
+    pub(super) ff2: Linear,
 }
 
 impl AttentionLayer {
@@ -115,17 +115,17 @@ impl AttentionLayer {
 /// The vector backbone with the paper's heads.
 #[derive(Debug, Clone)]
 pub(super) struct VectorNet {
-    cfg: ModelConfig,
-    v: VectorConfig,
-    agents: PolylineEncoder,
-    map: PolylineEncoder,
-    layers: Vec<AttentionLayer>,
-    norm: LayerNorm,
-    task: Option<(Linear, Linear)>,
-    decoder_hidden: Linear,
-    decoder_hidden2: Linear,
-    decoder_traj: Linear,
-    decoder_logits: Linear,
+    pub(super) cfg: ModelConfig,
+    pub(super) v: VectorConfig,
+    pub(super) agents: PolylineEncoder,
+    pub(super) map: PolylineEncoder,
+    pub(super) layers: Vec<AttentionLayer>,
+    pub(super) norm: LayerNorm,
+    pub(super) task: Option<(Linear, Linear)>,
+    pub(super) decoder_hidden: Linear,
+    pub(super) decoder_hidden2: Linear,
+    pub(super) decoder_traj: Linear,
+    pub(super) decoder_logits: Linear,
 }
 
 impl VectorNet {
@@ -216,7 +216,7 @@ impl VectorNet {
 
     /// The scene of `input`, checked against the sizes: B examples of the backbone's agents and
     /// map elements, and plans in the frame for a plan head.
-    fn check_scene<'a>(
+    pub(super) fn check_scene<'a>(
         &self,
         input: &'a ModelInput,
         b: usize,

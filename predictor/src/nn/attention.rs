@@ -17,7 +17,7 @@ use std::sync::Arc;
 
 use candle_core::{CpuStorage, CustomOp2, CustomOp3, D, Layout, Result, Shape, Tensor};
 
-use crate::nn::host::{cpu_slice, with_host};
+use crate::nn::host::{cpu_slice, host_vec, with_host};
 use crate::nn::matmul::{Mat, matmul};
 
 /// Which keys and queries of a batch are real: `keys` B Nk flags (row-major [B, Nk]),
@@ -328,15 +328,62 @@ pub fn projected_attention(
     mask: &AttentionMask,
     heads: usize,
 ) -> Result<Tensor> {
-    let packed = Tensor::cat(&[&weight.flatten_all()?, bias], 0)?;
     q.contiguous()?.apply_op3(
         &tokens.contiguous()?,
-        &packed,
+        &pack_kv(weight, bias)?,
         Projected(Attention {
             mask: mask.clone(),
             heads,
         }),
     )
+}
+
+/// The key/value layer packed as [`projected_attention`]'s third input: `[W; b]` flattened.
+fn pack_kv(weight: &Tensor, bias: &Tensor) -> Result<Tensor> {
+    Tensor::cat(&[&weight.flatten_all()?, bias], 0)
+}
+
+/// A key/value projection's weights packed on the host once, for [`HostKv::attend`]:
+/// inference without a graph, the fused operation's own forward pass, bit for bit.
+#[derive(Debug, Clone)]
+pub struct HostKv {
+    packed: Vec<f32>,
+}
+
+impl HostKv {
+    /// The key/value layer `weight` [2H, H] and `bias` \[2H\].
+    pub fn of(weight: &Tensor, bias: &Tensor) -> Result<Self> {
+        Ok(Self {
+            packed: host_vec(&pack_kv(weight, bias)?)?,
+        })
+    }
+
+    /// [`projected_attention`] of `q` [B, Nq, H] over the keys and values projected from
+    /// `tokens` [B, Nk, H], with `mask`'s B Nk key and B Nq query flags; result [B, Nq, H].
+    pub fn attend(
+        &self,
+        q: &[f32],
+        tokens: &[f32],
+        (b, nq, nk, h): (usize, usize, usize, usize),
+        mask: &AttentionMask,
+        heads: usize,
+    ) -> Result<Vec<f32>> {
+        let op = Projected(Attention {
+            mask: mask.clone(),
+            heads,
+        });
+        if q.len() != b * nq * h || tokens.len() != b * nk * h {
+            candle_core::bail!(
+                "attention: {} query and {} token values for [{b}, {nq}, {h}] and [{b}, {nk}, {h}]",
+                q.len(),
+                tokens.len()
+            );
+        }
+        let kv = op.project(tokens, &self.packed, h)?;
+        let dims =
+            op.0.dims(&Shape::from((b, nq, h)), &Shape::from((b, nk, 2 * h)))?;
+        Ok(op.0.core_forward(dims, q, &kv))
+    }
 }
 
 /// [`projected_attention`] in candle's operations ([`attention_unfused`] of the projection).

@@ -23,6 +23,19 @@ pub fn rotate_scale(x: &Tensor, rotations: &Arc<Vec<[f32; 2]>>, scale: f32) -> R
     })
 }
 
+/// [`rotate_scale`] on a host buffer (inference without a graph): the same arithmetic.
+pub fn rotate_scale_host(
+    x: &[f32],
+    rotations: &Arc<Vec<[f32; 2]>>,
+    scale: f32,
+) -> Result<Vec<f32>> {
+    Rotate {
+        rotations: Arc::clone(rotations),
+        scale,
+    }
+    .apply(x, false)
+}
+
 /// [`rotate_scale`] in candle's own operations: the reference the fused one is tested against.
 pub fn rotate_scale_unfused(x: &Tensor, rotations: &[[f32; 2]], scale: f32) -> Result<Tensor> {
     let b = rotations.len();

@@ -25,6 +25,11 @@ pub fn with_host<R>(t: &Tensor, f: impl FnOnce(&[f32]) -> Result<R>) -> Result<R
     }
 }
 
+/// The f32 elements of `t` in row-major order, copied out.
+pub fn host_vec(t: &Tensor) -> Result<Vec<f32>> {
+    with_host(t, |v| Ok(v.to_vec()))
+}
+
 /// Runs `op` compiled for the widest instruction set the CPU has (AVX2 with FMA, or the
 /// baseline), through `pulp`'s runtime dispatch (the crate `gemm` dispatches with): the loops
 /// of `op.with_simd`, and the `#[inline(always)]` functions they call, vectorise 8 lanes wide

@@ -6,8 +6,8 @@ use candle_nn::{Init, VarBuilder};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::nn::host::{cpu_slice, with_host};
-use crate::nn::matmul::{Mat, matmul, matmul_few_rows};
+use crate::nn::host::{cpu_slice, host_vec, with_host};
+use crate::nn::matmul::{Mat, PackedWeight, matmul, matmul_few_rows, matmul_few_rows_packed};
 
 /// PyTorch's default bound for a layer with `fan_in` inputs: `1 / sqrt(fan_in)`
 /// (`torch.nn.Linear.reset_parameters`: kaiming_uniform with a = sqrt(5) for the weight and the
@@ -167,22 +167,7 @@ impl CustomOp3 for Affine {
             );
         }
         let mut y = Vec::with_capacity(rows * out);
-        for _ in 0..rows {
-            y.extend_from_slice(b);
-        }
-        if rows < FEW_ROWS {
-            matmul_few_rows(&mut y, x, rows, w, out, input)?;
-        } else {
-            matmul(
-                &mut y,
-                Mat::new(x, rows, input),
-                Mat::new(w, out, input).t(),
-                true,
-            )?;
-        }
-        if self.relu {
-            y.iter_mut().for_each(|v| *v = v.max(0.0));
-        }
+        affine_into(&mut y, x, (rows, input), (w, b, None), self.relu)?;
         Ok((CpuStorage::F32(y), self.shape.clone()))
     }
 
@@ -254,6 +239,92 @@ impl CustomOp3 for Affine {
             };
             Ok((gx, gw, gb))
         })
+    }
+}
+
+/// `y = x W^T + b` (with `relu`, `relu(x W^T + b)`) for `x` [rows, input], `w` [out, input] and
+/// `b` \[out\] into `y` (cleared first): the one body of the fused layer's forward pass, for
+/// candle's graph (`Affine`) and for inference on host buffers ([`HostLinear`]). Fewer than
+/// [`FEW_ROWS`] rows multiply by dot products (through `packed`, the same weight laid out for
+/// [`matmul_few_rows_packed`], when given: the same bits, faster), more through `gemm`.
+fn affine_into(
+    y: &mut Vec<f32>,
+    x: &[f32],
+    (rows, input): (usize, usize),
+    (w, b, packed): (&[f32], &[f32], Option<&PackedWeight>),
+    relu: bool,
+) -> Result<()> {
+    let out = b.len();
+    y.clear();
+    for _ in 0..rows {
+        y.extend_from_slice(b);
+    }
+    if rows < FEW_ROWS {
+        match packed {
+            Some(p) => matmul_few_rows_packed(y, x, rows, p)?,
+            None => matmul_few_rows(y, x, rows, w, out, input)?,
+        }
+    } else {
+        matmul(
+            y,
+            Mat::new(x, rows, input),
+            Mat::new(w, out, input).t(),
+            true,
+        )?;
+    }
+    if relu {
+        y.iter_mut().for_each(|v| *v = v.max(0.0));
+    }
+    Ok(())
+}
+
+/// A [`Linear`] layer's weights copied to the host once, for inference without a graph: the
+/// same arithmetic as the fused layer ([`affine_into`]), bit for bit.
+#[derive(Debug, Clone)]
+pub struct HostLinear {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+    packed: PackedWeight,
+}
+
+impl HostLinear {
+    /// The weights of `layer`.
+    pub fn of(layer: &Linear) -> Result<Self> {
+        let (out, input) = layer.weight.dims2()?;
+        let weight = host_vec(&layer.weight)?;
+        Ok(Self {
+            packed: PackedWeight::new(&weight, out, input)?,
+            weight,
+            bias: host_vec(&layer.bias)?,
+        })
+    }
+
+    /// Outputs of the layer.
+    pub fn outputs(&self) -> usize {
+        self.bias.len()
+    }
+
+    /// `y = x W^T + b` (with `relu`, `relu(x W^T + b)`) for the rows of `x` [rows, in], into
+    /// `y` [rows, out]. Errors when `x` is not whole rows.
+    pub fn forward_into(&self, x: &[f32], relu: bool, y: &mut Vec<f32>) -> Result<()> {
+        let input = self.packed.inputs();
+        if input == 0 || !x.len().is_multiple_of(input) {
+            candle_core::bail!("linear: {} inputs for rows of {input}", x.len());
+        }
+        let rows = x.len() / input;
+        let parts = (
+            self.weight.as_slice(),
+            self.bias.as_slice(),
+            Some(&self.packed),
+        );
+        affine_into(y, x, (rows, input), parts, relu)
+    }
+
+    /// [`HostLinear::forward_into`] into a new buffer.
+    pub fn forward(&self, x: &[f32], relu: bool) -> Result<Vec<f32>> {
+        let mut y = Vec::with_capacity(x.len() / self.packed.inputs().max(1) * self.outputs());
+        self.forward_into(x, relu, &mut y)?;
+        Ok(y)
     }
 }
 

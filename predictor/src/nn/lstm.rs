@@ -52,11 +52,15 @@ impl Lstm {
     /// weights are packed into its second input on every call, so that the packing follows
     /// the variables as training updates them.
     pub fn last_hidden(&self, x: &Tensor) -> Result<Tensor> {
-        let bias = (&self.bias_ih + &self.bias_hh)?.unsqueeze(1)?;
-        let packed = Tensor::cat(&[&self.weight_ih, &self.weight_hh, &bias], 1)?;
         let input = self.weight_ih.dim(1)?;
         x.contiguous()?
-            .apply_op2(&packed, LstmSequence::new(input, self.hidden))
+            .apply_op2(&self.packed()?, LstmSequence::new(input, self.hidden))
+    }
+
+    /// The weights packed as [`LstmSequence`] takes them, [4H, I + H + 1].
+    fn packed(&self) -> Result<Tensor> {
+        let bias = (&self.bias_ih + &self.bias_hh)?.unsqueeze(1)?;
+        Tensor::cat(&[&self.weight_ih, &self.weight_hh, &bias], 1)
     }
 
     /// [`Lstm::last_hidden`] in elementary tensor operations, one small graph per step: the
@@ -89,6 +93,38 @@ impl Lstm {
             Some((h, _)) => Ok(h),
             None => candle_core::bail!("lstm over an empty sequence"),
         }
+    }
+}
+
+/// An [`Lstm`]'s weights unpacked on the host once, for inference without a graph: the fused
+/// operation's own forward pass ([`LstmSequence`]), bit for bit.
+#[derive(Debug, Clone)]
+pub struct HostLstm {
+    input: usize,
+    hidden: usize,
+    w: Weights,
+}
+
+impl HostLstm {
+    /// The weights of `lstm`.
+    pub fn of(lstm: &Lstm) -> Result<Self> {
+        let input = lstm.weight_ih.dim(1)?;
+        let op = LstmSequence::new(input, lstm.hidden);
+        let w = with_host(&lstm.packed()?, |p| op.unpack(p))?;
+        Ok(Self {
+            input,
+            hidden: lstm.hidden,
+            w,
+        })
+    }
+
+    /// The final hidden states h_T [N, H] of the sequences `x` [N, T, I] (T >= 1).
+    pub fn last_hidden(&self, x: &[f32], n: usize, steps: usize) -> Result<Vec<f32>> {
+        let op = LstmSequence::new(self.input, self.hidden);
+        Ok(op
+            .run(x, &self.w, steps, n)?
+            .last_hidden(self.hidden)
+            .to_vec())
     }
 }
 
@@ -149,10 +185,18 @@ struct Trace {
 
 /// The LSTM's weights unpacked from the op's second input, [4H, I + H + 1] rows of
 /// `[W_ih | W_hh | b_ih + b_hh]`.
+#[derive(Debug, Clone)]
 struct Weights {
     ih: Vec<f32>,
     hh: Vec<f32>,
     bias: Vec<f32>,
+}
+
+impl Trace {
+    /// h_T [N, H], the last step's hidden states.
+    fn last_hidden(&self, hidden: usize) -> &[f32] {
+        &self.h[(self.steps - 1) * self.n * hidden..]
+    }
 }
 
 /// `[a, t, b]` row-major -> `[t, a, b]`: swaps the two leading axes.
@@ -397,7 +441,7 @@ impl CustomOp2 for LstmSequence {
         let w = self.unpack(cpu_slice(s2, l2)?)?;
         let trace = self.run(cpu_slice(s1, l1)?, &w, steps, n)?;
         let h = self.hidden;
-        let last = trace.h[(steps - 1) * n * h..].to_vec();
+        let last = trace.last_hidden(h).to_vec();
         if let Ok(mut slot) = self.trace.lock() {
             *slot = Some(trace);
         }

@@ -169,6 +169,123 @@ fn dots<const R: usize>(out: &mut [f32], x: &[f32], w: &[f32], n: usize, k: usiz
     }
 }
 
+/// A weight `w` [n, k] (row-major, as a linear layer stores it) laid out once for
+/// [`matmul_few_rows_packed`]: transposed, [k, n rounded up to 8], zero-padded, so that eight
+/// outputs are one contiguous vector (inference, where the weights do not change between calls).
+#[derive(Debug, Clone)]
+pub struct PackedWeight {
+    wt: Vec<f32>,
+    n: usize,
+    k: usize,
+    n_pad: usize,
+}
+
+impl PackedWeight {
+    /// `w` [n, k] laid out transposed. Errors when `w` does not hold n k elements.
+    pub fn new(w: &[f32], n: usize, k: usize) -> Result<Self> {
+        if w.len() != n * k {
+            candle_core::bail!("packed weight: {} elements for [{n}, {k}]", w.len());
+        }
+        let n_pad = n.div_ceil(8) * 8;
+        let mut wt = vec![0f32; k * n_pad];
+        for (o, row) in w.chunks_exact(k.max(1)).enumerate().take(n) {
+            for (i, &v) in row.iter().enumerate() {
+                wt[i * n_pad + o] = v;
+            }
+        }
+        Ok(Self { wt, n, k, n_pad })
+    }
+
+    /// Outputs n.
+    pub fn outputs(&self) -> usize {
+        self.n
+    }
+
+    /// Inputs k.
+    pub fn inputs(&self) -> usize {
+        self.k
+    }
+}
+
+/// [`matmul_few_rows`] with the weight laid out by [`PackedWeight`]: the same sums in the same
+/// order, bit for bit (each output's eight lane accumulators over the chunks of eight inputs,
+/// summed in lane order, then the remaining inputs), but computed for eight outputs at once,
+/// so that the lane sums are vector additions instead of a horizontal sum per output.
+/// `out[r, o] += sum_i x[r, i] w[o, i]` for `x` [rows, k]. Errors when the lengths disagree.
+pub fn matmul_few_rows_packed(
+    out: &mut [f32],
+    x: &[f32],
+    rows: usize,
+    w: &PackedWeight,
+) -> Result<()> {
+    if x.len() != rows * w.k || out.len() != rows * w.n {
+        candle_core::bail!(
+            "packed few-row matmul: x {} for [{rows}, {}], out {} for [{rows}, {}]",
+            x.len(),
+            w.k,
+            out.len(),
+            w.n
+        );
+    }
+    vectorized(FewRowsPacked { out, x, rows, w });
+    Ok(())
+}
+
+/// The work of [`matmul_few_rows_packed`], run by [`vectorized`].
+struct FewRowsPacked<'a> {
+    out: &'a mut [f32],
+    x: &'a [f32],
+    rows: usize,
+    w: &'a PackedWeight,
+}
+
+impl pulp::WithSimd for FewRowsPacked<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self { out, x, rows, w } = self;
+        let (n, k, n_pad) = (w.n, w.k, w.n_pad);
+        let body = k - k % 8;
+        // The value [`dots`]' lane sums start from (`Iterator::sum` of f32 folds from it).
+        let zero: f32 = [0f32; 0].iter().sum();
+        for r in 0..rows {
+            let xr = &x[r * k..(r + 1) * k];
+            let orow = &mut out[r * n..(r + 1) * n];
+            for ob in (0..n_pad).step_by(8) {
+                // acc[l][o]: lane l of output ob + o, as `dots` keeps it.
+                let mut acc = [[0f32; 8]; 8];
+                for c in (0..body).step_by(8) {
+                    for (l, a) in acc.iter_mut().enumerate() {
+                        let i = c + l;
+                        let xv = xr[i];
+                        let wv: &[f32] = &w.wt[i * n_pad + ob..i * n_pad + ob + 8];
+                        for o in 0..8 {
+                            a[o] = xv.mul_add(wv[o], a[o]);
+                        }
+                    }
+                }
+                let mut s = [zero; 8];
+                for a in &acc {
+                    for o in 0..8 {
+                        s[o] += a[o];
+                    }
+                }
+                for (i, &xv) in xr.iter().enumerate().skip(body) {
+                    let wv: &[f32] = &w.wt[i * n_pad + ob..i * n_pad + ob + 8];
+                    for o in 0..8 {
+                        s[o] = xv.mul_add(wv[o], s[o]);
+                    }
+                }
+                let take = (n - ob).min(8);
+                for (o, s) in orow[ob..ob + take].iter_mut().zip(s) {
+                    *o += s;
+                }
+            }
+        }
+    }
+}
+
 /// `out = a b` (or `out += a b` with `accumulate`), `out` row-major [M, N] for `a` read as
 /// [M, K] and `b` as [K, N]. Errors when the shapes or buffer lengths disagree.
 #[allow(
@@ -310,6 +427,32 @@ mod tests {
             }
         }
         assert!(matmul_few_rows(&mut [0.0; 3], &[0.0; 4], 2, &[0.0; 6], 3, 2).is_err());
+    }
+
+    #[test]
+    fn packed_few_rows_give_the_same_bits_as_few_rows() {
+        // k = 21 and 37 (chunks of eight and a remainder), 13 outputs (a padded block of
+        // eight), 1 to 5 rows: the packed layout computes the same sums in the same order.
+        for k in [8, 21, 37] {
+            let w: Vec<f32> = (0..13 * k)
+                .map(|i| ((i * 7 % 11) as f32 - 5.0) / 3.0 + (i as f32).sin() * 1e-3)
+                .collect();
+            let packed = PackedWeight::new(&w, 13, k).unwrap();
+            for rows in 1..6 {
+                let x: Vec<f32> = (0..rows * k)
+                    .map(|i| ((i * 5 % 9) as f32 - 4.0) / 2.0 + (i as f32).cos() * 1e-3)
+                    .collect();
+                let mut plain = vec![0.5f32; rows * 13];
+                matmul_few_rows(&mut plain, &x, rows, &w, 13, k).unwrap();
+                let mut fast = vec![0.5f32; rows * 13];
+                matmul_few_rows_packed(&mut fast, &x, rows, &packed).unwrap();
+                let bits = |v: &[f32]| v.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&fast), bits(&plain), "k {k}, {rows} rows");
+            }
+        }
+        let packed = PackedWeight::new(&[0.0; 6], 3, 2).unwrap();
+        assert!(matmul_few_rows_packed(&mut [0.0; 3], &[0.0; 4], 1, &packed).is_err());
+        assert!(PackedWeight::new(&[0.0; 5], 3, 2).is_err());
     }
 
     #[test]

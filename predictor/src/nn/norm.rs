@@ -11,7 +11,7 @@
 use candle_core::{CpuStorage, CustomOp3, Layout, Result, Shape, Tensor};
 use candle_nn::{Init, VarBuilder};
 
-use crate::nn::host::{cpu_slice, with_host};
+use crate::nn::host::{cpu_slice, host_vec, with_host};
 
 /// PyTorch's `nn.LayerNorm` epsilon.
 pub const EPS: f32 = 1e-5;
@@ -65,6 +65,46 @@ fn moments(row: &[f32]) -> (f32, f32) {
     (mean, 1.0 / (var + EPS).sqrt())
 }
 
+/// The rows of `x` (of `w.len()` columns, checked by the caller) normalised, times `w`, plus
+/// `b`: the one forward pass of the graph's operation and of [`HostLayerNorm`].
+fn normalise(x: &[f32], w: &[f32], b: &[f32]) -> Vec<f32> {
+    let c = w.len();
+    let mut y = vec![0f32; x.len()];
+    for (row, out) in x.chunks_exact(c).zip(y.chunks_exact_mut(c)) {
+        let (mean, rstd) = moments(row);
+        for (((o, &v), &w), &b) in out.iter_mut().zip(row).zip(w).zip(b) {
+            *o = (v - mean) * rstd * w + b;
+        }
+    }
+    y
+}
+
+/// A [`LayerNorm`]'s weights copied to the host once, for inference without a graph.
+#[derive(Debug, Clone)]
+pub struct HostLayerNorm {
+    weight: Vec<f32>,
+    bias: Vec<f32>,
+}
+
+impl HostLayerNorm {
+    /// The weights of `norm`.
+    pub fn of(norm: &LayerNorm) -> Result<Self> {
+        Ok(Self {
+            weight: host_vec(&norm.weight)?,
+            bias: host_vec(&norm.bias)?,
+        })
+    }
+
+    /// The rows of `x` [.., dim] normalised. Errors when `x` is not whole rows.
+    pub fn forward(&self, x: &[f32]) -> Result<Vec<f32>> {
+        let c = self.weight.len();
+        if c == 0 || !x.len().is_multiple_of(c) {
+            candle_core::bail!("layer norm: {} elements for rows of {c}", x.len());
+        }
+        Ok(normalise(x, &self.weight, &self.bias))
+    }
+}
+
 impl CustomOp3 for LayerNormOp {
     fn name(&self) -> &'static str {
         "tip-layer-norm"
@@ -88,14 +128,7 @@ impl CustomOp3 for LayerNormOp {
                 b.len()
             );
         }
-        let mut y = vec![0f32; x.len()];
-        for (row, out) in x.chunks_exact(c).zip(y.chunks_exact_mut(c)) {
-            let (mean, rstd) = moments(row);
-            for (((o, &v), &w), &b) in out.iter_mut().zip(row).zip(w).zip(b) {
-                *o = (v - mean) * rstd * w + b;
-            }
-        }
-        Ok((CpuStorage::F32(y), l1.shape().clone()))
+        Ok((CpuStorage::F32(normalise(x, w, b)), l1.shape().clone()))
     }
 
     fn bwd(

@@ -20,7 +20,7 @@ use std::sync::{Arc, Mutex};
 use candle_core::{CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
 use candle_nn::VarBuilder;
 
-use crate::nn::host::{cpu_slice, vectorized, with_host};
+use crate::nn::host::{cpu_slice, host_vec, vectorized, with_host};
 use crate::nn::layers::{Linear, affine_unfused};
 use crate::nn::matmul::{Mat, matmul};
 use crate::nn::segment::{Segments, segment_max_unfused};
@@ -44,8 +44,15 @@ impl PointNet {
     /// One row per slot [slots, out] from the packed points [N, features] of `segments`, as
     /// one fused operation (the weights packed into its second input on every call).
     pub fn forward(&self, points: &Tensor, segments: &Arc<Segments>) -> Result<Tensor> {
+        points
+            .contiguous()?
+            .apply_op2(&self.packed()?, self.op(segments)?)
+    }
+
+    /// The weights packed as the fused operation takes them: `[W1; b1; W2; b2]` flattened.
+    fn packed(&self) -> Result<Tensor> {
         let (p1, p2) = (&self.point1, &self.point2);
-        let packed = Tensor::cat(
+        Tensor::cat(
             &[
                 &p1.weight().flatten_all()?,
                 p1.bias(),
@@ -53,17 +60,18 @@ impl PointNet {
                 p2.bias(),
             ],
             0,
-        )?;
-        points.contiguous()?.apply_op2(
-            &packed,
-            PointOp {
-                features: p1.weight().dim(1)?,
-                hidden: p1.weight().dim(0)?,
-                out: p2.weight().dim(0)?,
-                segments: Arc::clone(segments),
-                trace: Mutex::new(None),
-            },
         )
+    }
+
+    /// The fused operation over `segments`.
+    fn op(&self, segments: &Arc<Segments>) -> Result<PointOp> {
+        Ok(PointOp {
+            features: self.point1.weight().dim(1)?,
+            hidden: self.point1.weight().dim(0)?,
+            out: self.point2.weight().dim(0)?,
+            segments: Arc::clone(segments),
+            trace: Mutex::new(None),
+        })
     }
 
     /// [`PointNet::forward`] in candle's operations (and [`segment_max_unfused`]): the
@@ -73,6 +81,31 @@ impl PointNet {
         let h1 = affine_unfused(points, p1.weight(), p1.bias())?.relu()?;
         let h2 = affine_unfused(&h1, p2.weight(), p2.bias())?.relu()?;
         segment_max_unfused(&h2, segments)
+    }
+}
+
+/// A [`PointNet`]'s weights copied to the host once, for inference without a graph: the fused
+/// operation's own forward pass, bit for bit.
+#[derive(Debug, Clone)]
+pub struct HostPointNet {
+    net: PointNet,
+    packed: Vec<f32>,
+}
+
+impl HostPointNet {
+    /// The weights of `net`.
+    pub fn of(net: &PointNet) -> Result<Self> {
+        Ok(Self {
+            net: net.clone(),
+            packed: host_vec(&net.packed()?)?,
+        })
+    }
+
+    /// One row per slot [slots, out] from the packed points `x` [N, features] of `segments`.
+    pub fn forward(&self, x: &[f32], segments: &Arc<Segments>) -> Result<Vec<f32>> {
+        let op = self.net.op(segments)?;
+        let trace = op.run(x, &op.unpack(&self.packed)?)?;
+        Ok(op.pooled(&trace))
     }
 }
 
@@ -204,6 +237,24 @@ impl PointOp {
         Ok(Trace { h1, h2, argmax })
     }
 
+    /// The pooled rows [slots, out] of a forward pass: each column's maximum, 0 for an empty
+    /// slot.
+    fn pooled(&self, trace: &Trace) -> Vec<f32> {
+        let h = self.out;
+        trace
+            .argmax
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| {
+                if r == NONE {
+                    0.0
+                } else {
+                    trace.h2[r as usize * h + i % h]
+                }
+            })
+            .collect()
+    }
+
     /// Gradients of the packed weights and (with `with_x`) of the points.
     fn backward(
         &self,
@@ -281,18 +332,7 @@ impl CustomOp2 for PointOp {
         let w = self.unpack(cpu_slice(s2, l2)?)?;
         let trace = self.run(cpu_slice(s1, l1)?, &w)?;
         let h = self.out;
-        let out: Vec<f32> = trace
-            .argmax
-            .iter()
-            .enumerate()
-            .map(|(i, &r)| {
-                if r == NONE {
-                    0.0
-                } else {
-                    trace.h2[r as usize * h + i % h]
-                }
-            })
-            .collect();
+        let out = self.pooled(&trace);
         if let Ok(mut slot) = self.trace.lock() {
             *slot = Some(trace);
         }
