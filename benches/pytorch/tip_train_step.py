@@ -9,6 +9,7 @@ shapes; only the time per step matters here.
 
     python3 benches/pytorch/tip_train_step.py --batch 96 --threads 2
     python3 benches/pytorch/tip_train_step.py --batch 32 --threads 1
+    python3 benches/pytorch/tip_train_step.py --forward-only --batch 1 --threads 1  # inference
 
 Prints the mean wall time per step (ms), examples per second, and the process CPU time per
 step (all threads) over `--steps` timed steps after `--warmup` steps, best of `--repeats` runs.
@@ -86,27 +87,9 @@ def batch(b, gen):
     return obs, valid, plans - origin, plan_start - origin[:, 0, 0], truths, optimal
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--batch", type=int, default=96)
-    ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--warmup", type=int, default=50)
-    ap.add_argument("--repeats", type=int, default=3)
-    args = ap.parse_args()
-    torch.set_num_threads(args.threads)
-    torch.manual_seed(0)
-    gen = torch.Generator().manual_seed(0)
-    model = Tip()
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
-    obs, valid, plans, plan_start, truths, optimal = batch(args.batch, gen)
-
-    def step():
-        offsets, logits = model(obs, valid, plans)
-        opt.zero_grad(set_to_none=True)
-        loss(offsets, logits, plans, plan_start, truths, optimal).backward()
-        opt.step()
-
+def timed(step, args):
+    """The best wall and process CPU time per call of `step` (s) over `--repeats` runs of
+    `--steps` calls after `--warmup`."""
     best, best_cpu = float("inf"), float("inf")
     for _ in range(args.repeats):
         for _ in range(args.warmup):
@@ -116,6 +99,52 @@ def main():
             step()
         best = min(best, (time.perf_counter() - start) / args.steps)
         best_cpu = min(best_cpu, (time.process_time() - start_cpu) / args.steps)
+    return best, best_cpu
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--batch", type=int, default=96)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--steps", type=int, default=300)
+    ap.add_argument("--warmup", type=int, default=50)
+    ap.add_argument(
+        "--forward-only",
+        action="store_true",
+        help="time the evaluation-mode forward pass alone (inference: torch.inference_mode, "
+        "no dropout), as predictor's inference bench does with --batch 1",
+    )
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    torch.manual_seed(0)
+    gen = torch.Generator().manual_seed(0)
+    model = Tip()
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    obs, valid, plans, plan_start, truths, optimal = batch(args.batch, gen)
+
+    if args.forward_only:
+        model.eval()
+
+        def step():
+            with torch.inference_mode():
+                model(obs, valid, plans)
+
+        best, best_cpu = timed(step, args)
+        print(
+            f"pytorch {torch.__version__} batch {args.batch} threads {args.threads} forward only: "
+            f"{best * 1e6:.1f} us/pass, {best * 1e6 / (3 * args.batch):.1f} us per (case, plan), "
+            f"cpu {best_cpu * 1e6:.1f} us/pass, {best_cpu * 1e6 / (3 * args.batch):.1f} us per (case, plan)"
+        )
+        return
+
+    def step():
+        offsets, logits = model(obs, valid, plans)
+        opt.zero_grad(set_to_none=True)
+        loss(offsets, logits, plans, plan_start, truths, optimal).backward()
+        opt.step()
+
+    best, best_cpu = timed(step, args)
     print(
         f"pytorch {torch.__version__} batch {args.batch} threads {args.threads}: "
         f"{best * 1e3:.3f} ms/step, {args.batch / best:,.0f} examples/s, "

@@ -18,6 +18,7 @@ the Rust model's packed points. Only the time per step matters here.
 
     python3 benches/pytorch/vector_train_step.py --batch 32 --threads 1
     python3 benches/pytorch/vector_train_step.py --batch 96 --threads 2
+    python3 benches/pytorch/vector_train_step.py --forward-only --batch 1 --threads 1  # inference
 
 Prints the mean wall time per step (ms), examples per second, and the process CPU time per
 step (all threads) over `--steps` timed steps after `--warmup` steps, best of `--repeats` runs.
@@ -145,12 +146,33 @@ def batch(b, gen):
         plans, plan_start, truths, optimal)
 
 
+def timed(step, args):
+    """The best wall and process CPU time per call of `step` (s) over `--repeats` runs of
+    `--steps` calls after `--warmup`."""
+    best, best_cpu = float("inf"), float("inf")
+    for _ in range(args.repeats):
+        for _ in range(args.warmup):
+            step()
+        start, start_cpu = time.perf_counter(), time.process_time()
+        for _ in range(args.steps):
+            step()
+        best = min(best, (time.perf_counter() - start) / args.steps)
+        best_cpu = min(best_cpu, (time.process_time() - start_cpu) / args.steps)
+    return best, best_cpu
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--warmup", type=int, default=10)
+    ap.add_argument(
+        "--forward-only",
+        action="store_true",
+        help="time the evaluation-mode forward pass alone (inference: torch.inference_mode, "
+        "no dropout), as predictor's inference bench does with --batch 1",
+    )
     ap.add_argument("--repeats", type=int, default=2)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -161,21 +183,28 @@ def main():
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     inputs, targets = batch(args.batch, gen)
 
+    if args.forward_only:
+        model.eval()
+
+        def step():
+            with torch.inference_mode():
+                model(*inputs)
+
+        best, best_cpu = timed(step, args)
+        print(
+            f"pytorch {torch.__version__} vector batch {args.batch} threads {args.threads} forward only: "
+            f"{best * 1e6:.1f} us/pass, {best * 1e6 / (3 * args.batch):.1f} us per (case, plan), "
+            f"cpu {best_cpu * 1e6:.1f} us/pass, {best_cpu * 1e6 / (3 * args.batch):.1f} us per (case, plan)"
+        )
+        return
+
     def step():
         offsets, logits = model(*inputs)
         opt.zero_grad(set_to_none=True)
         loss(offsets, logits, *targets).backward()
         opt.step()
 
-    best, best_cpu = float("inf"), float("inf")
-    for _ in range(args.repeats):
-        for _ in range(args.warmup):
-            step()
-        start, start_cpu = time.perf_counter(), time.process_time()
-        for _ in range(args.steps):
-            step()
-        best = min(best, (time.perf_counter() - start) / args.steps)
-        best_cpu = min(best_cpu, (time.process_time() - start_cpu) / args.steps)
+    best, best_cpu = timed(step, args)
     print(
         f"pytorch {torch.__version__} vector batch {args.batch} threads {args.threads}: "
         f"{best * 1e3:.3f} ms/step, {args.batch / best:,.0f} examples/s, "
