@@ -1,6 +1,6 @@
 //! Runs planning forecasts (`LearnedPredictor::forecast_plans`, one case and its three plans)
-//! for profilers, as `train_steps` does for training: `forecasts [CALLS] [BACKBONE]` (default
-//! 20,000, paper) trains the model for one epoch on 64 toy crossings (the vector backbone: on
+//! for profilers, as `train_steps` does for training: `forecasts [CALLS] [BACKBONE] [PASS]`
+//! (default 20,000, paper, host; PASS `graph` runs candle's graph instead) trains the model for one epoch on 64 toy crossings (the vector backbone: on
 //! 64 cases of the procedural generator, forecasting one with its map, as the criterion bench),
 //! makes 100 warm-up calls, then CALLS timed ones, and prints the wall time per call and per
 //! (case, plan).
@@ -8,7 +8,7 @@
 use std::error::Error;
 
 use planner::{PlanningUtility, plan_candidates};
-use predictor::{Backbone, Predictor, TrainConfig, Trainer, VectorConfig, toy};
+use predictor::{Backbone, Pass, TrainConfig, Trainer, VectorConfig, toy};
 
 fn main() -> Result<(), Box<dyn Error>> {
     let calls: usize = match std::env::args().nth(1) {
@@ -18,6 +18,11 @@ fn main() -> Result<(), Box<dyn Error>> {
     let backbone: Backbone = match std::env::args().nth(2) {
         Some(s) => s.parse()?,
         None => Backbone::Paper,
+    };
+    let pass = match std::env::args().nth(3).as_deref() {
+        None | Some("host") => Pass::Host,
+        Some("graph") => Pass::Graph,
+        Some(other) => return Err(format!("PASS {other:?}: expected host or graph").into()),
     };
     let utility = PlanningUtility::default();
     let examples = match backbone {
@@ -39,15 +44,19 @@ fn main() -> Result<(), Box<dyn Error>> {
     };
     let plans = plan_candidates(&case)?;
     for _ in 0..100 {
-        predictor.forecast_plans(&case, &plans)?;
+        predictor.forecast_plans_with(&case, &plans, pass)?;
     }
     let start = std::time::Instant::now();
     for _ in 0..calls {
-        std::hint::black_box(predictor.forecast_plans(std::hint::black_box(&case), &plans)?);
+        std::hint::black_box(predictor.forecast_plans_with(
+            std::hint::black_box(&case),
+            &plans,
+            pass,
+        )?);
     }
     let per_call = start.elapsed().as_secs_f64() / calls.max(1) as f64;
     println!(
-        "{backbone}: {calls} calls: {:.2} us per call, {:.2} us per (case, plan)",
+        "{backbone} ({pass:?}): {calls} calls: {:.2} us per call, {:.2} us per (case, plan)",
         per_call * 1e6,
         per_call * 1e6 / 3.0
     );

@@ -15,12 +15,23 @@ use crate::batch::{joint_input, plan_input};
 use crate::checkpoint;
 use crate::error::PredictorError;
 use crate::example::Observed;
-use crate::model::host::HostModel;
+use crate::model::host::{HostModel, HostOutput};
 use crate::model::{Backbone, BackboneConfig, Head, ModelConfig, ModelInput, TipModel};
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{Stream, rng};
 use crate::predictor::Predictor;
 use crate::scene::{Scene, SceneFlags, scene_input};
+
+/// Which forward pass a forecast runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pass {
+    /// On host buffers ([`HostModel`]), what [`Predictor`]'s methods run.
+    #[default]
+    Host,
+    /// Through candle's graph ([`TipModel::forward`]): the reference the host pass is tested
+    /// and benchmarked against (the same bits, slower).
+    Graph,
+}
 
 /// A learned predictor.
 #[derive(Debug, Clone)]
@@ -112,6 +123,52 @@ impl LearnedPredictor {
         Ok(input)
     }
 
+    /// The positions and weights of `input` through `pass`.
+    fn run(&self, input: &ModelInput, pass: Pass) -> Result<HostOutput, PredictorError> {
+        match pass {
+            Pass::Host => self.host.forward(input),
+            Pass::Graph => {
+                let out = self.model.forward(input)?;
+                Ok(HostOutput {
+                    xy_m: out.xy_m_vec()?,
+                    weights: out.weights()?.flatten_all()?.to_vec1::<f32>()?,
+                })
+            }
+        }
+    }
+
+    /// [`Predictor::forecast_plans`] through `pass`: all the plans in one forward pass, a
+    /// batch of one case with P plans.
+    pub fn forecast_plans_with(
+        &self,
+        case: &Case,
+        plans: &[Plan],
+        pass: Pass,
+    ) -> Result<Vec<Forecast>, PredictorError> {
+        if let Head::Joint { .. } = self.model.config().head {
+            return Err(PredictorError::Config {
+                reason: format!("{}: a joint (warning) model has no plan input", self.name),
+            });
+        }
+        let observed = self.observed(case)?;
+        let input = plan_input(&case.id, &observed, plans)?;
+        let out = self.run(&self.with_scene(input, case, Some(plans))?, pass)?;
+        let cfg = self.model.config();
+        let (k, t) = (cfg.k, cfg.future_steps);
+        let (xy, w) = (out.xy_m, out.weights);
+        (0..plans.len())
+            .map(|p| {
+                let samples = (0..k)
+                    .map(|s| {
+                        let at = (p * k + s) * t * 2;
+                        points(&xy[at..at + t * 2])
+                    })
+                    .collect();
+                Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
+            })
+            .collect()
+    }
+
     /// The observed steps of the agents the model encodes: the pair, and for a joint model of
     /// N agents the N - 2 nearest of `case.others`.
     fn observed(&self, case: &Case) -> Result<Observed, PredictorError> {
@@ -150,32 +207,9 @@ impl Predictor for LearnedPredictor {
         self.name.clone()
     }
 
-    /// All the plans in one forward pass: a batch of one case with P plans.
+    /// All the plans in one forward pass on the host ([`Pass::Host`]).
     fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
-        if let Head::Joint { .. } = self.model.config().head {
-            return Err(PredictorError::Config {
-                reason: format!("{}: a joint (warning) model has no plan input", self.name),
-            });
-        }
-        let observed = self.observed(case)?;
-        let input = plan_input(&case.id, &observed, plans)?;
-        let out = self
-            .host
-            .forward(&self.with_scene(input, case, Some(plans))?)?;
-        let cfg = self.model.config();
-        let (k, t) = (cfg.k, cfg.future_steps);
-        let (xy, w) = (out.xy_m, out.weights);
-        (0..plans.len())
-            .map(|p| {
-                let samples = (0..k)
-                    .map(|s| {
-                        let at = (p * k + s) * t * 2;
-                        points(&xy[at..at + t * 2])
-                    })
-                    .collect();
-                Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
-            })
-            .collect()
+        self.forecast_plans_with(case, plans, Pass::Host)
     }
 
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {
@@ -187,7 +221,7 @@ impl Predictor for LearnedPredictor {
         };
         let observed = self.observed(case)?;
         let input = joint_input(&case.id, &observed)?;
-        let out = self.host.forward(&self.with_scene(input, case, None)?)?;
+        let out = self.run(&self.with_scene(input, case, None)?, Pass::Host)?;
         let (k, t) = (cfg.k, cfg.future_steps);
         // [1, 1, K, T, N (ego, object, others), 2].
         let xy = out.xy_m;
@@ -269,6 +303,37 @@ mod tests {
             predictor.host.forward(&input).unwrap().xy_m,
             graph.xy_m_vec().unwrap()
         );
+    }
+
+    #[test]
+    fn both_passes_give_the_same_forecasts_for_both_backbones() {
+        let utility = PlanningUtility::default();
+        let examples = toy::plan_examples(16, 3, &utility).unwrap();
+        let mut trainer =
+            crate::Trainer::for_examples(crate::TrainConfig::default(), &examples).unwrap();
+        trainer.train_epoch(&examples).unwrap();
+        let paper = trainer.predictor("tip").unwrap();
+        let vector = LearnedPredictor::from_model(
+            "v".into(),
+            Task::Planning,
+            vector_model(Task::Planning, 8),
+        )
+        .unwrap();
+        for (predictor, case) in [
+            (&paper, toy::case(5)),
+            (&vector, toy::synthetic_case(2023).unwrap()),
+        ] {
+            let plans = plan_candidates(&case).unwrap();
+            let host = predictor.forecast_plans(&case, &plans).unwrap();
+            let graph = predictor
+                .forecast_plans_with(&case, &plans, Pass::Graph)
+                .unwrap();
+            assert_eq!(host.len(), 3);
+            for (h, g) in host.iter().zip(&graph) {
+                assert_eq!(h.samples(), g.samples());
+                assert_eq!(h.weights(), g.weights());
+            }
+        }
     }
 
     #[test]

@@ -62,7 +62,7 @@ pub use checkpoint::{CheckpointMeta, sidecar_path};
 pub use constant_velocity::ConstantVelocity;
 pub use error::PredictorError;
 pub use example::{Observed, PlanExample, WarningExample};
-pub use learned::LearnedPredictor;
+pub use learned::{LearnedPredictor, Pass};
 pub use loss::{AccNorm, LossConfig, LossTerms, LossValues};
 pub use metrics::EpochMetrics;
 pub use model::{

@@ -249,10 +249,11 @@ impl pulp::WithSimd for FewRowsPacked<'_> {
         let body = k - k % 8;
         // The value [`dots`]' lane sums start from (`Iterator::sum` of f32 folds from it).
         let zero: f32 = [0f32; 0].iter().sum();
-        for r in 0..rows {
-            let xr = &x[r * k..(r + 1) * k];
-            let orow = &mut out[r * n..(r + 1) * n];
-            for ob in (0..n_pad).step_by(8) {
+        // Blocks of eight outputs outside, rows inside: a block's k x 8 weights stay in the
+        // L1 cache for every row.
+        for ob in (0..n_pad).step_by(8) {
+            for r in 0..rows {
+                let xr = &x[r * k..(r + 1) * k];
                 // acc[l][o]: lane l of output ob + o, as `dots` keeps it.
                 let mut acc = [[0f32; 8]; 8];
                 for c in (0..body).step_by(8) {
@@ -278,7 +279,7 @@ impl pulp::WithSimd for FewRowsPacked<'_> {
                     }
                 }
                 let take = (n - ob).min(8);
-                for (o, s) in orow[ob..ob + take].iter_mut().zip(s) {
+                for (o, s) in out[r * n + ob..r * n + ob + take].iter_mut().zip(s) {
                     *o += s;
                 }
             }
