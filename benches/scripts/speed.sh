@@ -19,5 +19,7 @@ for round in $(seq "$rounds"); do
   python3 benches/pytorch/tip_train_step.py --batch 96 --threads 2 --steps 100 --repeats 2
   python3 benches/pytorch/vector_train_step.py --batch 32 --threads 1 --steps 50 --repeats 2
   python3 benches/pytorch/vector_train_step.py --batch 96 --threads 2 --steps 30 --repeats 2
+  python3 benches/pytorch/tip_train_step.py --forward-only --batch 1 --threads 1 --steps 2000 --warmup 200 --repeats 2
+  python3 benches/pytorch/vector_train_step.py --forward-only --batch 1 --threads 1 --steps 300 --warmup 30 --repeats 2
 done
 echo "=== end, $(date -u +%FT%TZ), $(load)"

@@ -6,12 +6,30 @@
 # step. Single-threaded configurations only (the CPU time of a spinning thread pool says
 # little). ROUNDS times (default 2), interleaved.
 #
-# usage: benches/scripts/speed_cpu.sh [ROUNDS] > speed_cpu.log
+# With `inference` as the second argument, only the forecasts: both backbones on the host pass
+# and through candle's graph (the reference), each with its setup alone (0 calls) to subtract,
+# and PyTorch's forward pass of one case with its three plans.
+#
+# usage: benches/scripts/speed_cpu.sh [ROUNDS] [inference] > speed_cpu.log
 set -euo pipefail
 rounds=${1:-2}
 cargo build --release -p predictor --example train_steps --example forecasts 2> /dev/null
 bin=${CARGO_TARGET_DIR:-target}/release/examples
 cpu() { perf stat -e task-clock "$@" 2>&1 | grep -E "steps|calls|task-clock"; }
+if [ "${2:-}" = inference ]; then
+  for round in $(seq "$rounds"); do
+    echo "=== round $round, $(date -u +%FT%TZ), $(uptime | sed 's/.*load/load/')"
+    for pass in host graph; do
+      echo "candle paper $pass setup (100 calls):"; cpu "$bin/forecasts" 0 paper "$pass"
+      echo "candle paper $pass (20,100 calls):"; cpu "$bin/forecasts" 20000 paper "$pass"
+      echo "candle vector $pass setup (100 calls):"; cpu "$bin/forecasts" 0 vector "$pass"
+      echo "candle vector $pass (3,100 calls):"; cpu "$bin/forecasts" 3000 vector "$pass"
+    done
+    python3 benches/pytorch/tip_train_step.py --forward-only --batch 1 --threads 1 --steps 2000 --warmup 200 --repeats 2
+    python3 benches/pytorch/vector_train_step.py --forward-only --batch 1 --threads 1 --steps 300 --warmup 30 --repeats 2
+  done
+  exit 0
+fi
 for round in $(seq "$rounds"); do
   echo "=== round $round, $(date -u +%FT%TZ), $(uptime | sed 's/.*load/load/')"
   echo "candle batch 32 (305 steps):"; cpu "$bin/train_steps" 300 32 16 1
