@@ -246,6 +246,7 @@ impl pulp::WithSimd for FewRowsPacked<'_> {
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
         let Self { out, x, rows, w } = self;
         let (n, k, n_pad) = (w.n, w.k, w.n_pad);
+        let wt = w.wt.as_slice();
         let body = k - k % 8;
         // The value [`dots`]' lane sums start from (`Iterator::sum` of f32 folds from it).
         let zero: f32 = [0f32; 0].iter().sum();
@@ -256,11 +257,9 @@ impl pulp::WithSimd for FewRowsPacked<'_> {
                 let xr = &x[r * k..(r + 1) * k];
                 // acc[l][o]: lane l of output ob + o, as `dots` keeps it.
                 let mut acc = [[0f32; 8]; 8];
-                for c in (0..body).step_by(8) {
+                for (xc, wc) in xr[..body].chunks_exact(8).zip(wt.chunks_exact(8 * n_pad)) {
                     for (l, a) in acc.iter_mut().enumerate() {
-                        let i = c + l;
-                        let xv = xr[i];
-                        let wv: &[f32] = &w.wt[i * n_pad + ob..i * n_pad + ob + 8];
+                        let (xv, wv) = (xc[l], lanes(&wc[l * n_pad + ob..]));
                         for o in 0..8 {
                             a[o] = xv.mul_add(wv[o], a[o]);
                         }
@@ -273,18 +272,34 @@ impl pulp::WithSimd for FewRowsPacked<'_> {
                     }
                 }
                 for (i, &xv) in xr.iter().enumerate().skip(body) {
-                    let wv: &[f32] = &w.wt[i * n_pad + ob..i * n_pad + ob + 8];
+                    let wv = lanes(&wt[i * n_pad + ob..]);
                     for o in 0..8 {
                         s[o] = xv.mul_add(wv[o], s[o]);
                     }
                 }
-                let take = (n - ob).min(8);
-                for (o, s) in out[r * n + ob..r * n + ob + take].iter_mut().zip(s) {
-                    *o += s;
+                let row = &mut out[r * n..(r + 1) * n];
+                if ob + 8 <= n {
+                    let mut o = lanes(&row[ob..]);
+                    for j in 0..8 {
+                        o[j] += s[j];
+                    }
+                    row[ob..ob + 8].copy_from_slice(&o);
+                } else {
+                    for (o, s) in row[ob..].iter_mut().zip(s) {
+                        *o += s;
+                    }
                 }
             }
         }
     }
+}
+
+/// The first eight values of `v` as one vector (one bounds check).
+#[inline(always)]
+fn lanes(v: &[f32]) -> [f32; 8] {
+    let mut a = [0f32; 8];
+    a.copy_from_slice(&v[..8]);
+    a
 }
 
 /// `out = a b` (or `out += a b` with `accumulate`), `out` row-major [M, N] for `a` read as
