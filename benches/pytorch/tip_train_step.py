@@ -16,10 +16,11 @@ step (all threads) over `--steps` timed steps after `--warmup` steps, best of `-
 """
 
 import argparse
-import time
 
 import torch
 from torch import nn
+
+from timing import timed
 
 H, TP, TF, K, P = 32, 11, 80, 6, 3
 ALPHA, BETA, D_SAFE, EPS = 20.0, 5.0, 3.64, 1e-12
@@ -85,21 +86,6 @@ def batch(b, gen):
     # Offsets from the object's start, as the Rust loss works.
     origin = obs[:, 1, -1].reshape(b, 1, 1, 2)
     return obs, valid, plans - origin, plan_start - origin[:, 0, 0], truths, optimal
-
-
-def timed(step, args):
-    """The best wall and process CPU time per call of `step` (s) over `--repeats` runs of
-    `--steps` calls after `--warmup`."""
-    best, best_cpu = float("inf"), float("inf")
-    for _ in range(args.repeats):
-        for _ in range(args.warmup):
-            step()
-        start, start_cpu = time.perf_counter(), time.process_time()
-        for _ in range(args.steps):
-            step()
-        best = min(best, (time.perf_counter() - start) / args.steps)
-        best_cpu = min(best_cpu, (time.process_time() - start_cpu) / args.steps)
-    return best, best_cpu
 
 
 def main():

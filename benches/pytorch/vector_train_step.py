@@ -25,10 +25,11 @@ step (all threads) over `--steps` timed steps after `--warmup` steps, best of `-
 """
 
 import argparse
-import time
 
 import torch
 from torch import nn
+
+from timing import timed
 
 H, PH, DH, LAYERS, HEADS = 64, 32, 128, 3, 4
 TP, TF, K, P = 11, 80, 6, 3
@@ -144,21 +145,6 @@ def batch(b, gen):
     plans_local = (plans / 10.0).reshape(b, P, 2 * TF)
     return (agents, agent_valid, map_points, map_valid, plans_local, rot), (
         plans, plan_start, truths, optimal)
-
-
-def timed(step, args):
-    """The best wall and process CPU time per call of `step` (s) over `--repeats` runs of
-    `--steps` calls after `--warmup`."""
-    best, best_cpu = float("inf"), float("inf")
-    for _ in range(args.repeats):
-        for _ in range(args.warmup):
-            step()
-        start, start_cpu = time.perf_counter(), time.process_time()
-        for _ in range(args.steps):
-            step()
-        best = min(best, (time.perf_counter() - start) / args.steps)
-        best_cpu = min(best_cpu, (time.process_time() - start_cpu) / args.steps)
-    return best, best_cpu
 
 
 def main():
