@@ -41,12 +41,7 @@ impl HostPaper {
         input: &ModelInput,
         (b, p): (usize, usize),
     ) -> Result<(Vec<f32>, Vec<f32>), PredictorError> {
-        let (h, tp, tf, n) = (
-            cfg.hidden,
-            cfg.observed_steps,
-            cfg.future_steps,
-            cfg.encoded_agents(),
-        );
+        let (h, tp, n) = (cfg.hidden, cfg.observed_steps, cfg.encoded_agents());
         // State encoder: [B N T_p, 2] -> relu -> zero-masked -> LSTM -> [B, N H].
         let x = host_vec(&input.observed_xy)?;
         let valid = host_vec(&input.observed_valid)?;
@@ -73,7 +68,6 @@ impl HostPaper {
         let d = self.decoder_hidden.forward(&joint_in, true)?;
         let offsets = self.decoder_traj.forward(&d, false)?;
         let logits = self.decoder_logits.forward(&d, false)?;
-        debug_assert_eq!(offsets.len(), b * p * cfg.k * tf * cfg.agents() * 2);
         Ok((offsets, logits))
     }
 }

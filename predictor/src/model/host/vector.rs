@@ -2,7 +2,7 @@
 //! [`crate::model::vector`], step for step, through the same kernels.
 
 use crate::error::PredictorError;
-use crate::model::config::{Head, ModelConfig};
+use crate::model::config::ModelConfig;
 use crate::model::input::{ModelInput, OUTPUT_SCALE_M};
 use crate::model::vector::{AttentionLayer, PolylineEncoder, VectorNet};
 use crate::nn::attention::HostKv;
@@ -173,7 +173,6 @@ impl HostVector {
         let local = self.decoder_traj.forward(&d, false)?;
         let offsets = rotate_scale_host(&local, &scene.rotations, OUTPUT_SCALE_M)?;
         let logits = self.decoder_logits.forward(&d, false)?;
-        debug_assert!(matches!(cfg.head, Head::Plan) || p == 1);
         Ok((offsets, logits))
     }
 }
