@@ -31,10 +31,19 @@ pub struct HostOutput {
 }
 
 /// A [`TipModel`]'s evaluation-mode forward pass on host buffers.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct HostModel {
     cfg: ModelConfig,
     net: HostNet,
+}
+
+impl std::fmt::Debug for HostModel {
+    /// The shape only (the weights are hundreds of thousands of numbers).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("HostModel")
+            .field("cfg", &self.cfg)
+            .finish_non_exhaustive()
+    }
 }
 
 #[derive(Debug, Clone)]
