@@ -1,8 +1,10 @@
 //! A trained TIP/TAP model behind the [`Predictor`] interface: planning models forecast the
 //! object under every plan asked for as one batch; the joint (warning) model forecasts ego and
-//! object together. Inference runs without dropout.
+//! object together. Inference runs without dropout, on host buffers ([`HostModel`]: the
+//! graph's forecasts, bit for bit, without building a graph per call).
 
 use std::path::Path;
+use std::sync::Arc;
 
 use candle_core::{DType, Device};
 use candle_nn::{VarBuilder, VarMap};
@@ -13,11 +15,23 @@ use crate::batch::{joint_input, plan_input};
 use crate::checkpoint;
 use crate::error::PredictorError;
 use crate::example::Observed;
+use crate::model::host::{HostModel, HostOutput};
 use crate::model::{Backbone, BackboneConfig, Head, ModelConfig, ModelInput, TipModel};
 use crate::nn::init::{SeededInit, sorted_vars};
 use crate::nn::seed::{Stream, rng};
 use crate::predictor::Predictor;
 use crate::scene::{Scene, SceneFlags, scene_input};
+
+/// Which forward pass a forecast runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Pass {
+    /// On host buffers ([`HostModel`]), what [`Predictor`]'s methods run.
+    #[default]
+    Host,
+    /// Through candle's graph ([`TipModel::forward`]): the reference the host pass is tested
+    /// and benchmarked against (the same bits, slower).
+    Graph,
+}
 
 /// A learned predictor.
 #[derive(Debug, Clone)]
@@ -25,6 +39,8 @@ pub struct LearnedPredictor {
     name: String,
     task: Task,
     model: TipModel,
+    /// The model's weights on the host, for inference.
+    host: Arc<HostModel>,
 }
 
 impl LearnedPredictor {
@@ -61,7 +77,13 @@ impl LearnedPredictor {
                 reason: format!("a {} model cannot serve the {task} task", head.name()),
             });
         }
-        Ok(Self { name, task, model })
+        let host = Arc::new(HostModel::of(&model)?);
+        Ok(Self {
+            name,
+            task,
+            model,
+            host,
+        })
     }
 
     /// The task the model was trained for.
@@ -99,6 +121,52 @@ impl LearnedPredictor {
             )?);
         }
         Ok(input)
+    }
+
+    /// The positions and weights of `input` through `pass`.
+    fn run(&self, input: &ModelInput, pass: Pass) -> Result<HostOutput, PredictorError> {
+        match pass {
+            Pass::Host => self.host.forward(input),
+            Pass::Graph => {
+                let out = self.model.forward(input)?;
+                Ok(HostOutput {
+                    xy_m: out.xy_m_vec()?,
+                    weights: out.weights()?.flatten_all()?.to_vec1::<f32>()?,
+                })
+            }
+        }
+    }
+
+    /// [`Predictor::forecast_plans`] through `pass`: all the plans in one forward pass, a
+    /// batch of one case with P plans.
+    pub fn forecast_plans_with(
+        &self,
+        case: &Case,
+        plans: &[Plan],
+        pass: Pass,
+    ) -> Result<Vec<Forecast>, PredictorError> {
+        if let Head::Joint { .. } = self.model.config().head {
+            return Err(PredictorError::Config {
+                reason: format!("{}: a joint (warning) model has no plan input", self.name),
+            });
+        }
+        let observed = self.observed(case)?;
+        let input = plan_input(&case.id, &observed, plans)?;
+        let out = self.run(&self.with_scene(input, case, Some(plans))?, pass)?;
+        let cfg = self.model.config();
+        let (k, t) = (cfg.k, cfg.future_steps);
+        let (xy, w) = (out.xy_m, out.weights);
+        (0..plans.len())
+            .map(|p| {
+                let samples = (0..k)
+                    .map(|s| {
+                        let at = (p * k + s) * t * 2;
+                        points(&xy[at..at + t * 2])
+                    })
+                    .collect();
+                Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
+            })
+            .collect()
     }
 
     /// The observed steps of the agents the model encodes: the pair, and for a joint model of
@@ -139,33 +207,9 @@ impl Predictor for LearnedPredictor {
         self.name.clone()
     }
 
-    /// All the plans in one forward pass: a batch of one case with P plans.
+    /// All the plans in one forward pass on the host ([`Pass::Host`]).
     fn forecast_plans(&self, case: &Case, plans: &[Plan]) -> Result<Vec<Forecast>, PredictorError> {
-        if let Head::Joint { .. } = self.model.config().head {
-            return Err(PredictorError::Config {
-                reason: format!("{}: a joint (warning) model has no plan input", self.name),
-            });
-        }
-        let observed = self.observed(case)?;
-        let input = plan_input(&case.id, &observed, plans)?;
-        let out = self
-            .model
-            .forward(&self.with_scene(input, case, Some(plans))?)?;
-        let cfg = self.model.config();
-        let (k, t) = (cfg.k, cfg.future_steps);
-        let xy = out.xy_m_vec()?;
-        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
-        (0..plans.len())
-            .map(|p| {
-                let samples = (0..k)
-                    .map(|s| {
-                        let at = (p * k + s) * t * 2;
-                        points(&xy[at..at + t * 2])
-                    })
-                    .collect();
-                Ok(Forecast::new(samples, w[p * k..(p + 1) * k].to_vec())?)
-            })
-            .collect()
+        self.forecast_plans_with(case, plans, Pass::Host)
     }
 
     fn forecast_joint(&self, case: &Case) -> Result<JointForecast, PredictorError> {
@@ -177,10 +221,10 @@ impl Predictor for LearnedPredictor {
         };
         let observed = self.observed(case)?;
         let input = joint_input(&case.id, &observed)?;
-        let out = self.model.forward(&self.with_scene(input, case, None)?)?;
+        let out = self.run(&self.with_scene(input, case, None)?, Pass::Host)?;
         let (k, t) = (cfg.k, cfg.future_steps);
         // [1, 1, K, T, N (ego, object, others), 2].
-        let xy = out.xy_m_vec()?;
+        let xy = out.xy_m;
         let agent = |a: usize| -> Vec<Vec<[f32; 2]>> {
             (0..k)
                 .map(|s| {
@@ -193,7 +237,7 @@ impl Predictor for LearnedPredictor {
                 })
                 .collect()
         };
-        let w = out.weights()?.flatten_all()?.to_vec1::<f32>()?;
+        let w = out.weights;
         Ok(JointForecast::new(agent(0), agent(1), w)?.with_others((2..n).map(agent).collect())?)
     }
 
@@ -206,5 +250,107 @@ impl Predictor for LearnedPredictor {
             BackboneConfig::Vector(v) => Scene::of_case(case, v).ok().map(|s| s.flags),
             BackboneConfig::Paper => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::batch::PlanBatch;
+    use crate::model::VectorConfig;
+    use crate::nn::init::SeededInit;
+    use crate::toy;
+    use candle_nn::VarMap;
+    use planner::{PlanningUtility, plan_candidates};
+
+    /// A vector model of `task`'s head with seeded weights.
+    fn vector_model(task: Task, seed: u64) -> TipModel {
+        let cfg = ModelConfig {
+            backbone: BackboneConfig::Vector(VectorConfig::default()),
+            ..ModelConfig::paper(task, 6, 11, 80)
+        };
+        let vm = VarMap::new();
+        TipModel::new(&cfg, SeededInit::var_builder(&vm, rng(seed, Stream::Init))).unwrap()
+    }
+
+    #[test]
+    fn the_vector_backbone_on_the_host_gives_the_graphs_bits() {
+        // One procedural case with its map and three plans, as `sim run` forecasts it, and a
+        // batch of three examples of different agents and map elements (padding slots).
+        let model = vector_model(Task::Planning, 4);
+        let predictor = LearnedPredictor::from_model("v".into(), Task::Planning, model).unwrap();
+        let case = toy::synthetic_case(2023).unwrap();
+        let plans = plan_candidates(&case).unwrap();
+        let observed = predictor.observed(&case).unwrap();
+        let input = plan_input(&case.id, &observed, &plans).unwrap();
+        let input = predictor.with_scene(input, &case, Some(&plans)).unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        let host = predictor.host.forward(&input).unwrap();
+        assert_eq!(host.xy_m, graph.xy_m_vec().unwrap());
+        let w = graph.weights().unwrap().flatten_all().unwrap();
+        assert_eq!(host.weights, w.to_vec1::<f32>().unwrap());
+        let utility = PlanningUtility::default();
+        let v = VectorConfig::default();
+        let examples = toy::synthetic_plan_examples(3, 77, &utility, Some(&v)).unwrap();
+        let refs: Vec<&_> = examples.iter().collect();
+        let batch = PlanBatch::new(&refs)
+            .unwrap()
+            .with_scenes(&refs, predictor.model_config())
+            .unwrap();
+        let input = batch.input().unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        assert_eq!(
+            predictor.host.forward(&input).unwrap().xy_m,
+            graph.xy_m_vec().unwrap()
+        );
+    }
+
+    #[test]
+    fn both_passes_give_the_same_forecasts_for_both_backbones() {
+        let utility = PlanningUtility::default();
+        let examples = toy::plan_examples(16, 3, &utility).unwrap();
+        let mut trainer =
+            crate::Trainer::for_examples(crate::TrainConfig::default(), &examples).unwrap();
+        trainer.train_epoch(&examples).unwrap();
+        let paper = trainer.predictor("tip").unwrap();
+        let vector = LearnedPredictor::from_model(
+            "v".into(),
+            Task::Planning,
+            vector_model(Task::Planning, 8),
+        )
+        .unwrap();
+        for (predictor, case) in [
+            (&paper, toy::case(5)),
+            (&vector, toy::synthetic_case(2023).unwrap()),
+        ] {
+            let plans = plan_candidates(&case).unwrap();
+            let host = predictor.forecast_plans(&case, &plans).unwrap();
+            let graph = predictor
+                .forecast_plans_with(&case, &plans, Pass::Graph)
+                .unwrap();
+            assert_eq!(host.len(), 3);
+            for (h, g) in host.iter().zip(&graph) {
+                assert_eq!(h.samples(), g.samples());
+                assert_eq!(h.weights(), g.weights());
+            }
+        }
+    }
+
+    #[test]
+    fn a_joint_vector_model_on_the_host_gives_the_graphs_bits() {
+        let model = vector_model(Task::Warning, 6);
+        let predictor = LearnedPredictor::from_model("w".into(), Task::Warning, model).unwrap();
+        let case = toy::synthetic_case(2024).unwrap();
+        let observed = predictor.observed(&case).unwrap();
+        let input = joint_input(&case.id, &observed).unwrap();
+        let input = predictor.with_scene(input, &case, None).unwrap();
+        let graph = predictor.model.forward(&input).unwrap();
+        let host = predictor.host.forward(&input).unwrap();
+        assert_eq!(host.xy_m, graph.xy_m_vec().unwrap());
+        let w = graph.weights().unwrap().flatten_all().unwrap();
+        assert_eq!(host.weights, w.to_vec1::<f32>().unwrap());
+        // The predictor's forecast is the host's.
+        let forecast = predictor.forecast_joint(&case).unwrap();
+        assert_eq!(forecast.weights(), host.weights.as_slice());
     }
 }
