@@ -113,35 +113,48 @@ impl Polyline {
             .min(self.points_m.len().saturating_sub(2))
     }
 
+    /// [`Polyline::segment`] of `s_m`, walking forward from segment `from` when `s_m` is not
+    /// before it (successive arc lengths that do not decrease: no search per point), searching
+    /// otherwise (`from` past the last segment: always).
+    fn segment_from(&self, s_m: f32, from: usize) -> usize {
+        let last = self.points_m.len().saturating_sub(2);
+        if from > last
+            || matches!(
+                s_m.partial_cmp(&self.arc_m[from]),
+                None | Some(std::cmp::Ordering::Less)
+            )
+        {
+            return self.segment(s_m);
+        }
+        let mut i = from;
+        while i < last && self.arc_m[i + 1] <= s_m {
+            i += 1;
+        }
+        i
+    }
+
+    /// The point of segment `i` at arc length `s_m` (on its line, past its ends too).
+    fn point_in(&self, i: usize, s_m: f32) -> [f32; 2] {
+        let (a, d) = (self.points_m[i], self.direction(i));
+        let along = s_m - self.arc_m[i];
+        [a[0] + d[0] * along, a[1] + d[1] * along]
+    }
+
     /// Position at arc length `s_m`; before the start and past the end the path goes on
     /// straight along its first and last heading.
     pub fn point_at(&self, s_m: f32) -> [f32; 2] {
-        let i = self.segment(s_m);
-        let d = self.direction(i);
-        let a = self.points_m[i];
-        let along = s_m - self.arc_m[i];
-        [a[0] + d[0] * along, a[1] + d[1] * along]
+        self.point_in(self.segment(s_m), s_m)
     }
 
     /// [`Polyline::point_at`] of each arc length, walking the segments forward while the arc
     /// lengths do not decrease (a search where one does): the same points, without a search per
     /// point (plans and rollouts place dozens of points per step).
     pub fn points_along(&self, s_m: &[f32]) -> Vec<[f32; 2]> {
-        let last = self.points_m.len().saturating_sub(2);
-        let (mut i, mut previous) = (0, f32::NEG_INFINITY);
+        let mut i = usize::MAX;
         s_m.iter()
             .map(|&s| {
-                if s >= previous {
-                    while i < last && self.arc_m[i + 1] <= s {
-                        i += 1;
-                    }
-                } else {
-                    i = self.segment(s);
-                }
-                previous = s;
-                let (a, d) = (self.points_m[i], self.direction(i));
-                let along = s - self.arc_m[i];
-                [a[0] + d[0] * along, a[1] + d[1] * along]
+                i = self.segment_from(s, i);
+                self.point_in(i, s)
             })
             .collect()
     }
@@ -232,11 +245,26 @@ impl HeadedPath {
     pub fn heading_at(&self, s_m: f32) -> f32 {
         heading_between_vertices(&self.line, &self.heading_rad, s_m)
     }
+
+    /// [`Polyline::point_at`] and [`HeadedPath::heading_at`] of `s_m`, the segment found from
+    /// `segment` on (the one of the query before; `usize::MAX` for none) and left there: the
+    /// same answers, without a search per point along arc lengths that do not decrease.
+    pub fn point_and_heading_at(&self, s_m: f32, segment: &mut usize) -> ([f32; 2], f32) {
+        let line = &self.line;
+        *segment = line.segment_from(s_m, *segment);
+        let heading = heading_in_segment(line, &self.heading_rad, s_m, *segment);
+        (line.point_in(*segment, s_m), heading)
+    }
 }
 
 /// The heading at arc length `s_m` of `line` whose vertices have headings `heading_rad` (see
 /// [`HeadedPath::heading_at`]), rad.
 pub fn heading_between_vertices(line: &Polyline, heading_rad: &[f32], s_m: f32) -> f32 {
+    heading_in_segment(line, heading_rad, s_m, line.segment(s_m))
+}
+
+/// [`heading_between_vertices`] with `i`, the segment of `s_m` ([`Polyline::segment`]).
+fn heading_in_segment(line: &Polyline, heading_rad: &[f32], s_m: f32, i: usize) -> f32 {
     let last = heading_rad.len() - 1;
     if s_m <= 0.0 || last == 0 {
         return heading_rad[0];
@@ -244,7 +272,6 @@ pub fn heading_between_vertices(line: &Polyline, heading_rad: &[f32], s_m: f32) 
     if s_m >= line.length_m() {
         return heading_rad[last];
     }
-    let i = line.segment(s_m);
     let (a0, a1) = (line.arc_m[i], line.arc_m[i + 1]);
     let f = ((s_m - a0) / (a1 - a0)).clamp(0.0, 1.0);
     let (h0, h1) = (heading_rad[i], heading_rad[i + 1]);
@@ -390,6 +417,35 @@ mod tests {
         }
         let one = Polyline::new([[1.0, 2.0]]).unwrap();
         assert_eq!(one.points_along(&[0.5, -1.0]), vec![[1.5, 2.0], [0.0, 2.0]]);
+    }
+
+    #[test]
+    fn the_walking_pose_is_the_searched_one_whatever_the_order() {
+        // Arc lengths forward, repeated, backwards, past both ends and NaN, each from the
+        // segment the query before left: the same bits as point_at and heading_at.
+        let points = [[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [3.0, 12.0]];
+        let path = HeadedPath::new(&points, &[0.0, 1.5, 2.9, 3.0]).unwrap();
+        let s = [
+            -2.0,
+            0.0,
+            4.0,
+            10.0,
+            10.0,
+            13.5,
+            25.0,
+            7.0,
+            31.0,
+            f32::NAN,
+            1.0,
+            40.0,
+        ];
+        let mut segment = usize::MAX;
+        for &s in &s {
+            let (q, h) = path.point_and_heading_at(s, &mut segment);
+            let r = path.line().point_at(s);
+            assert_eq!(r.map(f32::to_bits), q.map(f32::to_bits), "{s}");
+            assert_eq!(path.heading_at(s).to_bits(), h.to_bits(), "{s}");
+        }
     }
 
     #[test]

@@ -176,30 +176,41 @@ fn within(values: &[f64], lo: f64, hi: f64) -> bool {
 }
 
 /// `ego_is_comfortable` of an ego that moved `speed_mps` (one per pose, the first its speed at
-/// the start) with `heading_rad` (one per pose) at poses `dt_s` apart.
+/// the start) with `heading_rad` (one per pose) at poses `dt_s` apart. Each bound is tested as
+/// soon as its signal is filtered, and the first one broken answers.
 pub fn is_comfortable(speed_mps: &[f64], heading_rad: &[f64], dt_s: f64) -> bool {
     let lon = savgol(speed_mps, ACCEL_WINDOW, 2, 1, dt_s);
+    if !within(&lon, LON_ACCEL_MPS2[0], LON_ACCEL_MPS2[1]) {
+        return false;
+    }
     let yaw = unwrap_rad(heading_rad);
     let yaw_rate = savgol(&yaw, DERIVATIVE_WINDOW, 2, 1, dt_s);
-    let yaw_accel = savgol(&yaw, DERIVATIVE_WINDOW, 3, 2, dt_s);
+    if !within(&yaw_rate, -MAX_ABS_YAW_RATE_RADPS, MAX_ABS_YAW_RATE_RADPS) {
+        return false;
+    }
     let lat: Vec<f64> = speed_mps
         .iter()
         .zip(&yaw_rate)
         .map(|(v, w)| v * w)
         .collect();
+    if !within(&lat, -MAX_ABS_LAT_ACCEL_MPS2, MAX_ABS_LAT_ACCEL_MPS2) {
+        return false;
+    }
+    let lon_jerk = savgol(&lon, DERIVATIVE_WINDOW, 2, 1, dt_s);
+    if !within(&lon_jerk, -MAX_ABS_LON_JERK_MPS3, MAX_ABS_LON_JERK_MPS3) {
+        return false;
+    }
+    let yaw_accel = savgol(&yaw, DERIVATIVE_WINDOW, 3, 2, dt_s);
+    if !within(
+        &yaw_accel,
+        -MAX_ABS_YAW_ACCEL_RADPS2,
+        MAX_ABS_YAW_ACCEL_RADPS2,
+    ) {
+        return false;
+    }
     let magnitude: Vec<f64> = lon.iter().zip(&lat).map(|(a, b)| a.hypot(*b)).collect();
     let jerk = savgol(&magnitude, DERIVATIVE_WINDOW, 2, 1, dt_s);
-    let lon_jerk = savgol(&lon, DERIVATIVE_WINDOW, 2, 1, dt_s);
-    within(&lon, LON_ACCEL_MPS2[0], LON_ACCEL_MPS2[1])
-        && within(&lat, -MAX_ABS_LAT_ACCEL_MPS2, MAX_ABS_LAT_ACCEL_MPS2)
-        && within(&jerk, -MAX_ABS_JERK_MPS3, MAX_ABS_JERK_MPS3)
-        && within(&lon_jerk, -MAX_ABS_LON_JERK_MPS3, MAX_ABS_LON_JERK_MPS3)
-        && within(&yaw_rate, -MAX_ABS_YAW_RATE_RADPS, MAX_ABS_YAW_RATE_RADPS)
-        && within(
-            &yaw_accel,
-            -MAX_ABS_YAW_ACCEL_RADPS2,
-            MAX_ABS_YAW_ACCEL_RADPS2,
-        )
+    within(&jerk, -MAX_ABS_JERK_MPS3, MAX_ABS_JERK_MPS3)
 }
 
 #[cfg(test)]

@@ -11,8 +11,10 @@
 //! map or lanes, nothing is judged (every test passes), which is what "where the map has
 //! lanes" means in the results.
 
+use std::cell::RefCell;
+
 use scenarios::case_map::{CaseMap, MapBudget};
-use scenarios::geometry::{OrientedBox, PreparedSegment, dist, dot};
+use scenarios::geometry::{OrientedBox, PreparedSegment, dist, dist_cmp, dot};
 
 /// Half a lane's width, m: US lanes are 12 ft (3.66 m) wide on freeways and arterials (FHWA,
 /// "Lane Width", Mitigation Strategies for Design Exceptions); the synthetic maps' lanes are
@@ -32,6 +34,18 @@ pub const DIRECTION_WINDOW_S: f64 = 1.0;
 
 /// Side of a grid cell of the segment index, m.
 const CELL_M: f32 = 2.0;
+/// Cells of the fine grid per side of a cell (0.5 m cells), where a point is first looked up.
+const FINE: usize = 4;
+/// How far inside a band a fine cell must lie to answer for its points, m: far above the
+/// float rounding of the cell's corners and the distances (some 1e-5 m at 100 m).
+const FINE_MARGIN_M: f32 = 0.01;
+/// A fine cell's state: judged (else nothing is known yet) ...
+const FINE_JUDGED: u32 = 1 << 31;
+/// ... inside one band widened by the tolerance: every point of it is on the drivable area.
+const FINE_DRIVABLE: u32 = 1 << 30;
+/// ... and the rest: 1 + the item whose band holds the whole cell (0: none).
+const FINE_LANE: u32 = FINE_DRIVABLE - 1;
+
 /// Most lanes one corner is looked up in (more are ignored: junctions hold a handful).
 const MAX_HOLDING: usize = 8;
 
@@ -55,6 +69,19 @@ impl EgoArea {
     pub fn off_lane(&self) -> bool {
         self.multiple_lanes || self.off_road
     }
+}
+
+/// Where a footprint is on the road at one step, but for the lanes its corners touch: the
+/// flags [`EgoArea`] shares, judged by [`LaneArea::road`] at a fraction of the cost (a proposal
+/// scorer reads them at every step, and whether it is in several lanes only at a collision).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Road {
+    /// The map covers it (the other flags are judged; all false otherwise).
+    pub covered: bool,
+    /// [`EgoArea::off_road`].
+    pub off_road: bool,
+    /// [`EgoArea::oncoming`].
+    pub oncoming: bool,
 }
 
 /// One lane segment.
@@ -85,6 +112,10 @@ pub struct LaneArea {
     origin_m: [f32; 2],
     columns: usize,
     rows: usize,
+    /// What is known of each fine cell ([`FINE`] per side, row-major over the whole grid),
+    /// judged the first time a point falls in it: whether one band widened by the tolerance
+    /// holds all of it, and which band does ([`FINE_JUDGED`]).
+    fine: RefCell<Vec<u32>>,
     /// The pair's starting positions, case frame, m.
     anchors_m: Vec<[f32; 2]>,
     /// The map is complete within this distance of an anchor, m.
@@ -158,6 +189,7 @@ impl LaneArea {
             origin_m: lo,
             columns,
             rows,
+            fine: RefCell::new(vec![0; columns * rows * FINE * FINE]),
             anchors_m: anchors_m.to_vec(),
             coverage_m,
         })
@@ -165,48 +197,132 @@ impl LaneArea {
 
     /// The segments near `p` (those whose band, widened by the tolerance, may hold it).
     fn near(&self, p: [f32; 2]) -> &[CellSegment] {
-        let c = ((p[0] - self.origin_m[0]) / CELL_M).floor();
-        let r = ((p[1] - self.origin_m[1]) / CELL_M).floor();
-        if c < 0.0 || r < 0.0 || c as usize >= self.columns || r as usize >= self.rows {
-            return &[];
-        }
-        let i = r as usize * self.columns + c as usize;
+        self.located(p).map_or(&[], |(i, _)| self.cell_items(i))
+    }
+
+    /// The segments of cell `i`.
+    fn cell_items(&self, i: usize) -> &[CellSegment] {
         &self.items[self.cell_start[i] as usize..self.cell_start[i + 1] as usize]
+    }
+
+    /// The cell and fine cell of `p` (`None` off the grid). The fine index scales the same
+    /// offset by a power of two, exactly, so the fine cell lies in the cell.
+    fn located(&self, p: [f32; 2]) -> Option<(usize, usize)> {
+        let x = p[0] - self.origin_m[0];
+        let y = p[1] - self.origin_m[1];
+        // Not below 0, a cast is the floor (NaN casts to 0, as its floor does).
+        let (u, v) = (x / CELL_M, y / CELL_M);
+        if u < 0.0 || v < 0.0 {
+            return None;
+        }
+        let (c, r) = (u as usize, v as usize);
+        if c >= self.columns || r >= self.rows {
+            return None;
+        }
+        let fine_m = CELL_M / FINE as f32;
+        let (fc, fr) = ((x / fine_m) as usize, (y / fine_m) as usize);
+        Some((r * self.columns + c, fr * self.columns * FINE + fc))
+    }
+
+    /// What is known of fine cell `f` of cell `i` ([`FINE_JUDGED`]), judged now if it is not
+    /// yet: a band holds the whole cell when it holds its four corners (a band of one segment
+    /// is convex), [`FINE_MARGIN_M`] inside.
+    fn fine_cell(&self, i: usize, f: usize) -> u32 {
+        let known = self.fine.borrow()[f];
+        if known & FINE_JUDGED != 0 {
+            return known;
+        }
+        let fine_m = CELL_M / FINE as f32;
+        let width = self.columns * FINE;
+        let (x0, y0) = ((f % width) as f32 * fine_m, (f / width) as f32 * fine_m);
+        let corners = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]].map(|[u, v]| {
+            [
+                self.origin_m[0] + x0 + u * fine_m,
+                self.origin_m[1] + y0 + v * fine_m,
+            ]
+        });
+        let holds = |s: &CellSegment, r: f32| {
+            let r2 = (r - FINE_MARGIN_M).powi(2);
+            corners.iter().all(|&p| s.segment.distance2(p) <= r2)
+        };
+        let items = self.cell_items(i);
+        let drivable = items
+            .iter()
+            .any(|s| holds(s, LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M));
+        let lane = items
+            .iter()
+            .position(|s| holds(s, LANE_HALF_WIDTH_M))
+            .and_then(|k| u32::try_from(k + 1).ok())
+            .filter(|&k| k <= FINE_LANE)
+            .unwrap_or(0);
+        let state = FINE_JUDGED | if drivable { FINE_DRIVABLE } else { 0 } | lane;
+        self.fine.borrow_mut()[f] = state;
+        state
     }
 
     /// Whether the map covers a footprint of bounding radius `radius_m` centred at `p`.
     pub fn covers(&self, p: [f32; 2], radius_m: f32) -> bool {
         let margin = LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M + radius_m;
-        self.anchors_m
-            .iter()
-            .any(|&a| dist(a, p) <= self.coverage_m - margin)
+        let reach = self.coverage_m - margin;
+        self.anchors_m.iter().any(|&a| {
+            matches!(
+                dist_cmp(a, p, reach),
+                Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+            )
+        })
     }
 
-    /// Where `body` is (see [`EgoArea`]).
-    pub fn area(&self, body: &OrientedBox<f32>) -> EgoArea {
-        if !self.covers(body.centre_m, body.radius_m()) {
-            return EgoArea::default();
+    /// Whether a corner at `p` lies within [`DRIVABLE_TOLERANCE_M`] of some lane band: at once
+    /// where its fine cell lies in one, else from the cell's segments.
+    fn drivable_at(&self, p: [f32; 2]) -> bool {
+        let Some((i, f)) = self.located(p) else {
+            return false;
+        };
+        if self.fine_cell(i, f) & FINE_DRIVABLE != 0 {
+            return true;
         }
-        let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
         let drivable2 = (LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M).powi(2);
-        let corners = body.corners_m();
-        // Per corner: the features whose band holds it, and whether any band (with the
-        // tolerance) does.
+        self.cell_items(i)
+            .iter()
+            .any(|s| s.segment.distance2(p) <= drivable2)
+    }
+
+    /// Whether `body`'s centre lies in a lane band that runs its way: at once where the band
+    /// that holds its fine cell does, else from the cell's segments.
+    fn with_traffic(&self, body: &OrientedBox<f32>) -> bool {
+        let Some((i, f)) = self.located(body.centre_m) else {
+            return false;
+        };
+        let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
+        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
+        let items = self.cell_items(i);
+        let lane = self.fine_cell(i, f) & FINE_LANE;
+        if lane > 0 && dot(items[lane as usize - 1].segment.direction(), heading) > 0.0 {
+            return true;
+        }
+        items.iter().any(|s| {
+            s.segment.distance2(body.centre_m) <= half2 && dot(s.segment.direction(), heading) > 0.0
+        })
+    }
+
+    /// Whether the corners lie in more than one lane and no lane holds them all
+    /// ([`EgoArea::multiple_lanes`]).
+    fn multiple_lanes(&self, corners: &[[f32; 2]; 4]) -> bool {
+        let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
+        // Per corner: the features whose band holds it.
         let mut holding = [[0usize; MAX_HOLDING]; 4];
         let mut held = [0usize; 4];
-        let mut off_road = false;
         for (k, &p) in corners.iter().enumerate() {
-            let mut drivable = false;
             for s in self.near(p) {
-                let d2 = s.segment.distance2(p);
-                drivable |= d2 <= drivable2;
                 let h = &mut holding[k][..held[k]];
-                if d2 <= half2 && !h.contains(&s.feature) && held[k] < MAX_HOLDING {
+                if s.segment.distance2(p) <= half2
+                    && !h.contains(&s.feature)
+                    && held[k] < MAX_HOLDING
+                {
                     holding[k][held[k]] = s.feature;
                     held[k] += 1;
                 }
             }
-            off_road |= !drivable;
         }
         let holds = |k: usize, f: usize| holding[k][..held[k]].contains(&f);
         let mut touched = [0usize; 4 * MAX_HOLDING];
@@ -220,15 +336,40 @@ impl LaneArea {
             }
         }
         let all_in_one = touched[..n].iter().any(|&f| (0..4).all(|k| holds(k, f)));
-        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
-        let with_traffic = self.near(body.centre_m).iter().any(|s| {
-            s.segment.distance2(body.centre_m) <= half2 && dot(s.segment.direction(), heading) > 0.0
-        });
-        EgoArea {
+        n > 1 && !all_in_one
+    }
+
+    /// Where `body` is, but for the lanes its corners touch ([`Road`]): what a scorer reads at
+    /// every step, each test stopping at the first lane that answers it.
+    pub fn road(&self, body: &OrientedBox<f32>) -> Road {
+        if !self.covers(body.centre_m, body.radius_m()) {
+            return Road::default();
+        }
+        Road {
             covered: true,
-            off_road,
-            multiple_lanes: n > 1 && !all_in_one,
-            oncoming: !with_traffic,
+            off_road: !body.corners_m().iter().all(|&p| self.drivable_at(p)),
+            oncoming: !self.with_traffic(body),
+        }
+    }
+
+    /// [`EgoArea::off_lane`] of `body`, the lanes its corners touch looked up only when it is
+    /// on the road.
+    pub fn off_lane(&self, body: &OrientedBox<f32>) -> bool {
+        if !self.covers(body.centre_m, body.radius_m()) {
+            return false;
+        }
+        let corners = body.corners_m();
+        !corners.iter().all(|&p| self.drivable_at(p)) || self.multiple_lanes(&corners)
+    }
+
+    /// Where `body` is (see [`EgoArea`]).
+    pub fn area(&self, body: &OrientedBox<f32>) -> EgoArea {
+        let road = self.road(body);
+        EgoArea {
+            covered: road.covered,
+            off_road: road.off_road,
+            multiple_lanes: road.covered && self.multiple_lanes(&body.corners_m()),
+            oncoming: road.oncoming,
         }
     }
 }
@@ -273,6 +414,10 @@ mod tests {
     /// Two lanes along x, centres at y = 0 (eastbound) and y = 3.66 (westbound), 100 m long,
     /// one element each (the budget's 64 elements are not reached: coverage is its 80 m).
     fn two_lanes() -> LaneArea {
+        LaneArea::new(&two_lane_map(), &MapBudget::default(), &[[0.0, 0.0]]).unwrap()
+    }
+
+    fn two_lane_map() -> CaseMap {
         let lane = |feature: usize, y: f32, east: bool| MapElement {
             kind: MapElementKind::Lane,
             feature,
@@ -288,11 +433,54 @@ mod tests {
                 .collect(),
             distance_m: 0.0,
         };
-        let map = CaseMap {
+        CaseMap {
             elements: vec![lane(0, 0.0, true), lane(1, 3.66, false)],
             map_lanes: 2,
-        };
-        LaneArea::new(&map, &MapBudget::default(), &[[0.0, 0.0]]).unwrap()
+        }
+    }
+
+    /// [`LaneArea::area`] of a covered `body` by brute force: every segment of `map`, no grid.
+    fn brute_area(map: &CaseMap, body: &OrientedBox<f32>) -> EgoArea {
+        let segments: Vec<(PreparedSegment<f32>, usize)> = map
+            .lanes()
+            .flat_map(|e| {
+                e.xy_m
+                    .windows(2)
+                    .map(|w| (PreparedSegment::new(w[0], w[1]), e.feature))
+            })
+            .collect();
+        let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
+        let drivable2 = (LANE_HALF_WIDTH_M + DRIVABLE_TOLERANCE_M).powi(2);
+        let corners = body.corners_m();
+        let holding: Vec<Vec<usize>> = corners
+            .iter()
+            .map(|&p| {
+                let mut h: Vec<usize> = segments
+                    .iter()
+                    .filter(|(s, _)| s.distance2(p) <= half2)
+                    .map(|&(_, f)| f)
+                    .collect();
+                h.dedup();
+                h
+            })
+            .collect();
+        let mut touched: Vec<usize> = holding.iter().flatten().copied().collect();
+        touched.sort_unstable();
+        touched.dedup();
+        let all_in_one = touched
+            .iter()
+            .any(|f| holding.iter().all(|h| h.contains(f)));
+        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
+        EgoArea {
+            covered: true,
+            off_road: corners
+                .iter()
+                .any(|&p| segments.iter().all(|(s, _)| s.distance2(p) > drivable2)),
+            multiple_lanes: touched.len() > 1 && !all_in_one,
+            oncoming: !segments.iter().any(|(s, _)| {
+                s.distance2(body.centre_m) <= half2 && dot(s.direction(), heading) > 0.0
+            }),
+        }
     }
 
     fn car(centre_m: [f32; 2], heading_rad: f32) -> OrientedBox<f32> {
@@ -330,6 +518,33 @@ mod tests {
         assert!(lanes.area(&car([0.0, -1.5], 0.0)).off_road);
         // 78 m out the map's 80 m coverage no longer reaches (margin 1.83 + 0.3 + 2.46 m).
         assert!(!lanes.area(&car([78.0, 0.0], 0.0)).covered);
+    }
+
+    #[test]
+    fn the_indexed_and_cheap_flags_are_a_brute_force_scan() {
+        // The ego's box over a grid across both lanes and past their ends and the coverage,
+        // in eight headings, twice (the second pass reads the fine cells judged by the
+        // first): area is what a scan of every segment finds, and road and off_lane say what
+        // area says. The grid's 0.37 m steps put corners on every side of the bands' edges.
+        let (map, lanes) = (two_lane_map(), two_lanes());
+        for pass in 0..2 {
+            for i in 0..=60 {
+                for j in 0..=30 {
+                    for k in 0..8 {
+                        let centre = [-55.0 + 0.37 * i as f32 * 5.0, -4.0 + 0.37 * j as f32];
+                        let body = car(centre, k as f32 * std::f32::consts::FRAC_PI_4);
+                        let a = lanes.area(&body);
+                        if a.covered {
+                            assert_eq!(a, brute_area(&map, &body), "{pass} {body:?}");
+                        }
+                        let road = lanes.road(&body);
+                        let flags = (a.covered, a.off_road, a.oncoming);
+                        assert_eq!((road.covered, road.off_road, road.oncoming), flags);
+                        assert_eq!(lanes.off_lane(&body), a.off_lane(), "{pass} {body:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

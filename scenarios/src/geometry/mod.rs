@@ -24,6 +24,6 @@ pub use segment::{
     Parallel, PreparedSegment, nearest_fraction, point_segment_distance2, segment_crossing,
 };
 pub use vector::{
-    Planar, Vec2, add, cross, dist, dist_sqrt, dot, left, lerp, norm, norm_sqrt, scale, sub, unit,
-    wrap_angle, xy,
+    Planar, Vec2, add, cross, dist, dist_cmp, dist_sqrt, dot, left, lerp, norm, norm_sqrt, scale,
+    sub, unit, wrap_angle, xy,
 };

@@ -6,7 +6,7 @@ use parry2d::query::{ShapeCastOptions, cast_shapes, contact, distance, intersect
 use parry2d::shape::{Cuboid, Segment};
 
 use super::float::Real;
-use super::vector::{Vec2, dist, sub};
+use super::vector::{Vec2, dist, squares_cmp, sub};
 
 /// A rectangle turned by its heading: an agent's footprint, m and rad.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,10 +51,23 @@ impl<F: Real> OrientedBox<F> {
         (self.parry(origin_m), other.parry(origin_m))
     }
 
+    /// Whether the bounding circles are apart, `centre_distance_m > radius_m + radius_m`: the
+    /// same answer, from the squares and square roots where they decide it
+    /// ([`super::vector::squares_cmp`]; `hypot` costs more than the test saves otherwise).
+    fn circles_apart(&self, other: &Self) -> bool {
+        let root = |h: [F; 2]| (h[0] * h[0] + h[1] * h[1]).sqrt();
+        let d = sub(self.centre_m, other.centre_m);
+        let radii = root(self.half_m) + root(other.half_m);
+        match squares_cmp(d[0] * d[0] + d[1] * d[1], radii) {
+            Some(order) => order == std::cmp::Ordering::Greater,
+            None => self.centre_distance_m(other) > self.radius_m() + other.radius_m(),
+        }
+    }
+
     /// Whether the two boxes overlap (touching counts): bounding circles first (most pairs are
     /// far apart), then parry2d's intersection test.
     pub fn overlaps(&self, other: &Self) -> bool {
-        if self.centre_distance_m(other) > self.radius_m() + other.radius_m() {
+        if self.circles_apart(other) {
             return false;
         }
         let ((pa, sa), (pb, sb)) = self.parry_pair(other);

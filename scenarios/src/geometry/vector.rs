@@ -78,6 +78,39 @@ pub fn dist<F: Real>(a: Vec2<F>, b: Vec2<F>) -> F {
     norm(sub(a, b))
 }
 
+/// `r` and `d2`'s ratio beyond which the squares decide [`dist_cmp`]: 1e-4, far above the few
+/// ulps (1e-7 in f32) by which the rounded squares and `hypot` can differ.
+const SQUARES_DECIDE: f32 = 1e-4;
+
+/// How a distance whose square is `d2` compares with `r` (as `hypot(..).partial_cmp(&r)`),
+/// where the squares decide it: `None` when they are within [`SQUARES_DECIDE`] of each other,
+/// `r` is under 1 mm (its square loses precision) or anything is NaN.
+pub(super) fn squares_cmp<F: Real>(d2: F, r: F) -> Option<std::cmp::Ordering> {
+    use std::cmp::Ordering;
+    if matches!(
+        r.partial_cmp(&F::from_f32(1e-3)),
+        None | Some(Ordering::Less)
+    ) {
+        return None;
+    }
+    let r2 = r * r;
+    let margin = F::from_f32(SQUARES_DECIDE);
+    if d2 < r2 * (F::ONE - margin) {
+        Some(Ordering::Less)
+    } else if d2 > r2 * (F::ONE + margin) {
+        Some(Ordering::Greater)
+    } else {
+        None
+    }
+}
+
+/// `dist(a, b).partial_cmp(&r)`, the same answer bit for bit, with `hypot` (some 20 ns) only
+/// where the squares are too close to `r`'s to tell.
+pub fn dist_cmp<F: Real>(a: Vec2<F>, b: Vec2<F>, r: F) -> Option<std::cmp::Ordering> {
+    let d = sub(a, b);
+    squares_cmp(d[0] * d[0] + d[1] * d[1], r).or_else(|| dist(a, b).partial_cmp(&r))
+}
+
 /// `|a - b|` by [`norm_sqrt`] (the generator's form), m.
 pub fn dist_sqrt<F: Real>(a: Vec2<F>, b: Vec2<F>) -> F {
     norm_sqrt(sub(a, b))
@@ -107,6 +140,31 @@ pub fn wrap_angle(angle_rad: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dist_cmp_answers_as_hypot_does() {
+        // Distances at, an ulp around, 1e-4 around and far from r, radii under 1 mm and NaN:
+        // the squares' answer is hypot's every time.
+        let r = 2.5f32;
+        let mut xs = vec![0.0, 1.0, 2.4997, 2.49999, 2.5003, 3.0, 100.0, f32::NAN];
+        for k in -4..=4 {
+            xs.push(f32::from_bits((r.to_bits() as i32 + k) as u32));
+        }
+        for &x in &xs {
+            for (a, b) in [
+                ([0.0, 0.0], [x, 0.0]),
+                ([1.0, 1.0], [1.0 + 0.6 * x, 1.0 + 0.8 * x]),
+            ] {
+                for radius in [r, 0.0, 5e-4, -1.0, f32::NAN] {
+                    assert_eq!(
+                        dist_cmp(a, b, radius),
+                        dist(a, b).partial_cmp(&radius),
+                        "{a:?} {b:?} {radius}"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn products_and_lengths_by_hand() {

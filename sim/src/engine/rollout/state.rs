@@ -148,8 +148,20 @@ impl<'a> World<'a> {
     /// changing by `lateral_slope` per metre: the point that far off the route's centre line
     /// (across its logged heading), heading that heading turned by `atan(lateral_slope)`.
     pub fn route_pose(&self, s_m: f32, lateral_m: f32, lateral_slope: f32) -> EgoPose {
-        let c = self.route.line().point_at(s_m);
-        let h = self.route.heading_at(s_m);
+        let mut segment = usize::MAX;
+        self.route_pose_from(s_m, lateral_m, lateral_slope, &mut segment)
+    }
+
+    /// [`World::route_pose`], the route's segment found from `segment` on and left there
+    /// ([`HeadedPath::point_and_heading_at`]): for poses along a trajectory.
+    pub fn route_pose_from(
+        &self,
+        s_m: f32,
+        lateral_m: f32,
+        lateral_slope: f32,
+        segment: &mut usize,
+    ) -> EgoPose {
+        let (c, h) = self.route.point_and_heading_at(s_m, segment);
         let (sin, cos) = h.sin_cos();
         EgoPose {
             xy_m: [c[0] - sin * lateral_m, c[1] + cos * lateral_m],

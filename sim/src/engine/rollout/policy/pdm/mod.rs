@@ -116,6 +116,7 @@ fn unroll(world: &World, state: &SimState, fraction: f32, offset_m: f32) -> Vec<
     let target = fraction * world.route_speed_mps;
     let length = LATERAL_SHIFT_S * v.max(1.0);
     let s0 = s;
+    let mut segment = usize::MAX;
     (0..world.steps)
         .map(|_| {
             let a = if fraction == 0.0 {
@@ -125,7 +126,7 @@ fn unroll(world: &World, state: &SimState, fraction: f32, offset_m: f32) -> Vec<
             };
             integrate(&mut s, &mut v, a, dt);
             let (d, slope) = shift_at(ego.lateral_m, ego.lateral_slope, offset_m, length, s - s0);
-            world.route_pose(s, d, slope)
+            world.route_pose_from(s, d, slope, &mut segment)
         })
         .collect()
 }
@@ -136,10 +137,11 @@ pub fn brake(world: &World, state: &SimState) -> Vec<EgoPose> {
     let dt = world.case.step_s;
     let ego = &state.ego;
     let (mut s, mut v) = (ego.route_s_m, ego.speed_mps(dt));
+    let mut segment = usize::MAX;
     (0..world.steps)
         .map(|_| {
             integrate(&mut s, &mut v, -BRAKE_DECEL_MPS2, dt);
-            world.route_pose(s, ego.lateral_m, 0.0)
+            world.route_pose_from(s, ego.lateral_m, 0.0, &mut segment)
         })
         .collect()
 }
@@ -170,32 +172,6 @@ pub fn proposals(world: &World, state: &SimState) -> Vec<Candidate> {
         }
     }
     out
-}
-
-/// The scorer's view of a candidate: the ego now and its poses, speeds, and areas over the
-/// scored horizon.
-fn scored<'a>(world: &World, state: &SimState, poses: &'a [EgoPose]) -> Scored<'a> {
-    let dt = world.case.step_s;
-    let half = [0.5 * world.case.ego.length_m, 0.5 * world.case.ego.width_m];
-    let speeds_mps = std::iter::once(state.ego.speed_mps(dt))
-        .chain(
-            poses
-                .windows(2)
-                .map(|w| scenarios::geometry::dist(w[0].xy_m, w[1].xy_m) / dt),
-        )
-        .collect();
-    let areas = poses[..=SCORE_HORIZON_STEPS]
-        .iter()
-        .map(|p| match &world.lanes {
-            Some(l) => l.area(&p.pose().body(half)),
-            None => Default::default(),
-        })
-        .collect();
-    Scored {
-        poses,
-        speeds_mps,
-        areas,
-    }
 }
 
 /// Proposals, forecasts, scores and the decision at `state` (see the module docs); the blind
@@ -233,56 +209,66 @@ pub fn decide(world: &World, forecaster: &Forecaster, state: &SimState) -> Resul
             .expect("the route's fastest proposal is always made");
         (vec![0.0; candidates.len()], fastest, 0.0)
     } else {
-        let proposals: Vec<Scored> = with_now.iter().map(|p| scored(world, state, p)).collect();
+        let half = [0.5 * case.ego.length_m, 0.5 * case.ego.width_m];
+        let speed_now = state.ego.speed_mps(dt);
+        let proposals: Vec<Scored> = with_now
+            .iter()
+            .map(|p| Scored::new(p, speed_now, world.lanes.as_ref(), half, dt))
+            .collect();
         let object_now = state.object_pose();
         let reach = SCORE_HORIZON_STEPS + score::TTC_PROJECTION_STEPS[3];
-        // The object's samples as tracks, per candidate (the oracle's exact track, a
-        // predictor's samples headed along their motion).
+        // The object's samples as tracks, per candidate: the oracle's exact track, a
+        // predictor's samples headed along their motion. A forecast equal to the one before
+        // it (a predictor that does not read the plan answers the same for each) shares its
+        // tracks.
         let exact = futures.as_ref().and_then(|f| f.exact_object.as_ref());
-        let object_tracks: Vec<Vec<(f64, Track)>> = match (exact, &object_forecasts) {
-            (Some(tracks), _) => tracks.iter().map(|t| vec![(1.0, t.clone())]).collect(),
-            (None, Some(fs)) => fs
-                .iter()
-                .map(|f| {
-                    f.iter()
-                        .map(|(w, sample)| {
-                            let xy: Vec<[f32; 2]> = std::iter::once(object_now.xy_m)
-                                .chain(sample.iter().take(reach).copied())
-                                .collect();
-                            (
-                                f64::from(w),
-                                Track::along(&case.object, &xy, object_now.heading_rad),
-                            )
-                        })
-                        .collect()
-                })
-                .collect(),
-            (None, None) => vec![Vec::new(); candidates.len()],
-        };
-        let hypotheses: Vec<Vec<Hypothesis>> = object_tracks
-            .iter()
-            .enumerate()
-            .map(|(i, samples)| {
-                let others = futures.as_ref().map_or(&[][..], |f| f.others.under(i));
-                samples
-                    .iter()
-                    .map(|(w, t)| Hypothesis {
-                        weight: *w,
-                        tracks: std::iter::once(t).chain(others.iter()).collect(),
-                    })
-                    .collect()
-            })
-            .collect();
-        let half = [0.5 * case.ego.length_m, 0.5 * case.ego.width_m];
-        let scores = score_proposals(&proposals, &hypotheses, half, dt, brake_steps);
-        let mut best = 0;
-        for (i, s) in scores.iter().enumerate() {
-            if s.score > scores[best].score {
-                best = i;
+        let mut sample_tracks: Vec<Vec<(f64, Track)>> = Vec::new();
+        let mut tracks_of: Vec<usize> = Vec::with_capacity(candidates.len());
+        if let (None, Some(fs)) = (exact, &object_forecasts) {
+            for (i, f) in fs.iter().enumerate() {
+                if i == 0 || fs[i - 1] != *f {
+                    sample_tracks.push(
+                        f.iter()
+                            .map(|(w, sample)| {
+                                let xy: Vec<[f32; 2]> = std::iter::once(object_now.xy_m)
+                                    .chain(sample.iter().take(reach).copied())
+                                    .collect();
+                                (
+                                    f64::from(w),
+                                    Track::along(&case.object, &xy, object_now.heading_rad),
+                                )
+                            })
+                            .collect(),
+                    );
+                }
+                tracks_of.push(sample_tracks.len() - 1);
             }
         }
-        let soon = scores[best].collision_soon;
-        (scores.iter().map(|s| s.score).collect(), best, soon)
+        let hypotheses: Vec<Vec<Hypothesis>> = (0..candidates.len())
+            .map(|i| {
+                let others = futures.as_ref().map_or(&[][..], |f| f.others.under(i));
+                fn with_others<'t>(
+                    weight: f64,
+                    t: &'t Track,
+                    others: &'t [Track],
+                ) -> Hypothesis<'t> {
+                    Hypothesis {
+                        weight,
+                        tracks: std::iter::once(t).chain(others.iter()).collect(),
+                    }
+                }
+                match (exact, tracks_of.get(i)) {
+                    (Some(tracks), _) => vec![with_others(1.0, &tracks[i], others)],
+                    (None, Some(&k)) => sample_tracks[k]
+                        .iter()
+                        .map(|(w, t)| with_others(*w, t, others))
+                        .collect(),
+                    (None, None) => Vec::new(),
+                }
+            })
+            .collect();
+        let choice = score_proposals(&proposals, &hypotheses, half, dt, brake_steps);
+        (choice.scores, choice.best, choice.collision_soon)
     };
     let braking = soon >= 0.5 && state.ego.speed_mps(dt) <= BRAKE_MAX_SPEED_MPS;
     let trajectory = if braking {

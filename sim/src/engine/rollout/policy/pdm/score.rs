@@ -24,7 +24,7 @@ use planner::cls::collision::{
     Mover, TrackClass, collision_type, is_ahead, is_at_fault, is_behind,
 };
 use planner::cls::comfort::is_comfortable;
-use planner::cls::lanes::{DIRECTION_WINDOW_S, EgoArea, driving_direction};
+use planner::cls::lanes::{DIRECTION_WINDOW_S, LaneArea, Road, driving_direction};
 use planner::cls::{COMFORT_WEIGHT, PROGRESS_WEIGHT, TTC_WEIGHT};
 use scenarios::geometry::{OrientedBox, add, dist, scale};
 
@@ -49,8 +49,59 @@ pub struct Scored<'a> {
     pub poses: &'a [EgoPose],
     /// The ego's speed at each of those, m/s.
     pub speeds_mps: Vec<f32>,
-    /// Where the ego's box is on the road at each of the first `SCORE_HORIZON_STEPS + 1`.
-    pub areas: Vec<EgoArea>,
+    /// Where the ego's box is on the road at each of the first `SCORE_HORIZON_STEPS + 1`,
+    /// up to the first step off the road (after it the proposal's drivable-area multiplier is
+    /// 0 whatever the rest: [`Scored::roads`]).
+    pub roads: Vec<Road>,
+    /// The map's lanes, for whether the ego is in several lanes at a collision.
+    pub lanes: Option<&'a LaneArea>,
+}
+
+impl<'a> Scored<'a> {
+    /// The proposal `poses` (the ego now first) of an ego of half extents `ego_half_m` at
+    /// steps of `dt_s`, `speed_now_mps` its speed now, on `lanes`.
+    pub fn new(
+        poses: &'a [EgoPose],
+        speed_now_mps: f32,
+        lanes: Option<&'a LaneArea>,
+        ego_half_m: [f32; 2],
+        dt_s: f32,
+    ) -> Self {
+        let speeds_mps = std::iter::once(speed_now_mps)
+            .chain(poses.windows(2).map(|w| dist(w[0].xy_m, w[1].xy_m) / dt_s))
+            .collect();
+        Self {
+            poses,
+            speeds_mps,
+            roads: Self::roads(poses, lanes, ego_half_m),
+            lanes,
+        }
+    }
+
+    /// [`LaneArea::road`] at each of the first `SCORE_HORIZON_STEPS + 1` poses, up to and
+    /// including the first off the road (every step without lanes: nothing is judged).
+    fn roads(poses: &[EgoPose], lanes: Option<&LaneArea>, ego_half_m: [f32; 2]) -> Vec<Road> {
+        let scored = &poses[..=SCORE_HORIZON_STEPS];
+        let Some(lanes) = lanes else {
+            return vec![Road::default(); scored.len()];
+        };
+        let mut roads = Vec::with_capacity(scored.len());
+        for p in scored {
+            let road = lanes.road(&ego_body(p, ego_half_m));
+            roads.push(road);
+            if road.off_road {
+                break;
+            }
+        }
+        roads
+    }
+
+    /// Whether the ego is in several lanes or off the road at step `t`
+    /// ([`planner::cls::lanes::EgoArea::off_lane`]).
+    fn off_lane(&self, t: usize, ego_half_m: [f32; 2]) -> bool {
+        self.lanes
+            .is_some_and(|l| l.off_lane(&ego_body(&self.poses[t], ego_half_m)))
+    }
 }
 
 /// One hypothesis about the others under a proposal: its weight, and the tracks.
@@ -61,12 +112,14 @@ pub struct Hypothesis<'a> {
     pub tracks: Vec<&'a Track>,
 }
 
-/// The score of one proposal.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ProposalScore {
-    /// The expected score, in [0, 1].
-    pub score: f64,
-    /// The weight of the hypotheses in which the ego causes a collision within the brake's
+/// The scores of the proposals and the best of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// Each proposal's expected score, in [0, 1].
+    pub scores: Vec<f64>,
+    /// The best: the first of the highest scores.
+    pub best: usize,
+    /// The weight of the hypotheses in which the best causes a collision within the brake's
     /// horizon ([`super::BRAKE_TIME_TO_COLLISION_S`]).
     pub collision_soon: f64,
 }
@@ -120,9 +173,13 @@ fn hypothesis_terms(
         .collect();
     let mut ttc_passed = passed.clone();
     let (mut collision, mut collision_step) = (1.0f64, None);
+    // Once a vehicle or VRU is hit, the collision term is 0 and its step the first: nothing
+    // later changes them.
     for t in 0..=horizon {
+        if collision == 0.0 {
+            break;
+        }
         let ego = body_at(t);
-        let area = proposal.areas[t];
         for j in 0..tracks.len() {
             if passed[j] {
                 continue;
@@ -141,7 +198,7 @@ fn hypothesis_terms(
                     speed_mps: speed_of(tracks[j], t, dt_s),
                 },
             );
-            if is_at_fault(kind, area.off_lane()) {
+            if is_at_fault(kind, proposal.off_lane(t, ego_half_m)) {
                 let value = match tracks[j].class {
                     TrackClass::Vru | TrackClass::Vehicle => 0.0,
                     TrackClass::Object => 0.5,
@@ -160,7 +217,6 @@ fn hypothesis_terms(
             continue;
         }
         let ego = body_at(t);
-        let off_lane = proposal.areas[t].off_lane();
         let dir = [ego.heading_rad.cos(), ego.heading_rad.sin()];
         for ahead in TTC_PROJECTION_STEPS {
             let projected = OrientedBox {
@@ -177,7 +233,9 @@ fn hypothesis_terms(
                 if !projected.overlaps(&b) {
                     continue;
                 }
-                if is_ahead(&ego, b.centre_m) || (off_lane && !is_behind(&ego, b.centre_m)) {
+                if is_ahead(&ego, b.centre_m)
+                    || (!is_behind(&ego, b.centre_m) && proposal.off_lane(t, ego_half_m))
+                {
                     ttc = 0.0;
                     break 'steps;
                 }
@@ -192,114 +250,154 @@ fn hypothesis_terms(
     }
 }
 
+/// The terms of a proposal that do not depend on the others: the map's multipliers (their
+/// product), progress along the route (m) and comfort (0 or 1). A proposal whose multiplier is
+/// 0 scores 0 whatever the rest, so its comfort is not judged.
+fn fixed_terms(p: &Scored, dt_s: f32, window: usize) -> (f64, f64, f64) {
+    let horizon = SCORE_HORIZON_STEPS;
+    if p.roads.iter().any(|a| a.off_road) {
+        return (0.0, 0.0, 0.0);
+    }
+    let areas = &p.roads[..=horizon];
+    let oncoming: Vec<f64> = (0..=horizon)
+        .map(|t| {
+            if t > 0 && areas[t].oncoming {
+                f64::from(dist(p.poses[t - 1].xy_m, p.poses[t].xy_m))
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let multiplier = driving_direction(&oncoming, window);
+    let progress = f64::from(p.poses[horizon].route_s_m - p.poses[0].route_s_m).max(0.0);
+    if multiplier == 0.0 {
+        return (0.0, progress, 0.0);
+    }
+    let speeds: Vec<f64> = p.speeds_mps[..=horizon]
+        .iter()
+        .map(|&v| f64::from(v))
+        .collect();
+    let headings: Vec<f64> = p.poses[..=horizon]
+        .iter()
+        .map(|q| f64::from(q.heading_rad))
+        .collect();
+    let comfort = if is_comfortable(&speeds, &headings, f64::from(dt_s)) {
+        1.0
+    } else {
+        0.0
+    };
+    (multiplier, progress, comfort)
+}
+
+/// Each hypothesis's weight and terms for one proposal (none: nothing else on the road).
+fn terms_under(
+    p: &Scored,
+    hypotheses: &[Hypothesis],
+    ego_half_m: [f32; 2],
+    dt_s: f32,
+) -> Vec<(f64, HypothesisTerms)> {
+    if hypotheses.is_empty() {
+        let free = HypothesisTerms {
+            collision: 1.0,
+            ttc: 1.0,
+            collision_step: None,
+        };
+        return vec![(1.0, free)];
+    }
+    hypotheses
+        .iter()
+        .map(|h| (h.weight, hypothesis_terms(p, &h.tracks, ego_half_m, dt_s)))
+        .collect()
+}
+
 /// The expected scores of `proposals`, each under its hypotheses (`hypotheses[p]`, weights
 /// summing to 1; none: nothing else on the road), for an ego of half extents `ego_half_m` at
-/// steps of `dt_s`; `brake_steps`: the steps within which a collision counts as soon.
+/// steps of `dt_s`, and the best; `brake_steps`: the steps within which a collision counts as
+/// soon. The others are looked at only for proposals whose map multipliers leave a score (and
+/// for the best, when nothing scores).
 pub fn score_proposals(
     proposals: &[Scored],
     hypotheses: &[Vec<Hypothesis>],
     ego_half_m: [f32; 2],
     dt_s: f32,
     brake_steps: usize,
-) -> Vec<ProposalScore> {
-    let horizon = SCORE_HORIZON_STEPS;
+) -> Choice {
     let window = (DIRECTION_WINDOW_S / f64::from(dt_s)).round() as usize;
-    // Terms that do not depend on the others: the map's multipliers, progress and comfort.
     let fixed: Vec<(f64, f64, f64)> = proposals
         .iter()
-        .map(|p| {
-            let areas = &p.areas[..=horizon];
-            let drivable = if areas.iter().any(|a| a.off_road) {
-                0.0
-            } else {
-                1.0
-            };
-            let oncoming: Vec<f64> = (0..=horizon)
-                .map(|t| {
-                    if t > 0 && areas[t].oncoming {
-                        f64::from(dist(p.poses[t - 1].xy_m, p.poses[t].xy_m))
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let multiplier = drivable * driving_direction(&oncoming, window);
-            let progress = f64::from(p.poses[horizon].route_s_m - p.poses[0].route_s_m).max(0.0);
-            let speeds: Vec<f64> = p.speeds_mps[..=horizon]
-                .iter()
-                .map(|&v| f64::from(v))
-                .collect();
-            let headings: Vec<f64> = p.poses[..=horizon]
-                .iter()
-                .map(|q| f64::from(q.heading_rad))
-                .collect();
-            let comfort = if is_comfortable(&speeds, &headings, f64::from(dt_s)) {
-                1.0
-            } else {
-                0.0
-            };
-            (multiplier, progress, comfort)
-        })
+        .map(|p| fixed_terms(p, dt_s, window))
         .collect();
-    let terms: Vec<Vec<(f64, HypothesisTerms)>> = proposals
+    // A proposal with a zero multiplier has a zero expected multiplier and score: its
+    // hypotheses' terms are left for later.
+    let terms: Vec<Option<Vec<(f64, HypothesisTerms)>>> = proposals
         .iter()
         .zip(hypotheses)
-        .map(|(p, hs)| {
-            if hs.is_empty() {
-                let free = HypothesisTerms {
-                    collision: 1.0,
-                    ttc: 1.0,
-                    collision_step: None,
-                };
-                return vec![(1.0, free)];
-            }
-            hs.iter()
-                .map(|h| (h.weight, hypothesis_terms(p, &h.tracks, ego_half_m, dt_s)))
-                .collect()
-        })
+        .zip(&fixed)
+        .map(|((p, hs), f)| (f.0 != 0.0).then(|| terms_under(p, hs, ego_half_m, dt_s)))
         .collect();
     let expected_multiplier: Vec<f64> = fixed
         .iter()
         .zip(&terms)
-        .map(|(f, hs)| f.0 * hs.iter().map(|(w, h)| w * h.collision).sum::<f64>())
+        .map(|(f, hs)| {
+            hs.as_ref().map_or(0.0, |hs| {
+                f.0 * hs.iter().map(|(w, h)| w * h.collision).sum::<f64>()
+            })
+        })
         .collect();
     let raw: Vec<f64> = fixed
         .iter()
         .zip(&expected_multiplier)
         .map(|(f, m)| f.1 * m)
         .collect();
-    let best = raw.iter().copied().fold(0.0, f64::max);
+    let best_progress = raw.iter().copied().fold(0.0, f64::max);
     let weights = PROGRESS_WEIGHT + TTC_WEIGHT + COMFORT_WEIGHT;
-    fixed
+    let scores: Vec<f64> = fixed
         .iter()
         .zip(&terms)
         .enumerate()
         .map(|(p, (f, hs))| {
-            let progress = if best > PROGRESS_DISTANCE_THRESHOLD_M {
-                raw[p] / best
+            let Some(hs) = hs else { return 0.0 };
+            let progress = if best_progress > PROGRESS_DISTANCE_THRESHOLD_M {
+                raw[p] / best_progress
             } else if expected_multiplier[p] > 0.0 {
                 1.0
             } else {
                 0.0
             };
-            let score = hs
-                .iter()
+            hs.iter()
                 .map(|(w, h)| {
                     w * f.0
                         * h.collision
                         * (PROGRESS_WEIGHT * progress + TTC_WEIGHT * h.ttc + COMFORT_WEIGHT * f.2)
                         / weights
                 })
-                .sum();
-            let collision_soon = hs
-                .iter()
-                .filter(|(_, h)| h.collision_step.is_some_and(|s| s <= brake_steps))
-                .map(|(w, _)| w)
-                .sum();
-            ProposalScore {
-                score,
-                collision_soon,
-            }
+                .sum()
         })
-        .collect()
+        .collect();
+    let mut best = 0;
+    for (i, &s) in scores.iter().enumerate() {
+        if s > scores[best] {
+            best = i;
+        }
+    }
+    let soon = |hs: &[(f64, HypothesisTerms)]| {
+        hs.iter()
+            .filter(|(_, h)| h.collision_step.is_some_and(|s| s <= brake_steps))
+            .map(|(w, _)| w)
+            .sum()
+    };
+    let collision_soon = match &terms[best] {
+        Some(hs) => soon(hs),
+        None => soon(&terms_under(
+            &proposals[best],
+            &hypotheses[best],
+            ego_half_m,
+            dt_s,
+        )),
+    };
+    Choice {
+        scores,
+        best,
+        collision_soon,
+    }
 }
