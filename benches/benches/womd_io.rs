@@ -1,5 +1,8 @@
 //! Throughput of WOMD I/O: TFRecord framing, `Scenario` decode and encode, GPUDrive JSON import,
-//! on the real fixtures in `../shared/womd/`.
+//! on the real fixtures in `../shared/womd/`. `decode/RECORD` is the reader every command uses
+//! (one hand-written pass into the model, validated); `prost_decode/RECORD` the same through
+//! prost's messages, its reference. `benches/python/upb_decode.py` times Python protobuf (upb)
+//! on the same two records: compare in one sitting.
 
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
@@ -32,10 +35,22 @@ fn bench_io(c: &mut Criterion) {
                 .sum::<usize>()
         })
     });
+    for name in [
+        "motion_data_one_scenario.tfrecord",
+        "womd_scenario_input.tfrecord",
+    ] {
+        let file = std::fs::read(womd(&format!("scenario/{name}"))).expect("fixture");
+        let record = file[12..file.len() - 4].to_vec();
+        let stem = name.trim_end_matches(".tfrecord");
+        group.throughput(Throughput::Bytes(record.len() as u64));
+        group.bench_function(format!("decode/{stem}"), |b| {
+            b.iter(|| scenarios::decode_scenario(black_box(&record)).unwrap())
+        });
+        group.bench_function(format!("prost_decode/{stem}"), |b| {
+            b.iter(|| scenarios::decode_scenario_with_prost(black_box(&record)).unwrap())
+        });
+    }
     group.throughput(Throughput::Bytes(payload.len() as u64));
-    group.bench_function("decode_scenario", |b| {
-        b.iter(|| scenarios::decode_scenario(black_box(&payload)).unwrap())
-    });
     group.bench_function("encode_scenario", |b| {
         b.iter(|| scenarios::encode_scenario(black_box(&scenario)))
     });

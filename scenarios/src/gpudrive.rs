@@ -124,6 +124,19 @@ struct JsonScenario {
     metadata: JsonMetadata,
 }
 
+/// The `scenario_id` of a GPUDrive JSON document, read without building the rest (serde passes
+/// over the other keys); `None` when the document is not JSON with a string id, which
+/// [`parse_scenario`] then explains.
+pub fn scenario_id(text: &[u8]) -> Option<String> {
+    #[derive(Deserialize)]
+    struct JustTheId {
+        scenario_id: String,
+    }
+    serde_json::from_slice::<JustTheId>(text)
+        .ok()
+        .map(|j| j.scenario_id)
+}
+
 /// Byte offset of a 1-based line and column in `text`.
 fn byte_offset(text: &[u8], line: usize, column: usize) -> u64 {
     let line_start = if line <= 1 {

@@ -14,6 +14,7 @@
 
 pub mod case;
 pub mod case_map;
+mod decode;
 pub mod error;
 pub mod geometry;
 pub mod gpudrive;
@@ -29,13 +30,16 @@ pub mod summary;
 pub mod synth;
 pub mod tfrecord;
 pub mod validate;
+mod wire;
 pub mod womd;
 
 pub use error::{Error, RecordProblem, Result};
 pub use model::*;
 pub use source::{
-    Format, Located, ScenarioReader, ScenarioWriter, detect_format, expand_paths, write_tfrecord,
+    Format, Located, Pending, ScenarioReader, ScenarioWriter, detect_format, expand_paths,
+    write_tfrecord,
 };
 pub use summary::ScenarioSummary;
 pub use validate::{LayoutMismatch, ScenarioProblem};
-pub use womd::{decode_scenario, encode_scenario};
+pub use wire::scenario_id;
+pub use womd::{decode_scenario, decode_scenario_with_prost, encode_scenario};

@@ -130,6 +130,8 @@ fn walk(dir: &Path, files: &mut Vec<PathBuf>, ignored: &mut Vec<PathBuf>) -> Res
 ///
 /// A bad record yields an `Err`; asking for the next item goes on past it where the framing
 /// allows (see [`RecordReader`]), so a caller can skip corrupt records or stop at the first.
+/// [`ScenarioReader::next_pending`] yields a record before it is decoded, for a caller that
+/// wants some records only (a shard: by [`Pending::scenario_id`]).
 pub struct ScenarioReader {
     path: PathBuf,
     inner: Inner,
@@ -137,7 +139,10 @@ pub struct ScenarioReader {
 
 enum Inner {
     Records(RecordReader<BufReader<File>>),
-    Json(Option<Result<Scenario>>),
+    /// A JSON file, read when its one scenario is asked for.
+    Json {
+        done: bool,
+    },
 }
 
 impl ScenarioReader {
@@ -148,7 +153,7 @@ impl ScenarioReader {
                 let file = File::open(path).map_err(io_error("open", path))?;
                 Inner::Records(RecordReader::new(BufReader::with_capacity(1 << 20, file)))
             }
-            Format::GpuDriveJson => Inner::Json(Some(read_json(path))),
+            Format::GpuDriveJson => Inner::Json { done: false },
         };
         Ok(Self {
             path: path.to_path_buf(),
@@ -160,11 +165,98 @@ impl ScenarioReader {
     pub fn path(&self) -> &Path {
         &self.path
     }
+
+    /// The next record (or the JSON file's document) with its framing checked, not decoded;
+    /// errors as the iterator's for framing and reading.
+    pub fn next_pending(&mut self) -> Option<Result<Pending>> {
+        let path = &self.path;
+        match &mut self.inner {
+            Inner::Json { done: true } => None,
+            Inner::Json { done } => {
+                *done = true;
+                Some(
+                    std::fs::read(path)
+                        .map_err(io_error("read", path))
+                        .map(|text| Pending {
+                            path: path.clone(),
+                            record: 0,
+                            offset: 0,
+                            body: Body::Json(text),
+                        }),
+                )
+            }
+            Inner::Records(records) => records.next().map(|item| {
+                let record = item.map_err(|e| Error::Record {
+                    path: path.clone(),
+                    index: e.index,
+                    offset: e.offset,
+                    problem: RecordProblem::Framing(e.problem),
+                })?;
+                Ok(Pending {
+                    path: path.clone(),
+                    record: record.index,
+                    offset: record.offset,
+                    body: Body::Proto(record.data),
+                })
+            }),
+        }
+    }
 }
 
-fn read_json(path: &Path) -> Result<Scenario> {
-    let text = std::fs::read(path).map_err(io_error("read", path))?;
-    let scenario = gpudrive::parse_scenario(&text).map_err(|problem| Error::Json {
+/// One input of a file, read and framed but not decoded: a TFRecord record's payload, or a
+/// JSON file's text.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pending {
+    /// The file.
+    pub path: PathBuf,
+    /// Record index in the file (0 for a JSON file).
+    pub record: u64,
+    /// Byte offset of the record (0 for a JSON file).
+    pub offset: u64,
+    body: Body,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+enum Body {
+    Proto(Vec<u8>),
+    Json(Vec<u8>),
+}
+
+impl Pending {
+    /// Its scenario id, read without decoding the rest ([`crate::scenario_id`],
+    /// [`gpudrive::scenario_id`]); `None` when the bytes are too broken to tell, which
+    /// [`Pending::decode`] then reports.
+    pub fn scenario_id(&self) -> Option<String> {
+        match &self.body {
+            Body::Proto(bytes) => crate::wire::scenario_id(bytes),
+            Body::Json(text) => gpudrive::scenario_id(text),
+        }
+    }
+
+    /// The scenario, decoded and validated; errors name the file, and the record and offset.
+    pub fn decode(self) -> Result<Located<Scenario>> {
+        let value = match self.body {
+            Body::Json(text) => json_scenario(&self.path, &text)?,
+            Body::Proto(bytes) => {
+                womd::decode_scenario(&bytes).map_err(|problem| Error::Record {
+                    path: self.path.clone(),
+                    index: self.record,
+                    offset: self.offset,
+                    problem: RecordProblem::Decode(problem),
+                })?
+            }
+        };
+        Ok(Located {
+            path: self.path,
+            record: self.record,
+            offset: self.offset,
+            value,
+        })
+    }
+}
+
+fn json_scenario(path: &Path, text: &[u8]) -> Result<Scenario> {
+    let scenario = gpudrive::parse_scenario(text).map_err(|problem| Error::Json {
         path: path.to_path_buf(),
         problem,
     })?;
@@ -181,38 +273,8 @@ impl Iterator for ScenarioReader {
     type Item = Result<Located<Scenario>>;
 
     fn next(&mut self) -> Option<Self::Item> {
-        let path = &self.path;
-        match &mut self.inner {
-            Inner::Json(slot) => slot.take().map(|r| {
-                r.map(|value| Located {
-                    path: path.clone(),
-                    record: 0,
-                    offset: 0,
-                    value,
-                })
-            }),
-            Inner::Records(records) => records.next().map(|item| {
-                let record = item.map_err(|e| Error::Record {
-                    path: path.clone(),
-                    index: e.index,
-                    offset: e.offset,
-                    problem: RecordProblem::Framing(e.problem),
-                })?;
-                let value =
-                    womd::decode_scenario(&record.data).map_err(|problem| Error::Record {
-                        path: path.clone(),
-                        index: record.index,
-                        offset: record.offset,
-                        problem: RecordProblem::Decode(problem),
-                    })?;
-                Ok(Located {
-                    path: path.clone(),
-                    record: record.index,
-                    offset: record.offset,
-                    value,
-                })
-            }),
-        }
+        self.next_pending()
+            .map(|pending| pending.and_then(Pending::decode))
     }
 }
 

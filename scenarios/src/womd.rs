@@ -16,13 +16,35 @@ pub enum DecodeProblem {
     /// The bytes are not a well-formed `Scenario` protobuf.
     #[error("not a Scenario proto: {0}")]
     Proto(#[from] prost::DecodeError),
+    /// The bytes are not well-formed protobuf ([`decode_scenario`]'s own reader): what, and
+    /// where.
+    #[error("not a Scenario proto: {problem} at byte {offset} of the record")]
+    Wire {
+        /// What is wrong.
+        problem: String,
+        /// Bytes from the record's start.
+        offset: usize,
+    },
     /// The proto is well formed but the scenario it holds is not consistent.
     #[error("invalid scenario: {0}")]
     Invalid(#[from] ScenarioProblem),
 }
 
-/// Decodes one `Scenario` record and validates it.
+/// Decodes one `Scenario` record and validates it: one hand-written pass over the wire into
+/// the model ([`crate::decode`]).
 pub fn decode_scenario(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
+    let parts = crate::decode::scenario_parts(bytes).map_err(|e| DecodeProblem::Wire {
+        problem: e.problem.to_string(),
+        offset: e.offset,
+    })?;
+    let scenario = scenario_from_parts(parts)?;
+    scenario.validate()?;
+    Ok(scenario)
+}
+
+/// [`decode_scenario`] through prost's messages: the reference the hand-written reader is
+/// tested and benched against (the same scenarios, and an error where it has one).
+pub fn decode_scenario_with_prost(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
     let wire = proto::Scenario::decode(bytes)?;
     let scenario = scenario_from_proto(wire)?;
     scenario.validate()?;
@@ -215,12 +237,79 @@ fn dynamic_from_proto(
     Ok(DynamicMapState { lane_states })
 }
 
+/// A `Scenario` record as read off the wire, before its enums and indices are checked: what
+/// both decoders ([`scenario_from_proto`] from prost's messages, [`crate::decode`] by hand)
+/// hand to [`scenario_from_parts`], so that the model and its errors come from one place.
+#[derive(Debug, Default)]
+pub(crate) struct ScenarioParts {
+    pub scenario_id: Option<String>,
+    pub timestamps_seconds: Vec<f64>,
+    pub current_time_index: Option<i32>,
+    pub tracks: Vec<TrackParts>,
+    pub dynamic_map_states: Vec<proto::DynamicMapState>,
+    /// Each feature's message and, from the hand decoder, its points (its message then holds
+    /// none); `None`: the points are in the message.
+    pub map_features: Vec<(proto::MapFeature, Option<Vec<Point3>>)>,
+    pub sdc_track_index: Option<i32>,
+    pub objects_of_interest: Vec<i32>,
+    pub tracks_to_predict: Vec<proto::RequiredPrediction>,
+    pub compressed_frame_laser_data: Vec<Vec<u8>>,
+    pub frame_camera_tokens: Vec<Vec<u8>>,
+}
+
+/// A track as read off the wire: its id, its object type's code and its states.
+#[derive(Debug, Default)]
+pub(crate) struct TrackParts {
+    pub id: Option<i32>,
+    pub object_type: Option<i32>,
+    pub states: Vec<ObjectState>,
+}
+
 /// Converts the wire form into the model, checking enum values and indices.
 pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioProblem> {
+    scenario_from_parts(ScenarioParts {
+        scenario_id: wire.scenario_id,
+        timestamps_seconds: wire.timestamps_seconds,
+        current_time_index: wire.current_time_index,
+        tracks: wire
+            .tracks
+            .iter()
+            .map(|t| TrackParts {
+                id: t.id,
+                object_type: t.object_type,
+                states: t.states.iter().map(state_from_proto).collect(),
+            })
+            .collect(),
+        dynamic_map_states: wire.dynamic_map_states,
+        map_features: wire.map_features.into_iter().map(|f| (f, None)).collect(),
+        sdc_track_index: wire.sdc_track_index,
+        objects_of_interest: wire.objects_of_interest,
+        tracks_to_predict: wire.tracks_to_predict,
+        compressed_frame_laser_data: wire.compressed_frame_laser_data,
+        frame_camera_tokens: wire.frame_camera_tokens,
+    })
+}
+
+/// The points of a feature's polyline or polygon (`None` for a stop sign's one position).
+fn points_mut(kind: &mut MapFeatureKind) -> Option<&mut Vec<Point3>> {
+    match kind {
+        MapFeatureKind::Lane(lane) => Some(&mut lane.polyline_m),
+        MapFeatureKind::RoadLine { polyline_m, .. }
+        | MapFeatureKind::RoadEdge { polyline_m, .. } => Some(polyline_m),
+        MapFeatureKind::StopSign { .. } => None,
+        MapFeatureKind::Crosswalk { polygon_m }
+        | MapFeatureKind::SpeedBump { polygon_m }
+        | MapFeatureKind::Driveway { polygon_m } => Some(polygon_m),
+    }
+}
+
+/// The model of a record's parts, checking enum values and indices (tracks first, then the
+/// required predictions, the current step, the SDC, the dynamic states and the map).
+pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, ScenarioProblem> {
     let steps = wire.timestamps_seconds.len();
     let tracks = wire
         .tracks
-        .iter()
+        .into_iter()
         .enumerate()
         .map(|(i, t)| {
             Ok(Track {
@@ -230,7 +319,7 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
                     t.object_type,
                     ObjectType::from_code,
                 )?,
-                states: t.states.iter().map(state_from_proto).collect(),
+                states: t.states,
             })
         })
         .collect::<Result<Vec<_>, ScenarioProblem>>()?;
@@ -263,9 +352,15 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
         map: RoadMap {
             features: wire
                 .map_features
-                .iter()
+                .into_iter()
                 .enumerate()
-                .map(|(i, f)| feature_from_proto(i, f))
+                .map(|(i, (f, points))| {
+                    let mut feature = feature_from_proto(i, &f)?;
+                    if let (Some(points), Some(slot)) = (points, points_mut(&mut feature.kind)) {
+                        *slot = points;
+                    }
+                    Ok(feature)
+                })
                 .collect::<Result<_, _>>()?,
         },
         tracks,

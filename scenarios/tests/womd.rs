@@ -971,3 +971,120 @@ fn cases_are_built_or_skipped_with_a_reason() {
     gap.tracks[24].states[50].valid = false;
     assert_eq!(skip(&gap), SkipReason::IncompleteFuture);
 }
+
+// ---------------------------------------------------------------------------------------------
+// The hand-written decoder against prost's.
+
+/// Whether the two decoders give the same outcome on `record`: the same scenario, written back
+/// to the same bytes (which compares floats bit for bit, NaN included), or both an error.
+fn decoders_agree(record: &[u8]) -> Result<bool, String> {
+    match (
+        decode_scenario(record),
+        scenarios::decode_scenario_with_prost(record),
+    ) {
+        (Ok(a), Ok(b)) => {
+            if encode_scenario(&a) != encode_scenario(&b) {
+                return Err(format!("different scenarios {} and {}", a.id, b.id));
+            }
+            Ok(true)
+        }
+        (Err(_), Err(_)) => Ok(false),
+        (a, b) => Err(format!(
+            "one decodes, the other not: hand {:?}, prost {:?}",
+            a.map(|s| s.id),
+            b.map(|s| s.id)
+        )),
+    }
+}
+
+#[test]
+fn the_hand_written_decoder_gives_what_prost_gives() {
+    let Some(womd) = fixtures::womd() else {
+        return;
+    };
+    // The real records (one writes its fields in descending order, packs some repeated
+    // scalars and not others, has an unknown field), and records that encode_scenario writes:
+    // the real JSON scenarios and generated pairs on procedural and real maps with background
+    // traffic, which between them hold every kind of map feature.
+    let mut records: Vec<Vec<u8>> = Vec::new();
+    for name in TFRECORDS {
+        let bytes = std::fs::read(fixture(&womd, name)).unwrap();
+        for record in scenarios::tfrecord::RecordReader::new(&bytes[..]) {
+            records.push(record.unwrap().data);
+        }
+    }
+    let real: Vec<Scenario> = TFRECORDS
+        .iter()
+        .map(|n| read_one(&fixture(&womd, n)))
+        .collect();
+    for name in JSONS {
+        records.push(encode_scenario(&read_one(&fixture(&womd, name))));
+    }
+    let config = scenarios::synth::GenerateConfig {
+        seed: 3,
+        maps: scenarios::synth::MapSource::Mixed,
+        background_agents: 3,
+    };
+    let generator = scenarios::synth::Generator::new(config, &real).unwrap();
+    for index in 0..24 {
+        records.push(encode_scenario(&generator.scenario(index)));
+    }
+    let mut kinds = std::collections::BTreeSet::new();
+    for (i, record) in records.iter().enumerate() {
+        let hand = decode_scenario(record).unwrap_or_else(|e| panic!("record {i}: {e}"));
+        let prost = scenarios::decode_scenario_with_prost(record).unwrap();
+        assert_eq!(hand, prost, "record {i}");
+        kinds.extend(hand.map.features.iter().map(|f| f.kind.name()));
+    }
+    assert!(kinds.len() >= 6, "feature kinds covered: {kinds:?}");
+
+    // prost's merge rules: a record twice over (every repeated field doubled, every scalar
+    // and the id the second's), a record then another, a feature of one kind then another.
+    let small = encode_scenario(&generator.scenario(1));
+    let other = encode_scenario(&generator.scenario(2));
+    let twice = [small.clone(), small.clone()].concat();
+    let pair = [small.clone(), other.clone()].concat();
+    for record in [&twice, &pair] {
+        decoders_agree(record).unwrap();
+    }
+
+    // Damage: flipped bits, cuts, and runs of random bytes, on a real record and a generated
+    // one; a seeded xorshift picks them. Both decoders fail, or both give the same scenario.
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let (mut decoded, mut failed) = (0, 0);
+    for round in 0..600 {
+        let source = if round % 2 == 0 { &records[1] } else { &small };
+        let mut bytes = source.clone();
+        match next() % 3 {
+            0 => {
+                for _ in 0..(next() % 3 + 1) {
+                    let at = (next() % bytes.len() as u64) as usize;
+                    bytes[at] ^= 1 << (next() % 8);
+                }
+            }
+            1 => bytes.truncate((next() % bytes.len() as u64) as usize),
+            _ => {
+                let at = (next() % bytes.len() as u64) as usize;
+                for b in bytes.iter_mut().skip(at).take(8) {
+                    *b = next() as u8;
+                }
+            }
+        }
+        match decoders_agree(&bytes) {
+            Ok(true) => decoded += 1,
+            Ok(false) => failed += 1,
+            Err(e) => panic!("round {round}: {e}"),
+        }
+    }
+    // Both outcomes occur (a flip in a float leaves a valid scenario; a cut rarely does).
+    assert!(
+        decoded > 0 && failed > 0,
+        "{decoded} decoded, {failed} failed"
+    );
+}

@@ -1,0 +1,321 @@
+//! `Scenario` records decoded by one hand-written pass over the wire: the hot messages (tracks
+//! and their states, the map's polylines and polygons) straight into the model's vectors, with
+//! no prost message per state or point; the few cold ones (boundaries, neighbours, stop signs,
+//! signal states, required predictions) through their prost messages. Enums and indices are
+//! checked by [`scenario_from_parts`], the one conversion the prost path uses too, so both give
+//! the same scenarios and the same problems.
+//!
+//! prost's reading rules are kept: fields in any order, unknown fields (groups too) skipped,
+//! repeated scalars packed or not, the last value of a repeated optional scalar, two occurrences
+//! of a message field merged (a feature's data of the same kind twice, a stop sign's position),
+//! another kind of feature data replacing the first.
+
+use prost::Message;
+
+use crate::model::{ObjectState, Point3};
+use crate::proto;
+use crate::wire::{Wire, WireProblem, WireResult, WireType};
+use crate::womd::{ScenarioParts, TrackParts};
+
+/// Reads field `number`'s value of wire type `kind` as a varint, or fails.
+#[inline]
+fn varint(w: &mut Wire<'_>, number: u32, kind: WireType) -> WireResult<u64> {
+    if kind != WireType::Varint {
+        return Err(w.wrong(number));
+    }
+    w.varint()
+}
+
+#[inline]
+fn double(w: &mut Wire<'_>, number: u32, kind: WireType) -> WireResult<f64> {
+    if kind != WireType::Fixed64 {
+        return Err(w.wrong(number));
+    }
+    w.double()
+}
+
+#[inline]
+fn float(w: &mut Wire<'_>, number: u32, kind: WireType) -> WireResult<f32> {
+    if kind != WireType::Fixed32 {
+        return Err(w.wrong(number));
+    }
+    w.float()
+}
+
+#[inline]
+fn sub<'a>(w: &mut Wire<'a>, number: u32, kind: WireType) -> WireResult<Wire<'a>> {
+    if kind != WireType::Len {
+        return Err(w.wrong(number));
+    }
+    w.sub()
+}
+
+/// A message field's bytes merged into the prost message `into`, as prost does.
+fn merge<M: Message>(
+    w: &mut Wire<'_>,
+    number: u32,
+    kind: WireType,
+    into: &mut M,
+) -> WireResult<()> {
+    let bytes = sub(w, number, kind)?;
+    into.merge(bytes.rest())
+        .map_err(|_| bytes.error(WireProblem::Message(number)))
+}
+
+/// A message field decoded as a fresh prost message.
+fn message<M: Message + Default>(w: &mut Wire<'_>, number: u32, kind: WireType) -> WireResult<M> {
+    let mut m = M::default();
+    merge(w, number, kind, &mut m)?;
+    Ok(m)
+}
+
+/// A repeated varint field, packed or not, appended to `out` through `map`.
+fn repeated_varint<T>(
+    w: &mut Wire<'_>,
+    number: u32,
+    kind: WireType,
+    out: &mut Vec<T>,
+    map: fn(u64) -> T,
+) -> WireResult<()> {
+    match kind {
+        WireType::Varint => out.push(map(w.varint()?)),
+        WireType::Len => {
+            let mut packed = w.sub()?;
+            while !packed.done() {
+                out.push(map(packed.varint()?));
+            }
+        }
+        _ => return Err(w.wrong(number)),
+    }
+    Ok(())
+}
+
+/// A repeated double field, packed or not, appended to `out`.
+fn repeated_double(
+    w: &mut Wire<'_>,
+    number: u32,
+    kind: WireType,
+    out: &mut Vec<f64>,
+) -> WireResult<()> {
+    match kind {
+        WireType::Fixed64 => out.push(w.double()?),
+        WireType::Len => {
+            let mut packed = w.sub()?;
+            let n = packed.remaining();
+            if n % 8 != 0 {
+                return Err(packed.error(WireProblem::Packed));
+            }
+            out.reserve(n / 8);
+            while !packed.done() {
+                out.push(packed.double()?);
+            }
+        }
+        _ => return Err(w.wrong(number)),
+    }
+    Ok(())
+}
+
+/// One `MapPoint`: x, y, z (fields 1-3; 0 when absent).
+#[inline]
+fn point(mut w: Wire<'_>) -> WireResult<Point3> {
+    let mut p = [0.0; 3];
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1..=3 => p[number as usize - 1] = double(&mut w, number, kind)?,
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(p)
+}
+
+/// One `ObjectState` (fields 2-11), with the model's defaults for absent fields.
+#[inline]
+fn state(mut w: Wire<'_>) -> WireResult<ObjectState> {
+    let mut s = ObjectState {
+        center_m: [0.0; 3],
+        length_m: 0.0,
+        width_m: 0.0,
+        height_m: 0.0,
+        heading_rad: 0.0,
+        velocity_mps: [0.0; 2],
+        valid: false,
+    };
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            2..=4 => s.center_m[number as usize - 2] = double(&mut w, number, kind)?,
+            5 => s.length_m = float(&mut w, number, kind)?,
+            6 => s.width_m = float(&mut w, number, kind)?,
+            7 => s.height_m = float(&mut w, number, kind)?,
+            8 => s.heading_rad = float(&mut w, number, kind)?,
+            9 | 10 => s.velocity_mps[number as usize - 9] = float(&mut w, number, kind)?,
+            11 => s.valid = varint(&mut w, number, kind)? != 0,
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(s)
+}
+
+/// One `Track`: id, object type code, states.
+fn track(mut w: Wire<'_>) -> WireResult<TrackParts> {
+    let mut t = TrackParts::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => t.id = Some(varint(&mut w, number, kind)? as i32),
+            2 => t.object_type = Some(varint(&mut w, number, kind)? as i32),
+            3 => {
+                if t.states.capacity() == 0 {
+                    // WOMD tracks hold 91 states.
+                    t.states.reserve(91);
+                }
+                t.states.push(state(sub(&mut w, number, kind)?)?)
+            }
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(t)
+}
+
+/// A feature's data as read so far: its prost message (points left out) and its points.
+struct FeatureData {
+    /// The `MapFeature` field number of the data (3 lane, 4 road line, 5 road edge, 7 stop
+    /// sign, 8 crosswalk, 9 speed bump, 10 driveway).
+    number: u32,
+    /// The data's message, without points.
+    message: proto::FeatureData,
+    /// Its polyline or polygon.
+    points: Vec<Point3>,
+}
+
+impl FeatureData {
+    /// Empty data of the kind of field `number`.
+    fn empty(number: u32) -> Self {
+        let message = match number {
+            3 => proto::FeatureData::Lane(Default::default()),
+            4 => proto::FeatureData::RoadLine(Default::default()),
+            5 => proto::FeatureData::RoadEdge(Default::default()),
+            7 => proto::FeatureData::StopSign(Default::default()),
+            8 => proto::FeatureData::Crosswalk(Default::default()),
+            9 => proto::FeatureData::SpeedBump(Default::default()),
+            _ => proto::FeatureData::Driveway(Default::default()),
+        };
+        Self {
+            number,
+            message,
+            points: Vec::new(),
+        }
+    }
+
+    /// One occurrence of the data's bytes, merged in.
+    fn merge(&mut self, mut w: Wire<'_>) -> WireResult<()> {
+        if let proto::FeatureData::StopSign(stop) = &mut self.message {
+            // Cold, and its position merges over occurrences: prost's own merge.
+            return stop
+                .merge(w.rest())
+                .map_err(|_| w.error(WireProblem::Message(self.number)));
+        }
+        while !w.done() {
+            let (number, kind) = w.key()?;
+            match &mut self.message {
+                proto::FeatureData::Lane(lane) => match number {
+                    1 => lane.speed_limit_mph = Some(double(&mut w, number, kind)?),
+                    2 => lane.r#type = Some(varint(&mut w, number, kind)? as i32),
+                    3 => lane.interpolating = Some(varint(&mut w, number, kind)? != 0),
+                    8 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    9 => {
+                        repeated_varint(&mut w, number, kind, &mut lane.entry_lanes, |v| v as i64)?
+                    }
+                    10 => {
+                        repeated_varint(&mut w, number, kind, &mut lane.exit_lanes, |v| v as i64)?
+                    }
+                    11 => lane.left_neighbors.push(message(&mut w, number, kind)?),
+                    12 => lane.right_neighbors.push(message(&mut w, number, kind)?),
+                    13 => lane.left_boundaries.push(message(&mut w, number, kind)?),
+                    14 => lane.right_boundaries.push(message(&mut w, number, kind)?),
+                    _ => w.skip(number, kind)?,
+                },
+                proto::FeatureData::RoadLine(proto::RoadLine { r#type, .. })
+                | proto::FeatureData::RoadEdge(proto::RoadEdge { r#type, .. }) => match number {
+                    1 => *r#type = Some(varint(&mut w, number, kind)? as i32),
+                    2 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    _ => w.skip(number, kind)?,
+                },
+                proto::FeatureData::Crosswalk(_)
+                | proto::FeatureData::SpeedBump(_)
+                | proto::FeatureData::Driveway(_) => match number {
+                    1 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    _ => w.skip(number, kind)?,
+                },
+                proto::FeatureData::StopSign(_) => unreachable!("merged above"),
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One `MapFeature`: its message (points left out) and, but for a stop sign, its points.
+fn feature(mut w: Wire<'_>) -> WireResult<(proto::MapFeature, Option<Vec<Point3>>)> {
+    let mut id = None;
+    let mut data: Option<FeatureData> = None;
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => id = Some(varint(&mut w, number, kind)? as i64),
+            3..=5 | 7..=10 => {
+                let bytes = sub(&mut w, number, kind)?;
+                // The same kind again merges; another kind replaces (prost's oneof).
+                let slot = match &mut data {
+                    Some(d) if d.number == number => d,
+                    _ => data.insert(FeatureData::empty(number)),
+                };
+                slot.merge(bytes)?;
+            }
+            _ => w.skip(number, kind)?,
+        }
+    }
+    let (feature_data, points) = match data {
+        Some(d) => {
+            let points = (d.number != 7).then_some(d.points);
+            (Some(d.message), points)
+        }
+        None => (None, None),
+    };
+    Ok((proto::MapFeature { id, feature_data }, points))
+}
+
+/// A record's parts, read in one pass.
+pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
+    let mut w = Wire::new(record);
+    let mut s = ScenarioParts::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => repeated_double(&mut w, number, kind, &mut s.timestamps_seconds)?,
+            2 => s.tracks.push(track(sub(&mut w, number, kind)?)?),
+            4 => repeated_varint(&mut w, number, kind, &mut s.objects_of_interest, |v| {
+                v as i32
+            })?,
+            5 => {
+                let id = sub(&mut w, number, kind)?;
+                let text =
+                    std::str::from_utf8(id.rest()).map_err(|_| id.error(WireProblem::Utf8))?;
+                s.scenario_id = Some(text.to_owned());
+            }
+            6 => s.sdc_track_index = Some(varint(&mut w, number, kind)? as i32),
+            7 => s.dynamic_map_states.push(message(&mut w, number, kind)?),
+            8 => s.map_features.push(feature(sub(&mut w, number, kind)?)?),
+            10 => s.current_time_index = Some(varint(&mut w, number, kind)? as i32),
+            11 => s.tracks_to_predict.push(message(&mut w, number, kind)?),
+            12 => s
+                .compressed_frame_laser_data
+                .push(sub(&mut w, number, kind)?.rest().to_vec()),
+            13 => s
+                .frame_camera_tokens
+                .push(sub(&mut w, number, kind)?.rest().to_vec()),
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(s)
+}
