@@ -3,6 +3,7 @@
 //! traffic that supplies them. Checked once against the task.
 
 use planner::Task;
+use scenarios::case::{Case, SkipReason};
 
 use super::dataset::{CaseSet, synthetic_case_set_with_background};
 use crate::{Error, Result};
@@ -57,13 +58,42 @@ impl Agents {
         Ok(self.prepare(set))
     }
 
-    /// `set` ready for the task: a warning set keeps N - 2 others per case
-    /// ([`CaseSet::with_agents`]); planning sets are used as they are.
+    /// `set` ready for the task, each case as [`Agents::prepare_case`] leaves it (the cases
+    /// with fewer agents counted as skipped), its source as [`Agents::source`] says.
     pub fn prepare(&self, set: CaseSet) -> CaseSet {
+        if self.task != Task::Warning {
+            return set;
+        }
+        let mut prepared = CaseSet {
+            source: self.source(set.source),
+            scenarios: set.scenarios,
+            skipped: set.skipped,
+            cases: Vec::with_capacity(set.cases.len()),
+        };
+        for case in set.cases {
+            prepared.push(self.prepare_case(case));
+        }
+        prepared
+    }
+
+    /// One case ready for the task: for warning, which scores every agent a case carries, the
+    /// case keeps the `N - 2` nearest others that are valid throughout ([`Case::with_others`];
+    /// none for the pair alone), and a case with fewer is skipped as `too_few_agents`; planning
+    /// cases are used as they are.
+    pub fn prepare_case(&self, case: Case) -> Result<Case, SkipReason> {
         if self.task == Task::Warning {
-            set.with_agents(self.agents)
+            case.with_others(self.agents.saturating_sub(2))
         } else {
-            set
+            Ok(case)
+        }
+    }
+
+    /// A set's source once prepared: with more than the pair, it says how many agents.
+    pub fn source(&self, source: String) -> String {
+        if self.task == Task::Warning && self.agents > 2 {
+            format!("{source} ({} agents per case)", self.agents)
+        } else {
+            source
         }
     }
 }

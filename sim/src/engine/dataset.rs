@@ -54,32 +54,12 @@ pub struct CaseSet {
 }
 
 impl CaseSet {
-    fn push(&mut self, case: Result<Case, SkipReason>) {
+    /// Adds a case, or counts why there is none.
+    pub(crate) fn push(&mut self, case: Result<Case, SkipReason>) {
         match case {
             Ok(case) => self.cases.push(case),
             Err(reason) => *self.skipped.entry(reason).or_default() += 1,
         }
-    }
-
-    /// The set for a joint (warning) task of `agents` agents: each case keeps the
-    /// `agents - 2` nearest others that are valid throughout ([`Case::with_others`]; none for
-    /// the pair alone), and cases with fewer are skipped as `too_few_agents`. Warning scores
-    /// every agent a case carries, so warning sets always pass through here.
-    pub fn with_agents(self, agents: usize) -> CaseSet {
-        let mut set = CaseSet {
-            source: if agents > 2 {
-                format!("{} ({agents} agents per case)", self.source)
-            } else {
-                self.source
-            },
-            skipped: self.skipped,
-            cases: Vec::with_capacity(self.cases.len()),
-            scenarios: self.scenarios,
-        };
-        for case in self.cases {
-            set.push(case.with_others(agents.saturating_sub(2)));
-        }
-        set
     }
 
     /// The road maps of the scenarios with these ids (scenario ids are case ids), in the order
@@ -211,7 +191,7 @@ fn maps_from_files(paths: &[PathBuf], case_ids: &[&str]) -> Result<Vec<RoadMap>>
         .collect()
 }
 
-fn joined(paths: &[PathBuf]) -> String {
+pub(crate) fn joined(paths: &[PathBuf]) -> String {
     paths
         .iter()
         .map(|p| p.display().to_string())
@@ -219,7 +199,7 @@ fn joined(paths: &[PathBuf]) -> String {
         .join(", ")
 }
 
-fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
+pub(crate) fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
     build_case(
         scenario,
         &mut case_rng(run_seed, &scenario.id, Stream::EgoChoice),
@@ -229,18 +209,47 @@ fn case_of(scenario: &Scenario, run_seed: u64) -> Result<Case, SkipReason> {
 /// The cases of every scenario in `paths` (files or folders, read as `sim scenarios` reads
 /// them). Each scenario's `objects_of_interest` pair is its case.
 pub fn load_case_set(paths: &[PathBuf], run_seed: u64) -> Result<CaseSet> {
-    let (files, _ignored) = scenarios::expand_paths(paths)?;
     let mut set = CaseSet {
         source: joined(paths),
         scenarios: ScenarioSource::Files(paths.to_vec()),
         ..CaseSet::default()
     };
+    read_cases(paths, run_seed, None, |_, case| set.push(case))?;
+    Ok(set)
+}
+
+/// Streams the scenarios of `paths` in input order and gives `each` the case of every one whose
+/// id `wanted` keeps (all when `None`), with its place among all the inputs (records of the
+/// files in turn, a JSON file one); the others are passed over by their id
+/// ([`scenarios::Pending::scenario_id`]), not decoded. Returns how many inputs there were.
+pub(crate) fn read_cases(
+    paths: &[PathBuf],
+    run_seed: u64,
+    wanted: Option<&dyn Fn(&str) -> bool>,
+    mut each: impl FnMut(usize, Result<Case, SkipReason>),
+) -> Result<usize> {
+    let (files, _ignored) = scenarios::expand_paths(paths)?;
+    let mut inputs = 0;
     for path in files {
-        for item in ScenarioReader::open(&path)? {
-            set.push(case_of(&item?.value, run_seed));
+        let mut reader = ScenarioReader::open(&path)?;
+        while let Some(pending) = reader.next_pending() {
+            let pending = pending?;
+            let place = inputs;
+            inputs += 1;
+            // An id that cannot be read is decoded, so that the error says what is wrong.
+            if let Some(wanted) = wanted
+                && pending.scenario_id().is_some_and(|id| !wanted(&id))
+            {
+                continue;
+            }
+            let scenario = pending.decode()?.value;
+            // A record whose id could not be read cheaply but decodes is kept by its id too.
+            if wanted.is_none_or(|wanted| wanted(&scenario.id)) {
+                each(place, case_of(&scenario, run_seed));
+            }
         }
     }
-    Ok(set)
+    Ok(inputs)
 }
 
 /// The embedded default evaluation set: `count` synthetic pairs on procedural maps with the
@@ -263,12 +272,23 @@ pub fn synthetic_case_set_with_background(
     run_seed: u64,
     background_agents: usize,
 ) -> Result<CaseSet> {
+    let (config, source) = synthetic_spec(generator_seed, count, background_agents);
+    let indices: Vec<u64> = (0..count).collect();
+    synthetic_cases_at(config, &indices, run_seed, source)
+}
+
+/// The generator of `count` procedural pairs of seed `generator_seed` with `background_agents`
+/// background vehicles, and the set's source in words.
+pub(crate) fn synthetic_spec(
+    generator_seed: u64,
+    count: u64,
+    background_agents: usize,
+) -> (GenerateConfig, String) {
     let config = GenerateConfig {
         seed: generator_seed,
         maps: MapSource::Procedural,
         background_agents,
     };
-    let indices: Vec<u64> = (0..count).collect();
     let source = if background_agents > 0 {
         format!(
             "synthetic set ({count} procedural pairs with {background_agents} background vehicles, generator seed {generator_seed})"
@@ -276,7 +296,7 @@ pub fn synthetic_case_set_with_background(
     } else {
         format!("synthetic set ({count} procedural pairs, generator seed {generator_seed})")
     };
-    synthetic_cases_at(config, &indices, run_seed, source)
+    (config, source)
 }
 
 /// The synthetic pairs of generator `config` at `indices` (in that order), generated in
@@ -287,20 +307,29 @@ pub fn synthetic_cases_at(
     run_seed: u64,
     source: String,
 ) -> Result<CaseSet> {
-    let generator = Generator::new(config, &[])?;
-    let cases: Vec<Result<Case, SkipReason>> = indices
-        .par_iter()
-        .map(|&i| case_of(&generator.scenario(i), run_seed))
-        .collect();
     let mut set = CaseSet {
         source,
         scenarios: ScenarioSource::Synthetic(config),
         ..CaseSet::default()
     };
-    for case in cases {
+    for case in synthetic_cases(config, indices, run_seed)? {
         set.push(case);
     }
     Ok(set)
+}
+
+/// The cases of generator `config`'s scenarios at `indices`, in that order, generated in
+/// parallel (the same whatever the thread count).
+pub(crate) fn synthetic_cases(
+    config: GenerateConfig,
+    indices: &[u64],
+    run_seed: u64,
+) -> Result<Vec<Result<Case, SkipReason>>> {
+    let generator = Generator::new(config, &[])?;
+    Ok(indices
+        .par_iter()
+        .map(|&i| case_of(&generator.scenario(i), run_seed))
+        .collect())
 }
 
 /// Splits a set into training and validation cases by a stable hash of the case id: about one

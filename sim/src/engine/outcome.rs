@@ -39,8 +39,8 @@ impl RunOutcome {
         match self {
             RunOutcome::OpenLoop { results, .. } => results.table(),
             RunOutcome::Shard { file, own } => format!(
-                "shard {} ({} of {} cases; the metrics of these alone: `sim merge` gives the run's)\n{}",
-                file.header.shard, file.header.cases, file.header.set_cases, own
+                "shard {} ({} cases of its {} inputs decoded, of the run's {}; the metrics of these alone: `sim merge` gives the run's)\n{}",
+                file.header.shard, file.header.cases, file.header.decoded, file.header.inputs, own
             ),
             RunOutcome::ClosedLoop { results, .. } => results.table(),
         }

@@ -18,7 +18,7 @@ use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
 use super::results::Stratified;
 use super::rollout::{Forecaster, run_closed_loop_detailed};
-use super::shard::{roll_shard, score_shard};
+use super::shard::{Shard, ShardInput, roll_shard, score_shard, shard_input};
 use super::stratify::draw;
 use super::training::{TrainProgress, train_for_run};
 use crate::Result;
@@ -60,6 +60,18 @@ fn case_set(plan: &RunPlan) -> Result<CaseSet> {
     }
 }
 
+/// `shard`'s cases of `plan`, as [`case_set`] prepares them, made without the other shards'.
+fn shard_case_set(plan: &RunPlan, shard: Shard) -> Result<ShardInput> {
+    let input = shard_input(&plan.data, &plan.agents, plan.settings.seed, shard)?;
+    Ok(match &plan.mode {
+        Mode::ClosedLoop(r) => ShardInput {
+            set: input.set.with_maps(&r.map_budget())?,
+            ..input
+        },
+        Mode::OpenLoop => input,
+    })
+}
+
 /// Without named predictors, TAP and TIP trained for `plan` on cases of `agents`, their epochs
 /// recorded to `recorder` when there is one; with named ones, none.
 fn trained_models(
@@ -87,7 +99,15 @@ fn trained_models(
 /// stratified set when asked), and records the cases asked for. Writes no results file
 /// ([`RunOutcome::write_json`]).
 pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcome> {
-    let mut set = case_set(plan)?;
+    // A shard makes its own cases only; a shard run records nothing (`RunPlan::sharded`).
+    let shard_run = plan.shard_run();
+    let (mut set, mut shard) = match &shard_run {
+        Some(run) => (
+            CaseSet::default(),
+            Some((run, shard_case_set(plan, run.shard)?)),
+        ),
+        None => (case_set(plan)?, None),
+    };
     let mut recorder = plan
         .record
         .as_ref()
@@ -109,9 +129,8 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
             }
             let budget = MapBudget::default();
             let maps = predictors.iter().any(Scorer::needs_map).then_some(&budget);
-            if let Some(run) = plan.shard_run() {
-                let set = std::mem::take(&mut set);
-                let (file, own) = score_shard(set, &plan.settings, &predictors, &run, maps)?;
+            if let Some((run, input)) = shard.take() {
+                let (file, own) = score_shard(input, &plan.settings, &predictors, run, maps)?;
                 return Ok(RunOutcome::Shard {
                     file: Box::new(file),
                     own,
@@ -158,9 +177,8 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
                 .iter()
                 .any(Forecaster::needs_map)
                 .then_some(&budget);
-            if let Some(run) = plan.shard_run() {
-                let set = std::mem::take(&mut set);
-                let (file, own) = roll_shard(set, rollout, &forecasters, &run, maps)?;
+            if let Some((run, input)) = shard.take() {
+                let (file, own) = roll_shard(input, rollout, &forecasters, run, maps)?;
                 return Ok(RunOutcome::Shard {
                     file: Box::new(file),
                     own,

@@ -80,7 +80,14 @@ fn four_shards_merge_to_the_single_runs_bytes_and_bad_sets_are_refused_by_name()
     let header = json(d.join("s0.json"))["header"].clone();
     let cases = header["cases"].as_u64().unwrap();
     assert!(cases.abs_diff(5000) < 400, "shard 0 has {cases} cases");
-    assert_eq!(header["set_cases"], 20000);
+    assert_eq!(header["inputs"], 20000);
+    // Each shard generated its own scenarios only: a quarter each, 20000 in all.
+    let decoded = generated_share(d, &shards);
+    assert_eq!(decoded.iter().sum::<u64>(), 20000, "{decoded:?}");
+    assert!(
+        decoded.iter().all(|&n| n.abs_diff(5000) < 400),
+        "{decoded:?}"
+    );
     assert_eq!(header["shard"], serde_json::json!({"index": 0, "count": 4}));
     assert_eq!(header["settings_hash"].as_str().unwrap().len(), 16);
     let single = json(d.join("single.json"));
@@ -115,6 +122,77 @@ fn four_shards_merge_to_the_single_runs_bytes_and_bad_sets_are_refused_by_name()
     std::fs::write(d.join("broken.json"), b"{\"header\": 1").unwrap();
     refused(&["s0.json", "broken.json"], &["broken.json"]);
     refused(&["single.json"], &["single.json", "not a shard file"]);
+}
+
+/// Each shard's inputs generated or decoded in full, checked against what it holds: every one
+/// it decoded is one of its cases, a case its loop skipped, or an input that gave no case.
+fn generated_share(dir: &Path, shards: &[&str]) -> Vec<u64> {
+    shards
+        .iter()
+        .map(|name| {
+            let file = json(dir.join(name));
+            let decoded = file["header"]["decoded"].as_u64().unwrap();
+            let held = file["header"]["cases"].as_u64().unwrap() as usize
+                + file["skipped_cases"].as_array().unwrap().len()
+                + file["skipped_inputs"].as_array().unwrap().len();
+            assert_eq!(decoded, held as u64, "{name}");
+            decoded
+        })
+        .collect()
+}
+
+#[test]
+fn shards_of_files_decode_only_their_records_and_merge_to_the_single_runs_bytes() {
+    let Some(womd) = fixtures::womd() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // 600 generated records (seed 5) in one TFRecord, and the fixture folder: two real
+    // TFRecords and five GPUDrive JSON files, whose pairs the set skips in part.
+    ok(
+        d,
+        &[
+            "scenarios",
+            "generate",
+            "--count",
+            "600",
+            "--seed",
+            "5",
+            "--out",
+            "gen.tfrecord",
+        ],
+        &[],
+    );
+    let womd = womd.to_str().unwrap();
+    let args = ["--data", "gen.tfrecord", womd, "--reactor", "idm"];
+    run(d, &args, None, "single.json");
+    let shards = ["s0.json", "s1.json", "s2.json"];
+    for (i, shard) in shards.iter().enumerate() {
+        run(d, &args, Some(&format!("{i}/3")), shard);
+    }
+    assert_eq!(merge(d, &shards, "merged.json"), None);
+    assert_eq!(bytes(d.join("merged.json")), bytes(d.join("single.json")));
+    let single = json(d.join("single.json"));
+    let inputs = json(d.join("s0.json"))["header"]["inputs"]
+        .as_u64()
+        .unwrap();
+    let skipped: u64 = single["skipped"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|n| n.as_u64().unwrap())
+        .sum();
+    // Every record is one case or one skip of the single run.
+    assert_eq!(single["cases"].as_u64().unwrap() + skipped, inputs);
+    assert!(inputs > 600, "{inputs} inputs");
+    // A third of the records each (607 records, binomial sd 11.6), and no record twice.
+    let decoded = generated_share(d, &shards);
+    assert_eq!(decoded.iter().sum::<u64>(), inputs, "{decoded:?}");
+    assert!(
+        decoded.iter().all(|&n| n.abs_diff(inputs / 3) < 60),
+        "{decoded:?}"
+    );
 }
 
 #[test]

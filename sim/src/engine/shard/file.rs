@@ -9,7 +9,6 @@
 //! very same floats back. So each float is written as `{"$f64": "<Rust's shortest repr>"}`,
 //! which Rust's `str::parse` reads back to the same bits ([`encode_floats`], [`decode_floats`]).
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
 use planner::{Accuracy, Task};
@@ -21,7 +20,7 @@ use serde_json::Value;
 use super::super::evaluate::{CaseTally, EvalSettings, Scored, ScoredCase};
 use super::super::results::{CaseRecord, CaseRecords, write_atomic};
 use super::super::rollout::{OthersMode, PlannerKind, RolledOut, RolloutRecord};
-use super::{Shard, ShardRun};
+use super::{Shard, ShardInput, ShardRun};
 use crate::{Error, Result};
 use scenarios::case::SkipReason;
 
@@ -35,8 +34,10 @@ pub struct ShardHeader {
     pub shard: Shard,
     /// Cases this shard evaluated (parked egos not counted).
     pub cases: usize,
-    /// Cases of the whole set, every shard's.
-    pub set_cases: usize,
+    /// Inputs of the whole run, every shard's: scenarios generated, or records read.
+    pub inputs: usize,
+    /// Inputs this shard generated or decoded in full: its own (the others' are passed over).
+    pub decoded: usize,
     /// FNV-1a of `settings`, 16 hex digits: shards of one run share it.
     pub settings_hash: String,
     /// The run's settings in words (the sim version, the plan less its output file and shard).
@@ -46,7 +47,7 @@ pub struct ShardHeader {
 /// One case of an open-loop shard.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(super) struct ShardCase {
-    /// Its place in the whole set.
+    /// Its place among the run's inputs.
     index: usize,
     /// What the totals need of its truth.
     tally: CaseTally,
@@ -72,7 +73,7 @@ pub(super) enum ShardCases {
         planner: PlannerKind,
         /// How the other agents moved.
         others: OthersMode,
-        /// Each case's place in the whole set and its rollout record per predictor.
+        /// Each case's place among the run's inputs and its rollout record per predictor.
         rollouts: Vec<(usize, Vec<RolloutRecord>)>,
     },
 }
@@ -138,10 +139,11 @@ pub struct ShardFile {
     pub case_records: CaseRecords,
     /// The predictors, in run order.
     pub predictors: Vec<String>,
-    /// What the whole set skipped before the loop, by reason (the same in every shard).
-    pub skipped: BTreeMap<String, usize>,
-    /// This shard's cases the loop skipped, by index in the whole set, with why (the open
-    /// loop: parked egos; the closed loop also routes too short and missing states).
+    /// This shard's inputs that gave no case, by place among the run's inputs, with why (the
+    /// single run counts them in `skipped`).
+    pub skipped_inputs: Vec<(usize, SkipReason)>,
+    /// This shard's cases the loop skipped, by place among the run's inputs, with why (the
+    /// open loop: parked egos; the closed loop also routes too short and missing states).
     pub skipped_cases: Vec<(usize, SkipReason)>,
     cases: ShardCases,
 }
@@ -151,20 +153,33 @@ pub fn settings_hash(settings: &str) -> String {
     format!("{:016x}", scenarios::seed::id_hash(settings))
 }
 
-/// What every shard file of a run says of it besides its cases.
+/// What a shard file says of its run and input besides its cases.
 pub(super) struct ShardOf<'a> {
     /// The shard and the run's settings text.
-    pub run: &'a ShardRun,
+    run: &'a ShardRun,
     /// The run's task, reactor and seed.
-    pub settings: EvalSettings,
-    /// Where the cases came from.
-    pub source: &'a str,
-    /// Cases of the whole set.
-    pub set_cases: usize,
-    /// What the whole set skipped before the loop, by reason name.
-    pub skipped: BTreeMap<String, usize>,
+    settings: EvalSettings,
+    /// The shard's input.
+    input: &'a ShardInput,
     /// The predictors, in run order.
-    pub predictors: Vec<String>,
+    predictors: Vec<String>,
+}
+
+impl<'a> ShardOf<'a> {
+    /// What the file of `run`'s shard with `settings` over `input` by `predictors` says.
+    pub(super) fn new(
+        run: &'a ShardRun,
+        settings: EvalSettings,
+        input: &'a ShardInput,
+        predictors: Vec<String>,
+    ) -> Self {
+        Self {
+            run,
+            settings,
+            input,
+            predictors,
+        }
+    }
 }
 
 impl ShardFile {
@@ -178,17 +193,18 @@ impl ShardFile {
             header: ShardHeader {
                 shard: of.run.shard,
                 cases: cases.len(),
-                set_cases: of.set_cases,
+                inputs: of.input.inputs,
+                decoded: of.input.decoded,
                 settings_hash: settings_hash(&of.run.settings),
                 settings: of.run.settings.clone(),
             },
             task: of.settings.task,
             reactor: of.settings.reactor,
             seed: of.settings.seed,
-            data: of.source.to_owned(),
+            data: of.input.set.source.clone(),
             case_records: of.run.case_records,
             predictors: of.predictors,
-            skipped: of.skipped,
+            skipped_inputs: of.input.skipped_at.clone(),
             skipped_cases,
             cases,
         }
@@ -203,7 +219,7 @@ impl ShardFile {
         }
     }
 
-    /// Indices in the whole set of the cases this shard evaluated, in order.
+    /// Places among the run's inputs of the cases this shard evaluated, in order.
     pub fn case_indices(&self) -> Vec<usize> {
         match &self.cases {
             ShardCases::OpenLoop(cases) => cases.iter().map(|c| c.index).collect(),

@@ -8,8 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use super::super::evaluate::{Scored, tally};
-use super::super::results::CaseRecords;
-use super::super::results::RunResults;
+use super::super::results::{CaseRecords, RunResults, reason_name};
 use super::super::rollout::ClosedLoopResults;
 use super::super::rollout::{OthersMode, PlannerKind, RolledOut, RolloutSettings};
 use super::file::{ShardFile, ShardPart};
@@ -38,9 +37,9 @@ fn names<'a>(paths: impl IntoIterator<Item = &'a PathBuf>) -> String {
 }
 
 /// The results of the run whose shard files are at `paths` (any order; open or closed loop),
-/// and where its case records go. Refuses, naming the files, shards of different runs (another settings hash,
-/// shard count, source or skip count), a shard given twice, missing shards, and shards whose
-/// cases do not cover the set once each.
+/// and where its case records go. Refuses, naming the files, shards of different runs (another
+/// settings hash, shard count, source or input count), a shard given twice, missing shards,
+/// and shards whose cases and skips do not cover the run's inputs once each.
 pub fn merge(paths: &[PathBuf]) -> Result<(Merged, CaseRecords)> {
     let Some(first_path) = paths.first() else {
         return Err(refuse("no shard files given".into()));
@@ -62,9 +61,8 @@ pub fn merge(paths: &[PathBuf]) -> Result<(Merged, CaseRecords)> {
                 "{} shards against {}",
                 b.shard.count, a.shard.count
             ))
-        } else if a.set_cases != b.set_cases
+        } else if a.inputs != b.inputs
             || first.data != file.data
-            || first.skipped != file.skipped
             || first.predictors != file.predictors
         {
             Some("the same settings but another case set".into())
@@ -102,19 +100,25 @@ pub fn merge(paths: &[PathBuf]) -> Result<(Merged, CaseRecords)> {
             names(paths)
         )));
     }
-    let set_cases = first.header.set_cases;
-    let mut seen = vec![false; set_cases];
+    // Every input once: a case, a case the loop skipped, or an input that gave no case.
+    let inputs = first.header.inputs;
+    let mut seen = vec![false; inputs];
+    let mut skipped: BTreeMap<String, usize> = BTreeMap::new();
     for (path, file) in paths.iter().zip(&files) {
+        for (_, reason) in &file.skipped_inputs {
+            *skipped.entry(reason_name(*reason)).or_default() += 1;
+        }
         for index in file
             .case_indices()
             .into_iter()
             .chain(file.skipped_cases.iter().map(|s| s.0))
+            .chain(file.skipped_inputs.iter().map(|s| s.0))
         {
             match seen.get_mut(index) {
                 Some(s) if !*s => *s = true,
                 _ => {
                     return Err(refuse(format!(
-                        "{}: case {index} is out of the set of {set_cases} or in another shard too",
+                        "{}: input {index} is out of the run's {inputs} or in another shard too",
                         path.display()
                     )));
                 }
@@ -123,14 +127,13 @@ pub fn merge(paths: &[PathBuf]) -> Result<(Merged, CaseRecords)> {
     }
     if let Some(index) = seen.iter().position(|s| !s) {
         return Err(refuse(format!(
-            "case {index} of {set_cases} is in none of the shards {}",
+            "input {index} of {inputs} is in none of the shards {}",
             names(paths)
         )));
     }
     let settings = first.settings();
-    let (source, skipped, predictors, records) = (
+    let (source, predictors, records) = (
         first.data.clone(),
-        first.skipped.clone(),
         first.predictors.clone(),
         first.case_records,
     );

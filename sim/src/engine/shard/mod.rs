@@ -10,13 +10,13 @@
 //! the index only, so the job sets the count, its `completions`, itself).
 
 pub mod file;
+pub mod input;
 pub mod merge;
 
 use scenarios::case::SkipReason;
 use scenarios::case_map::MapBudget;
 use serde::{Deserialize, Serialize};
 
-use super::dataset::CaseSet;
 use super::evaluate::{EvalSettings, Scorer, score_cases, skipped_names, tally};
 use super::rollout::{Forecaster, RolloutSettings, roll_out};
 use super::seeds::{Stream, case_seed};
@@ -24,6 +24,7 @@ use crate::{Error, Result};
 
 use file::{ShardCases, ShardOf};
 pub use file::{ShardFile, ShardHeader, ShardPart};
+pub use input::{ShardInput, shard_input};
 pub use merge::{Merged, merge};
 
 /// The variable that gives the shard count beside Kubernetes' `JOB_COMPLETION_INDEX` (set it to
@@ -39,10 +40,33 @@ pub struct Shard {
     pub count: usize,
 }
 
-/// The shard of the case `case_id` among `count` (at least 1): the id's seed of the shard
-/// stream ([`Stream::Shard`], run seed 0) modulo the count, so it depends on the id alone.
+/// The shard of the case `case_id` among `count` (at least 1): the seed of the shard stream
+/// ([`Stream::Shard`], run seed 0) of the id's [`shard_key`] modulo the count, so it depends on
+/// the id alone.
 pub fn shard_of(case_id: &str, count: usize) -> usize {
-    (case_seed(0, case_id, Stream::Shard) % count.max(1) as u64) as usize
+    (case_seed(0, shard_key(case_id), Stream::Shard) % count.max(1) as u64) as usize
+}
+
+/// The part of a case id that picks its shard: of a synthetic id `synth-{seed}-{index}-{kind}`
+/// the stem `synth-{seed}-{index}`, the whole id otherwise. The kind is known only once the
+/// scenario is generated (a draw that fails its checks is drawn again, maybe of another kind),
+/// the stem before: so a shard of a synthetic set generates its own scenarios only.
+pub fn shard_key(case_id: &str) -> &str {
+    let stem = || {
+        let rest = case_id.strip_prefix("synth-")?;
+        let (seed, rest) = rest.split_once('-')?;
+        let (index, _kind) = rest.split_once('-')?;
+        let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+        (digits(seed) && digits(index))
+            .then(|| &case_id[.."synth-".len() + seed.len() + 1 + index.len()])
+    };
+    stem().unwrap_or(case_id)
+}
+
+/// The shard among `count` of the synthetic scenario `index` of generator seed `seed`, before
+/// it is generated: [`shard_of`] its id, whatever its kind.
+pub fn synthetic_shard(seed: u64, index: u64, count: usize) -> usize {
+    shard_of(&format!("synth-{seed}-{index}-"), count)
 }
 
 impl Shard {
@@ -140,67 +164,51 @@ pub struct ShardRun {
     pub case_records: super::results::CaseRecords,
 }
 
-/// `shard`'s cases of `set` (given their maps when `maps`), their places in the whole set, and
-/// the whole set's size.
-fn shard_set(
-    set: CaseSet,
-    shard: Shard,
-    maps: Option<&MapBudget>,
-) -> Result<(CaseSet, Vec<usize>, usize)> {
-    let set_cases = set.cases.len();
-    let (kept, cases): (Vec<usize>, Vec<_>) = set
-        .cases
-        .into_iter()
-        .enumerate()
-        .filter(|(_, case)| shard.owns(&case.id))
-        .unzip();
-    let mut set = CaseSet { cases, ..set };
-    if let Some(budget) = maps {
-        set = set.with_maps(budget)?;
-    }
-    Ok((set, kept, set_cases))
+/// `input` with its cases given their maps when `maps`.
+fn with_maps(input: ShardInput, maps: Option<&MapBudget>) -> Result<ShardInput> {
+    Ok(match maps {
+        Some(budget) => ShardInput {
+            set: input.set.with_maps(budget)?,
+            ..input
+        },
+        None => input,
+    })
 }
 
-/// The open-loop scoring of `run.shard`'s cases of `set` with `predictors` (the kept cases
-/// given their maps first when `maps`): its shard file, and the table of its own cases.
+/// The open-loop scoring of `run.shard`'s cases, `input`, with `predictors` (the cases given
+/// their maps first when `maps`): its shard file, and the table of its own cases.
 pub fn score_shard(
-    set: CaseSet,
+    input: ShardInput,
     settings: &EvalSettings,
     predictors: &[Scorer],
     run: &ShardRun,
     maps: Option<&MapBudget>,
 ) -> Result<(ShardFile, String)> {
     let names: Vec<String> = predictors.iter().map(Scorer::name).collect();
-    let (set, kept, set_cases) = shard_set(set, run.shard, maps)?;
-    let (mut scored, _) = score_cases(&set, settings, predictors, &[])?;
+    let input = with_maps(input, maps)?;
+    let (mut scored, _) = score_cases(&input.set, settings, predictors, &[])?;
     for case in &mut scored.cases {
-        case.index = kept[case.index];
+        case.index = input.places[case.index];
     }
     for index in &mut scored.parked {
-        *index = kept[*index];
+        *index = input.places[*index];
     }
-    let of = ShardOf {
-        run,
-        settings: *settings,
-        source: &set.source,
-        set_cases,
-        skipped: skipped_names(&set.skipped),
-        predictors: names.clone(),
-    };
+    let of = ShardOf::new(run, *settings, &input, names.clone());
     let parked = scored
         .parked
         .iter()
         .map(|&i| (i, SkipReason::ParkedEgo))
         .collect();
     let file = ShardFile::new(of, ShardCases::open_loop(&scored), parked);
-    let own = tally(settings, &set.source, file.skipped.clone(), names, scored);
+    let skipped = skipped_names(&input.set.skipped);
+    let own = tally(settings, &input.set.source, skipped, names, scored);
     Ok((file, own.table()))
 }
 
-/// The closed-loop rollouts of `run.shard`'s cases of `set` with `forecasters` (the kept cases
+/// The closed-loop rollouts of `run.shard`'s cases, `input`, with `forecasters` (the cases
 /// given their maps first when `maps`): its shard file, and the table of its own cases.
 pub fn roll_shard(
-    set: CaseSet,
+    input: ShardInput,
     settings: &RolloutSettings,
     forecasters: &[Forecaster],
     run: &ShardRun,
@@ -212,22 +220,15 @@ pub fn roll_shard(
         reactor: settings.reactor(),
         seed: settings.seed(),
     };
-    let (set, kept, set_cases) = shard_set(set, run.shard, maps)?;
-    let (mut rolled, _) = roll_out(&set, settings, forecasters, &[])?;
+    let input = with_maps(input, maps)?;
+    let (mut rolled, _) = roll_out(&input.set, settings, forecasters, &[])?;
     for (index, _) in &mut rolled.cases {
-        *index = kept[*index];
+        *index = input.places[*index];
     }
     for (index, _) in &mut rolled.skipped {
-        *index = kept[*index];
+        *index = input.places[*index];
     }
-    let of = ShardOf {
-        run,
-        settings: eval,
-        source: &set.source,
-        set_cases,
-        skipped: skipped_names(&set.skipped),
-        predictors: names.clone(),
-    };
+    let of = ShardOf::new(run, eval, &input, names.clone());
     let file = ShardFile::new(
         of,
         ShardCases::ClosedLoop {
@@ -238,7 +239,8 @@ pub fn roll_shard(
         },
         rolled.skipped.clone(),
     );
-    let own = rolled.results(settings, &set.source, file.skipped.clone(), names);
+    let skipped = skipped_names(&input.set.skipped);
+    let own = rolled.results(settings, &input.set.source, skipped, names);
     Ok((file, own.table()))
 }
 
@@ -293,6 +295,38 @@ mod tests {
     }
 
     #[test]
+    fn a_synthetic_case_is_known_to_be_a_shards_before_it_is_generated() {
+        assert_eq!(shard_key("synth-2023-17-four_way_curved"), "synth-2023-17");
+        assert_eq!(shard_key("synth-2023-17-real-map-1"), "synth-2023-17");
+        for other in [
+            "synth-x-17-four_way",
+            "synth-2023-17",
+            "1a2b3c",
+            "synth--1-a",
+        ] {
+            assert_eq!(shard_key(other), other);
+        }
+        // The shard from the index alone is the shard of the id the generator gives.
+        let set = super::super::dataset::synthetic_case_set(2023, 300, 0).unwrap();
+        assert!(set.skipped.is_empty());
+        for (index, case) in set.cases.iter().enumerate() {
+            assert!(
+                case.id.starts_with(&format!("synth-2023-{index}-")),
+                "{}",
+                case.id
+            );
+            for count in [2, 3, 4] {
+                assert_eq!(
+                    synthetic_shard(2023, index as u64, count),
+                    shard_of(&case.id, count),
+                    "{}",
+                    case.id
+                );
+            }
+        }
+    }
+
+    #[test]
     fn every_case_has_one_shard_and_they_share_the_cases() {
         let ids: Vec<String> = (0..4000).map(|i| format!("synthetic-{i}")).collect();
         let mut sizes = [0usize; 4];
@@ -305,6 +339,12 @@ mod tests {
         }
         // A fair split: each shard within 4 binomial standard deviations (sqrt(4000 * 1/4 *
         // 3/4) = 27.4) of 1000.
+        assert!(sizes.iter().all(|&n| n.abs_diff(1000) < 110), "{sizes:?}");
+        // Synthetic ids, split by their index: as fair.
+        let mut sizes = [0usize; 4];
+        for index in 0..4000 {
+            sizes[synthetic_shard(2023, index, 4)] += 1;
+        }
         assert!(sizes.iter().all(|&n| n.abs_diff(1000) < 110), "{sizes:?}");
     }
 }
