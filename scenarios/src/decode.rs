@@ -120,6 +120,14 @@ fn repeated_double(
 fn point(mut w: Wire<'_>) -> WireResult<Point3> {
     let mut p = [0.0; 3];
     while !w.done() {
+        // The keys of doubles 1-3 are one byte (0x09, 0x11, 0x19): read them straight.
+        if let [key @ (0x09 | 0x11 | 0x19), value @ ..] = w.rest()
+            && let Some(bytes) = value.first_chunk::<8>()
+        {
+            p[usize::from(key >> 3) - 1] = f64::from_le_bytes(*bytes);
+            w.advance(9);
+            continue;
+        }
         let (number, kind) = w.key()?;
         match number {
             1..=3 => p[number as usize - 1] = double(&mut w, number, kind)?,
@@ -142,6 +150,35 @@ fn state(mut w: Wire<'_>) -> WireResult<ObjectState> {
         valid: false,
     };
     while !w.done() {
+        // Every field's key is one byte: the doubles 2-4 (0x11, 0x19, 0x21), the floats 5-10
+        // (0x2d ... 0x55) and the bool 11 (0x58) are read straight; anything else (another
+        // wire type, an unknown field, a value past the end) goes the general way.
+        match w.rest() {
+            [key @ (0x11 | 0x19 | 0x21), value @ ..] if value.len() >= 8 => {
+                let bytes = value.first_chunk::<8>().expect("8 bytes");
+                s.center_m[usize::from(key >> 3) - 2] = f64::from_le_bytes(*bytes);
+                w.advance(9);
+                continue;
+            }
+            [key @ (0x2d | 0x35 | 0x3d | 0x45 | 0x4d | 0x55), value @ ..] if value.len() >= 4 => {
+                let x = f32::from_le_bytes(*value.first_chunk::<4>().expect("4 bytes"));
+                match key >> 3 {
+                    5 => s.length_m = x,
+                    6 => s.width_m = x,
+                    7 => s.height_m = x,
+                    8 => s.heading_rad = x,
+                    n => s.velocity_mps[usize::from(n) - 9] = x,
+                }
+                w.advance(5);
+                continue;
+            }
+            [0x58, value, ..] if *value < 0x80 => {
+                s.valid = *value != 0;
+                w.advance(2);
+                continue;
+            }
+            _ => {}
+        }
         let (number, kind) = w.key()?;
         match number {
             2..=4 => s.center_m[number as usize - 2] = double(&mut w, number, kind)?,

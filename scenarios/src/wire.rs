@@ -106,6 +106,13 @@ impl<'a> Wire<'a> {
         &self.bytes[self.at..]
     }
 
+    /// Passes over `n` bytes the caller has seen are there.
+    #[inline]
+    pub(crate) fn advance(&mut self, n: usize) {
+        debug_assert!(n <= self.remaining());
+        self.at += n;
+    }
+
     /// `problem` here.
     pub(crate) fn error(&self, problem: WireProblem) -> WireError {
         WireError {
@@ -115,7 +122,7 @@ impl<'a> Wire<'a> {
     }
 
     /// The next varint, as prost reads it: at most 10 bytes, the tenth at most 1.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn varint(&mut self) -> WireResult<u64> {
         // The common one-byte case first.
         if let Some(&byte) = self.bytes.get(self.at)
@@ -124,6 +131,12 @@ impl<'a> Wire<'a> {
             self.at += 1;
             return Ok(u64::from(byte));
         }
+        self.long_varint()
+    }
+
+    /// A varint of two bytes or more.
+    #[inline(never)]
+    fn long_varint(&mut self) -> WireResult<u64> {
         let start = self.at;
         let mut value = 0u64;
         for shift in 0..10 {
