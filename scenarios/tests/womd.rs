@@ -518,6 +518,16 @@ fn format_is_told_by_content_not_name() {
     assert_eq!(items[0].as_ref().unwrap().value.id, "637f20cafde22ff8");
 }
 
+/// A seeded xorshift64 stream (Marsaglia 2003: shifts 13, 7, 17).
+fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}
+
 #[test]
 fn random_corruptions_never_panic_nor_pass_unnoticed() {
     let Some(womd) = fixtures::womd() else {
@@ -526,13 +536,7 @@ fn random_corruptions_never_panic_nor_pass_unnoticed() {
     // A seeded xorshift flips bytes and cuts the real fixture; every outcome must be an error
     // or a scenario that still validates (a flip in a float can leave a valid scenario).
     let original = std::fs::read(fixture(&womd, "womd_scenario_input.tfrecord")).unwrap();
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut next = xorshift(0x9e37_79b9_7f4a_7c15);
     for _ in 0..200 {
         let mut bytes = original.clone();
         for _ in 0..(next() % 4 + 1) {
@@ -1050,13 +1054,7 @@ fn the_hand_written_decoder_gives_what_prost_gives() {
 
     // Damage: flipped bits, cuts, and runs of random bytes, on a real record and a generated
     // one; a seeded xorshift picks them. Both decoders fail, or both give the same scenario.
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state
-    };
+    let mut next = xorshift(0x2545_f491_4f6c_dd1d);
     let (mut decoded, mut failed) = (0, 0);
     for round in 0..600 {
         let source = if round % 2 == 0 { &records[1] } else { &small };
