@@ -363,6 +363,8 @@ pub enum Batch {
     Plan(PlanBatch),
     /// Warning examples.
     Warning(WarningBatch),
+    /// Examples for the `pdm` planner's proposals.
+    Proposal(Box<crate::proposal::ProposalBatch>),
 }
 
 impl Batch {
@@ -371,6 +373,7 @@ impl Batch {
         match self {
             Batch::Plan(b) => b.len(),
             Batch::Warning(b) => b.len(),
+            Batch::Proposal(b) => b.len(),
         }
     }
 
@@ -384,6 +387,7 @@ impl Batch {
         match self {
             Batch::Plan(b) => b.input(),
             Batch::Warning(b) => b.input(),
+            Batch::Proposal(b) => b.input(),
         }
     }
 }

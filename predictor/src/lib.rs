@@ -50,6 +50,8 @@ pub mod loss;
 pub mod metrics;
 pub mod model;
 pub mod nn;
+pub mod pdm_score;
+pub mod proposal;
 pub mod scene;
 pub mod soft_utility;
 pub mod toy;
@@ -69,6 +71,8 @@ pub use model::{
     Backbone, BackboneConfig, Head, ModelConfig, ModelInput, ModelOutput, SceneInput, TipModel,
     VectorConfig,
 };
+pub use pdm_score::{PDM_SIGMOID_WIDTH_M, ProposalGeometry};
+pub use proposal::{ProposalBatch, ProposalExample};
 pub use predictor::{Predictor, forecasts_for, forecasts_for_three};
 pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};

@@ -220,6 +220,9 @@ pub fn loss(
     let (acc, task) = match (batch, cfg.task) {
         (Batch::Plan(b), Task::Planning | Task::Altruistic) => plan_terms(cfg, output, b, noise)?,
         (Batch::Warning(b), Task::Warning) => warning_terms(cfg, output, b, noise)?,
+        (Batch::Proposal(b), Task::Planning) => {
+            crate::proposal::proposal_terms(cfg, output, b, noise)?
+        }
         (_, task) => {
             return Err(PredictorError::Config {
                 reason: format!("the {task} task cannot be trained on this kind of example"),
