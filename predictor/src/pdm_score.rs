@@ -267,6 +267,39 @@ pub fn soft_pdm_scores(
     (expected * &checks.multiplier)? / total
 }
 
+/// [`soft_pdm_scores`] of one example (checks of B = 1) from host data: per proposal its
+/// samples (each T points, in the checks' frame) and their weights.
+pub fn soft_pdm_scores_of(
+    checks: &PdmChecks,
+    samples: &[Vec<Vec<[f32; 2]>>],
+    weights: &[Vec<f32>],
+    width_m: f64,
+) -> Result<Vec<f64>> {
+    let p = samples.len();
+    let k = samples.first().map_or(0, Vec::len);
+    let t = samples
+        .first()
+        .and_then(|s| s.first())
+        .map_or(0, Vec::len);
+    let flat: Vec<f32> = samples.iter().flatten().flatten().flatten().copied().collect();
+    let w: Vec<f32> = weights.iter().flatten().copied().collect();
+    if flat.len() != p * k * t * 2 || w.len() != p * k {
+        candle_core::bail!("samples of {p} proposals are not all {k} x {t} points with weights");
+    }
+    let dev = Device::Cpu;
+    let s = soft_pdm_scores(
+        checks,
+        &Tensor::from_vec(flat, (1, p, k, t, 2), &dev)?,
+        &Tensor::from_vec(w, (1, p, k), &dev)?,
+        width_m,
+    )?;
+    Ok(s.flatten_all()?
+        .to_vec1::<f32>()?
+        .into_iter()
+        .map(f64::from)
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

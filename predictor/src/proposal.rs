@@ -19,7 +19,7 @@ use crate::loss::{LossConfig, accuracy_loss, perturb_utilities, task_loss};
 use crate::model::{BackboneConfig, ModelConfig, ModelInput, ModelOutput, SceneInput};
 use crate::pdm_score::{
     PDM_SIGMOID_WIDTH_M, PDM_TEMPERATURE, PdmChecks, ProposalGeometry, overlaps_now,
-    proposal_checks, soft_pdm_scores,
+    proposal_checks, soft_pdm_scores, soft_pdm_scores_of,
 };
 use crate::scene::{Scene, scene_input};
 
@@ -332,17 +332,15 @@ pub fn argmax(scores: &[f64]) -> usize {
 }
 
 /// The surrogate's scores of one example's proposals under its true futures (one sample each,
-/// weight 1) at a sigmoid of `width_m`: what the open-loop tables and the tests compare with
-/// the planner's exact scores.
+/// weight 1) at a sigmoid of `width_m`.
 pub fn true_soft_scores(e: &ProposalExample, width_m: f64) -> Result<Vec<f64>, PredictorError> {
     let batch = ProposalBatch::new(&[e])?;
-    let (p, steps) = (e.proposals.len(), e.truths[0].len());
-    let samples = batch.truths.reshape((1, p, 1, steps, 2))?;
-    let w = Tensor::ones((1, p, 1), candle_core::DType::F32, &Device::Cpu)?;
-    let s = soft_pdm_scores(&batch.checks, &samples, &w, width_m)?;
-    Ok(s.flatten_all()?
-        .to_vec1::<f32>()?
-        .into_iter()
-        .map(f64::from)
-        .collect())
+    let o = e.object_start_xy_m;
+    let samples: Vec<Vec<Vec<[f32; 2]>>> = e
+        .truths
+        .iter()
+        .map(|t| vec![t.iter().map(|x| [x[0] - o[0], x[1] - o[1]]).collect()])
+        .collect();
+    let weights = vec![vec![1.0]; e.truths.len()];
+    Ok(soft_pdm_scores_of(&batch.checks, &samples, &weights, width_m)?)
 }

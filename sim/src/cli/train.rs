@@ -5,8 +5,9 @@ use std::path::PathBuf;
 use planner::Task;
 use predictor::{AccNorm, Backbone, TrainConfig};
 use reactors::ReactorKind;
-use sim::engine::training::{Watch, training_sets};
-use sim::engine::{Agents, EvalSettings, Layout, Recorder, train_model};
+use sim::engine::rollout::{DEFAULT_REPLAN_S, OthersMode, PlannerKind, RolloutSettings};
+use sim::engine::training::{Objective, TrainingSets, Watch, train_model_for, training_sets};
+use sim::engine::{Agents, EvalSettings, Layout, Recorder};
 
 use super::progress::EpochBar;
 
@@ -87,6 +88,16 @@ pub struct TrainArgs {
     /// and the map around the pair; its sets are built with maps).
     #[arg(long, default_value = "paper")]
     backbone: Backbone,
+    /// The planner whose choice the task loss trains for: `paper` (the three plans under the
+    /// task's utility) or `pdm` (the PDM planner's proposals at each case's start, L_task over
+    /// a smooth surrogate of its score, softmax temperature 1/12 whatever --temperature says;
+    /// the sets are built with the closed loop's maps). Planning task only.
+    #[arg(long, default_value = "paper")]
+    planner: PlannerKind,
+    /// With `--planner pdm`: the other agents of the closed loop whose oracle labels the best
+    /// proposal (`log` replays them, `idm` drives them).
+    #[arg(long, default_value = "log")]
+    others: OthersMode,
     #[command(flatten)]
     agents: AgentArgs,
     /// Write a Rerun recording of the training to this `.rrd` file: loss terms, validation
@@ -111,6 +122,22 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         &agents,
     )?
     .for_backbone(args.backbone)?;
+    let rollout = RolloutSettings::new(args.task, args.reactor, args.seed, DEFAULT_REPLAN_S)?
+        .with(args.planner, args.others);
+    let (sets, objective) = match args.planner {
+        PlannerKind::Paper => (sets, Objective::ThreePlans),
+        PlannerKind::Pdm => {
+            if args.task != Task::Planning {
+                anyhow::bail!("--planner pdm trains the planning task, not {}", args.task);
+            }
+            let budget = rollout.map_budget();
+            let sets = TrainingSets {
+                train: sets.train.with_maps(&budget)?,
+                validation: sets.validation.with_maps(&budget)?,
+            };
+            (sets, Objective::Pdm(&rollout))
+        }
+    };
     eprintln!(
         "training the {} backbone on {} cases ({}), validating on {} ({})",
         args.backbone,
@@ -141,7 +168,15 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         progress: &mut EpochBar::default(),
         recorder: recorder.as_mut(),
     };
-    train_model(&sets, &settings, config, &args.out, args.resume, watch)?;
+    train_model_for(
+        objective,
+        &sets,
+        &settings,
+        config,
+        &args.out,
+        args.resume,
+        watch,
+    )?;
     if let (Some(recorder), Some(path)) = (recorder, &args.record) {
         recorder.finish()?;
         eprintln!("recording written to {}", path.display());

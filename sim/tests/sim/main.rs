@@ -9,6 +9,7 @@ mod backbone;
 mod cli;
 mod common;
 mod metrics;
+mod pdm_training;
 mod ray;
 mod recording;
 mod report;

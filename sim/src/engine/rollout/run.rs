@@ -64,7 +64,7 @@ fn start_state(
 }
 
 /// The world and its start state for `case`, or why it cannot be rolled out.
-fn prepare<'a>(
+pub(crate) fn prepare<'a>(
     case: &'a Case,
     settings: &RolloutSettings,
     utility: &'a dyn TaskUtility,

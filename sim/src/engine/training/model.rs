@@ -10,10 +10,12 @@ use predictor::{
 };
 
 use super::examples::{Examples, build_examples};
+use super::proposals::build_proposal_examples;
 use super::sets::TrainingSets;
 use crate::engine::dataset::CaseSet;
 use crate::engine::evaluate::{EvalSettings, Scorer, evaluate};
 use crate::engine::recording::Recorder;
+use crate::engine::rollout::RolloutSettings;
 use crate::engine::results::RunResults;
 use crate::{Error, Result};
 
@@ -132,11 +134,44 @@ fn fit<E: TrainExample>(
     Ok(trainer)
 }
 
+/// What a model is trained for: the examples it sees and its L_task.
+#[derive(Debug, Clone, Copy)]
+pub enum Objective<'a> {
+    /// The open loop's three plans under the run's task utility (the paper's).
+    ThreePlans,
+    /// The `pdm` planner's proposals at each case's start in the closed loop of these
+    /// settings, L_task the surrogate of its score ([`predictor::pdm_score`]).
+    Pdm(&'a RolloutSettings),
+}
+
 /// Trains a model on `sets.train` (validated on `sets.validation` after every epoch),
 /// checkpointing to `out` after every epoch; with `resume`, continues the checkpoint at `out`
 /// up to `config.epochs`. `watch` hears of the training and records each epoch's metrics and
 /// the validation run's ROC curves. Returns the trained predictor, named [`model_name`].
 pub fn train_model(
+    sets: &TrainingSets,
+    settings: &EvalSettings,
+    config: TrainConfig,
+    out: &Path,
+    resume: bool,
+    watch: Watch,
+) -> Result<LearnedPredictor> {
+    train_model_for(
+        Objective::ThreePlans,
+        sets,
+        settings,
+        config,
+        out,
+        resume,
+        watch,
+    )
+}
+
+/// [`train_model`] for `objective`. The validation's loop metrics are the open loop's either
+/// way (its AUC over the three plans); the validation loss, which early stopping reads, is the
+/// objective's.
+pub fn train_model_for(
+    objective: Objective,
     sets: &TrainingSets,
     settings: &EvalSettings,
     config: TrainConfig,
@@ -154,37 +189,57 @@ pub fn train_model(
         resume,
         label: &name,
     };
-    let (train, checked) = (
-        build_examples(&sets.train, settings, backbone, out)?,
-        build_examples(validation, settings, backbone, out)?,
-    );
-    if let (Some(t), Some(v)) = (train.masked_inputs(), checked.masked_inputs()) {
-        watch
-            .progress
-            .note(&format!("{name}: training set {t}; validation set {v}"));
-    }
-    let trainer = match (train, checked) {
-        (Examples::Plan(t), Examples::Plan(v)) => fit(
-            &t,
+    let trainer = if let Objective::Pdm(rollout) = objective {
+        let train = build_proposal_examples(&sets.train, rollout, backbone, out)?;
+        let checked = build_proposal_examples(validation, rollout, backbone, out)?;
+        watch.progress.note(&format!(
+            "{name}: {} training and {} validation examples of the pdm proposals",
+            train.len(),
+            checked.len()
+        ));
+        fit(
+            &train,
             Validation {
                 cases: validation,
-                examples: &v,
+                examples: &checked,
             },
             settings,
             target,
             &mut watch,
-        ),
-        (Examples::Warning(t), Examples::Warning(v)) => fit(
-            &t,
-            Validation {
-                cases: validation,
-                examples: &v,
-            },
-            settings,
-            target,
-            &mut watch,
-        ),
-        _ => unreachable!("both sets are built for the same task"),
+        )
+    } else {
+        let (train, checked) = (
+            build_examples(&sets.train, settings, backbone, out)?,
+            build_examples(validation, settings, backbone, out)?,
+        );
+        if let (Some(t), Some(v)) = (train.masked_inputs(), checked.masked_inputs()) {
+            watch
+                .progress
+                .note(&format!("{name}: training set {t}; validation set {v}"));
+        }
+        match (train, checked) {
+            (Examples::Plan(t), Examples::Plan(v)) => fit(
+                &t,
+                Validation {
+                    cases: validation,
+                    examples: &v,
+                },
+                settings,
+                target,
+                &mut watch,
+            ),
+            (Examples::Warning(t), Examples::Warning(v)) => fit(
+                &t,
+                Validation {
+                    cases: validation,
+                    examples: &v,
+                },
+                settings,
+                target,
+                &mut watch,
+            ),
+            _ => unreachable!("both sets are built for the same task"),
+        }
     }
     .map_err(Error::training(out))?;
     watch.progress.finish();

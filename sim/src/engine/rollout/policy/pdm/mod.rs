@@ -198,6 +198,25 @@ fn scored<'a>(world: &World, state: &SimState, poses: &'a [EgoPose]) -> Scored<'
     }
 }
 
+/// What the score's surrogate knows of each of `candidates` at `state` (the ego now first, then
+/// the candidate's poses; [`score::geometry_of`]): the training examples' view of the scorer.
+pub fn geometries(
+    world: &World,
+    state: &SimState,
+    candidates: &[Candidate],
+) -> Vec<predictor::ProposalGeometry> {
+    let now = state.ego.pose();
+    candidates
+        .iter()
+        .map(|c| {
+            let poses: Vec<EgoPose> = std::iter::once(now)
+                .chain(c.poses.iter().copied())
+                .collect();
+            score::geometry_of(&scored(world, state, &poses), world.case.step_s)
+        })
+        .collect()
+}
+
 /// Proposals, forecasts, scores and the decision at `state` (see the module docs); the blind
 /// baseline scores its proposals with nothing else on the road, the always-aggressive policy
 /// drives the fastest one.

@@ -192,6 +192,60 @@ fn hypothesis_terms(
     }
 }
 
+/// The terms of `p` that do not depend on the others (steps of `dt_s`): the map's multipliers
+/// (drivable area times driving direction, in [0, 1]), the route progress over the horizon (m)
+/// and comfort (0 or 1).
+pub fn fixed_terms(p: &Scored, dt_s: f32) -> (f64, f64, f64) {
+    let horizon = SCORE_HORIZON_STEPS;
+    let window = (DIRECTION_WINDOW_S / f64::from(dt_s)).round() as usize;
+    let areas = &p.areas[..=horizon];
+    let drivable = if areas.iter().any(|a| a.off_road) {
+        0.0
+    } else {
+        1.0
+    };
+    let oncoming: Vec<f64> = (0..=horizon)
+        .map(|t| {
+            if t > 0 && areas[t].oncoming {
+                f64::from(dist(p.poses[t - 1].xy_m, p.poses[t].xy_m))
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let multiplier = drivable * driving_direction(&oncoming, window);
+    let progress = f64::from(p.poses[horizon].route_s_m - p.poses[0].route_s_m).max(0.0);
+    let speeds: Vec<f64> = p.speeds_mps[..=horizon]
+        .iter()
+        .map(|&v| f64::from(v))
+        .collect();
+    let headings: Vec<f64> = p.poses[..=horizon]
+        .iter()
+        .map(|q| f64::from(q.heading_rad))
+        .collect();
+    let comfort = if is_comfortable(&speeds, &headings, f64::from(dt_s)) {
+        1.0
+    } else {
+        0.0
+    };
+    (multiplier, progress, comfort)
+}
+
+/// What the surrogate of the score ([`predictor::pdm_score`]) knows of `p` (steps of `dt_s`):
+/// the ego's poses and speeds at the scored steps and [`fixed_terms`].
+pub fn geometry_of(p: &Scored, dt_s: f32) -> predictor::ProposalGeometry {
+    let h = SCORE_HORIZON_STEPS;
+    let (multiplier, progress_m, comfort) = fixed_terms(p, dt_s);
+    predictor::ProposalGeometry {
+        xy_m: p.poses[..=h].iter().map(|q| q.xy_m).collect(),
+        heading_rad: p.poses[..=h].iter().map(|q| q.heading_rad).collect(),
+        speed_mps: p.speeds_mps[..=h].to_vec(),
+        multiplier,
+        progress_m,
+        comfort,
+    }
+}
+
 /// The expected scores of `proposals`, each under its hypotheses (`hypotheses[p]`, weights
 /// summing to 1; none: nothing else on the road), for an ego of half extents `ego_half_m` at
 /// steps of `dt_s`; `brake_steps`: the steps within which a collision counts as soon.
@@ -202,45 +256,7 @@ pub fn score_proposals(
     dt_s: f32,
     brake_steps: usize,
 ) -> Vec<ProposalScore> {
-    let horizon = SCORE_HORIZON_STEPS;
-    let window = (DIRECTION_WINDOW_S / f64::from(dt_s)).round() as usize;
-    // Terms that do not depend on the others: the map's multipliers, progress and comfort.
-    let fixed: Vec<(f64, f64, f64)> = proposals
-        .iter()
-        .map(|p| {
-            let areas = &p.areas[..=horizon];
-            let drivable = if areas.iter().any(|a| a.off_road) {
-                0.0
-            } else {
-                1.0
-            };
-            let oncoming: Vec<f64> = (0..=horizon)
-                .map(|t| {
-                    if t > 0 && areas[t].oncoming {
-                        f64::from(dist(p.poses[t - 1].xy_m, p.poses[t].xy_m))
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            let multiplier = drivable * driving_direction(&oncoming, window);
-            let progress = f64::from(p.poses[horizon].route_s_m - p.poses[0].route_s_m).max(0.0);
-            let speeds: Vec<f64> = p.speeds_mps[..=horizon]
-                .iter()
-                .map(|&v| f64::from(v))
-                .collect();
-            let headings: Vec<f64> = p.poses[..=horizon]
-                .iter()
-                .map(|q| f64::from(q.heading_rad))
-                .collect();
-            let comfort = if is_comfortable(&speeds, &headings, f64::from(dt_s)) {
-                1.0
-            } else {
-                0.0
-            };
-            (multiplier, progress, comfort)
-        })
-        .collect();
+    let fixed: Vec<(f64, f64, f64)> = proposals.iter().map(|p| fixed_terms(p, dt_s)).collect();
     let terms: Vec<Vec<(f64, HypothesisTerms)>> = proposals
         .iter()
         .zip(hypotheses)
