@@ -17,10 +17,10 @@ use super::plan::{Mode, Predictors, RecordRequest, RunData, RunPlan};
 use super::predictors::PredictorSpec;
 use super::recording::{Layout, Recorder};
 use super::results::Stratified;
-use super::rollout::{Forecaster, run_closed_loop_detailed};
+use super::rollout::{Forecaster, PlannerKind, run_closed_loop_detailed};
 use super::shard::{roll_shard, score_shard};
 use super::stratify::draw;
-use super::training::{TrainProgress, train_for_run};
+use super::training::{Objective, TrainProgress, train_for_run};
 use crate::Result;
 
 /// Indices of the cases to record: the first `count` of the set whose id contains `filter`.
@@ -61,16 +61,22 @@ fn case_set(plan: &RunPlan) -> Result<CaseSet> {
 }
 
 /// Without named predictors, TAP and TIP trained for `plan` on cases of `agents`, their epochs
-/// recorded to `recorder` when there is one; with named ones, none.
+/// recorded to `recorder` when there is one; with named ones, none. A closed loop of the `pdm`
+/// planner trains them for its proposals ([`Objective::Pdm`]).
 fn trained_models(
     plan: &RunPlan,
     agents: &Agents,
     recorder: Option<&mut Recorder>,
     progress: &mut dyn TrainProgress,
 ) -> Result<Vec<LearnedPredictor>> {
+    let objective = match &plan.mode {
+        Mode::ClosedLoop(r) if r.planner() == PlannerKind::Pdm => Objective::Pdm(r),
+        _ => Objective::ThreePlans,
+    };
     match plan.predictors {
         Predictors::Named(_) => Ok(Vec::new()),
         Predictors::BuiltInAndTrained(backbone) => train_for_run(
+            objective,
             &plan.settings,
             agents,
             plan.training,

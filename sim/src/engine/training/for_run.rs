@@ -6,7 +6,7 @@ use std::path::Path;
 
 use predictor::{Backbone, LearnedPredictor, TrainConfig};
 
-use super::model::{TrainProgress, Watch, train_model};
+use super::model::{Objective, TrainProgress, Watch, train_model_for};
 use super::sets::training_sets;
 use crate::Result;
 use crate::engine::agents::Agents;
@@ -47,8 +47,11 @@ impl Default for RunTraining {
 /// default training set, saving them into `dir` as `{tap,tip}-TASK-REACTOR.safetensors` (the
 /// paper's backbone) or `{tap,tip}-vector-TASK-REACTOR.safetensors`, so that a run without
 /// named predictors shows both beside log, blind and cv. Their epochs go to `recorder`
-/// when there is one.
+/// when there is one. For [`Objective::Pdm`] the sets carry the closed loop's maps and the
+/// files are `{tap,tip}[-vector]-pdm-OTHERS-TASK-REACTOR.safetensors`.
+#[allow(clippy::too_many_arguments, reason = "the run's settings, each used once")]
 pub fn train_for_run(
+    objective: Objective,
     settings: &EvalSettings,
     agents: &Agents,
     training: RunTraining,
@@ -65,9 +68,20 @@ pub fn train_for_run(
         agents,
     )?
     .for_backbone(backbone)?;
+    let (sets, objective_tag) = match objective {
+        Objective::ThreePlans => (sets, String::new()),
+        Objective::Pdm(rollout) => {
+            let budget = rollout.map_budget();
+            let sets = super::sets::TrainingSets {
+                train: sets.train.with_maps(&budget)?,
+                validation: sets.validation.with_maps(&budget)?,
+            };
+            (sets, format!("pdm-{}-", rollout.others().name()))
+        }
+    };
     let tag = match backbone {
-        Backbone::Paper => String::new(),
-        Backbone::Vector => format!("{backbone}-"),
+        Backbone::Paper => objective_tag,
+        Backbone::Vector => format!("{backbone}-{objective_tag}"),
     };
     let mut models = Vec::new();
     for (name, alpha) in [("tap", 0.0), ("tip", TrainConfig::default().alpha)] {
@@ -93,7 +107,9 @@ pub fn train_for_run(
             progress: &mut *progress,
             recorder: recorder.as_deref_mut(),
         };
-        models.push(train_model(&sets, settings, config, &path, false, watch)?);
+        models.push(train_model_for(
+            objective, &sets, settings, config, &path, false, watch,
+        )?);
     }
     Ok(models)
 }
