@@ -72,8 +72,8 @@ pub use model::{
     VectorConfig,
 };
 pub use pdm_score::{PDM_SIGMOID_WIDTH_M, ProposalGeometry};
-pub use proposal::{ProposalBatch, ProposalExample};
 pub use predictor::{Predictor, forecasts_for, forecasts_for_three};
+pub use proposal::{ProposalBatch, ProposalExample};
 pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};
 pub use train_config::{DEFAULT_PATIENCE, TrainConfig};

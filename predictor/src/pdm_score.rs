@@ -97,7 +97,10 @@ pub fn proposal_checks(
         let (c, s) = (g.heading_rad[t].cos(), g.heading_rad[t].sin());
         let d = g.speed_mps[t] * ahead as f32 * dt_s;
         (
-            [g.xy_m[t][0] + c * d - origin[0], g.xy_m[t][1] + s * d - origin[1]],
+            [
+                g.xy_m[t][0] + c * d - origin[0],
+                g.xy_m[t][1] + s * d - origin[1],
+            ],
             [c, s],
         )
     };
@@ -176,8 +179,12 @@ impl PdmChecks {
         let c = steps.len();
         let b = per_proposal.len();
         let p = per_proposal.first().map_or(0, Vec::len);
-        let (mut centres, mut rot, mut mask, mut fixed): (Vec<f32>, Vec<f32>, Vec<f32>, Vec<[f32; 3]>) =
-            (vec![], vec![], vec![], vec![]);
+        let (mut centres, mut rot, mut mask, mut fixed): (
+            Vec<f32>,
+            Vec<f32>,
+            Vec<f32>,
+            Vec<[f32; 3]>,
+        ) = (vec![], vec![], vec![], vec![]);
         for example in per_proposal {
             if example.len() != p {
                 candle_core::bail!("{} proposals in a batch of {p}", example.len());
@@ -253,7 +260,13 @@ pub fn soft_pdm_scores(
         .flatten_all()?
         .to_vec1::<f32>()?
         .iter()
-        .map(|&v| if f64::from(v) > PDM_PROGRESS_THRESHOLD_M { 1.0 } else { 0.0 })
+        .map(|&v| {
+            if f64::from(v) > PDM_PROGRESS_THRESHOLD_M {
+                1.0
+            } else {
+                0.0
+            }
+        })
         .collect();
     let normalises = Tensor::from_vec(normalises, (b, 1), samples.device())?;
     let progress = (raw
@@ -277,11 +290,14 @@ pub fn soft_pdm_scores_of(
 ) -> Result<Vec<f64>> {
     let p = samples.len();
     let k = samples.first().map_or(0, Vec::len);
-    let t = samples
-        .first()
-        .and_then(|s| s.first())
-        .map_or(0, Vec::len);
-    let flat: Vec<f32> = samples.iter().flatten().flatten().flatten().copied().collect();
+    let t = samples.first().and_then(|s| s.first()).map_or(0, Vec::len);
+    let flat: Vec<f32> = samples
+        .iter()
+        .flatten()
+        .flatten()
+        .flatten()
+        .copied()
+        .collect();
     let w: Vec<f32> = weights.iter().flatten().copied().collect();
     if flat.len() != p * k * t * 2 || w.len() != p * k {
         candle_core::bail!("samples of {p} proposals are not all {k} x {t} points with weights");
@@ -340,8 +356,8 @@ mod tests {
         // best progress is the slow one's 0, under 0.1 m: progress 1, score (5 + 5 + 2) / 12.
         let gs = [straight(0.0, 0.0), straight(10.0, 40.0)];
         let checks = checks_of(&gs, [30.0, 0.0]);
-        let samples = Tensor::zeros((1, 2, 1, 80, 2), candle_core::DType::F32, &Device::Cpu)
-            .unwrap();
+        let samples =
+            Tensor::zeros((1, 2, 1, 80, 2), candle_core::DType::F32, &Device::Cpu).unwrap();
         let w = Tensor::ones((1, 2, 1), candle_core::DType::F32, &Device::Cpu).unwrap();
         let s: Vec<f32> = soft_pdm_scores(&checks, &samples, &w, 1e-3)
             .unwrap()
@@ -359,22 +375,38 @@ mod tests {
             .unwrap()
             .to_vec1()
             .unwrap();
-        assert!((s[0] - 7.0 / 12.0).abs() < 1e-5 && (s[1] - 1.0).abs() < 1e-5, "{s:?}");
+        assert!(
+            (s[0] - 7.0 / 12.0).abs() < 1e-5 && (s[1] - 1.0).abs() < 1e-5,
+            "{s:?}"
+        );
     }
 
     #[test]
     fn the_surrogate_has_finite_gradients_in_samples_and_weights() {
-        let gs = [straight(0.0, 0.0), straight(5.0, 20.0), straight(10.0, 40.0)];
+        let gs = [
+            straight(0.0, 0.0),
+            straight(5.0, 20.0),
+            straight(10.0, 40.0),
+        ];
         let checks = checks_of(&gs, [25.0, 0.5]);
         // Samples drifting towards the ego, 2 per proposal, some through the ego's path.
         let v: Vec<f32> = (0..3 * 2 * 80)
             .flat_map(|i| [-0.2 * (i % 80) as f32, 0.01 * (i % 7) as f32])
             .collect();
         let samples = Var::from_vec(v, (1, 3, 2, 80, 2), &Device::Cpu).unwrap();
-        let w = Var::from_vec(vec![0.3f32, 0.7, 0.5, 0.5, 0.9, 0.1], (1, 3, 2), &Device::Cpu)
-            .unwrap();
-        let s = soft_pdm_scores(&checks, samples.as_tensor(), w.as_tensor(), PDM_SIGMOID_WIDTH_M)
-            .unwrap();
+        let w = Var::from_vec(
+            vec![0.3f32, 0.7, 0.5, 0.5, 0.9, 0.1],
+            (1, 3, 2),
+            &Device::Cpu,
+        )
+        .unwrap();
+        let s = soft_pdm_scores(
+            &checks,
+            samples.as_tensor(),
+            w.as_tensor(),
+            PDM_SIGMOID_WIDTH_M,
+        )
+        .unwrap();
         let grads = s.sum_all().unwrap().backward().unwrap();
         for var in [&samples, &w] {
             let g: Vec<f32> = grads

@@ -144,7 +144,11 @@ impl ProposalBatch {
             .collect();
         let (observed_xy, observed_valid) = observed_tensors(&obs)?;
         let b = examples.len();
-        let p = examples.iter().map(|e| e.proposals.len()).max().unwrap_or(1);
+        let p = examples
+            .iter()
+            .map(|e| e.proposals.len())
+            .max()
+            .unwrap_or(1);
         let steps = examples[0].truths[0].len();
         let (mut plans, mut truths): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
         let (mut rows, mut padding): (Vec<u32>, Vec<f32>) = (vec![], vec![]);
@@ -260,14 +264,15 @@ pub fn proposal_terms(
     noise: Option<&mut ChaCha8Rng>,
 ) -> Result<(Tensor, Tensor), PredictorError> {
     let dims = output.offsets_m.dims().to_vec();
-    let [b, p, k, t, a, _] = <[usize; 6]>::try_from(dims.as_slice()).map_err(|_| {
-        PredictorError::Config {
+    let [b, p, k, t, a, _] =
+        <[usize; 6]>::try_from(dims.as_slice()).map_err(|_| PredictorError::Config {
             reason: format!("model offsets have shape {dims:?}, expected 6 dimensions"),
-        }
-    })?;
+        })?;
     if a != 1 || p != batch.plans.dim(1)? {
         return Err(PredictorError::Config {
-            reason: format!("proposal loss needs the object under each of the batch's proposals, got {p} x {a}"),
+            reason: format!(
+                "proposal loss needs the object under each of the batch's proposals, got {p} x {a}"
+            ),
         });
     }
     let log_w = output.log_weights()?.reshape((b * p, k))?;
@@ -286,11 +291,7 @@ pub fn proposal_terms(
         PDM_SIGMOID_WIDTH_M,
     )?;
     let scores = perturb_utilities(&scores, cfg.utility_noise, noise)?;
-    let task = task_loss(
-        &(scores + &batch.padding)?,
-        &batch.best,
-        PDM_TEMPERATURE,
-    )?;
+    let task = task_loss(&(scores + &batch.padding)?, &batch.best, PDM_TEMPERATURE)?;
     Ok((acc, task))
 }
 
@@ -342,5 +343,10 @@ pub fn true_soft_scores(e: &ProposalExample, width_m: f64) -> Result<Vec<f64>, P
         .map(|t| vec![t.iter().map(|x| [x[0] - o[0], x[1] - o[1]]).collect()])
         .collect();
     let weights = vec![vec![1.0]; e.truths.len()];
-    Ok(soft_pdm_scores_of(&batch.checks, &samples, &weights, width_m)?)
+    Ok(soft_pdm_scores_of(
+        &batch.checks,
+        &samples,
+        &weights,
+        width_m,
+    )?)
 }

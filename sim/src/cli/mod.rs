@@ -5,6 +5,7 @@ mod inspect;
 mod merge;
 mod mine;
 mod progress;
+mod proposals;
 mod read;
 mod report;
 mod run;
@@ -33,6 +34,9 @@ enum Command {
     Merge(merge::MergeArgs),
     /// Train TIP (alpha > 0) or TAP (alpha 0) in the loop, checkpointing every epoch.
     Train(train::TrainArgs),
+    /// The `pdm` planner's open loop at each case's start: every predictor's AUC-ROC over the
+    /// proposals (is it a best one, by its score), mean regret and wrong choices.
+    Proposals(proposals::ProposalsArgs),
     /// The paper's studies: train and score TAP and TIP over alpha or K (several seeds, both
     /// reactors) and write the tables (markdown, CSV) and figures (SVG).
     Sweep(sweep::SweepArgs),
@@ -81,6 +85,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Merge(args) => merge::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Sweep(args) => sweep::run(&args),
+        Command::Proposals(args) => proposals::run(&args),
         Command::Report(args) => report::run(&args),
         Command::Scenarios {
             command: ScenariosCommand::Generate(args),

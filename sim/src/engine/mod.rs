@@ -9,6 +9,8 @@ pub mod outcome;
 pub mod plan;
 pub mod plot;
 pub mod predictors;
+pub mod proposal_eval;
+pub mod proposal_scatter;
 pub mod recording;
 pub mod report;
 pub mod results;

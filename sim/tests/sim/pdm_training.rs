@@ -115,8 +115,7 @@ fn the_surrogate_is_the_planners_score_in_the_limit_of_a_sharp_sigmoid() {
         let checks = PdmChecks::new(&[per], &[[2.0 * HALF_M[0], 2.0 * HALF_M[1]]]).unwrap();
         let n = proposals.len();
         let soft =
-            soft_pdm_scores_of(&checks, &vec![vec![sample]; n], &vec![vec![1.0]; n], 1e-4)
-                .unwrap();
+            soft_pdm_scores_of(&checks, &vec![vec![sample]; n], &vec![vec![1.0]; n], 1e-4).unwrap();
         for (i, (s, e)) in soft.iter().zip(&exact).enumerate() {
             assert!(
                 (s - e.score).abs() < 1e-4,
@@ -205,5 +204,85 @@ fn pdm_tip_closed_loop_score_does_not_regress() {
     assert!(
         tip >= want - tolerance,
         "TIP's closed-loop score {tip:.4} fell below the baseline {want:.4} - {tolerance} (TAP {tap:.4}, cv {cv:.4}, log {log:.4})"
+    );
+}
+
+#[test]
+fn the_open_loop_of_the_proposals_scores_the_oracle_perfect_and_draws_the_scatter() {
+    // `sim proposals` on 30 cases: the oracle's scores are the truth, so its per-case AUC-ROC
+    // is 1, its regret 0 and it never chooses wrong; the others' regret is a difference of
+    // scores in [0, 1]. With a closed-loop results file of the same predictors, the rank
+    // correlation is printed and the scatter drawn (here with no trained model: none to rank).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("open.json");
+    let sim = |args: &[&str]| {
+        let output = Command::new(env!("CARGO_BIN_EXE_sim"))
+            .args(args)
+            .env("RAYON_NUM_THREADS", "2")
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(output.status.success(), "{stderr}");
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    let predictors = [
+        "--predictor",
+        "log",
+        "--predictor",
+        "blind",
+        "--predictor",
+        "cv",
+    ];
+    let mut args = vec![
+        "proposals",
+        "--default-cases",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend(predictors);
+    sim(&args);
+    let rows: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+    let row = |i: usize, key: &str| rows[i][key].as_f64().unwrap();
+    assert_eq!(rows[0]["predictor"], "log");
+    assert_eq!(
+        (
+            row(0, "auc_roc"),
+            row(0, "mean_regret"),
+            row(0, "wrong_choices")
+        ),
+        (1.0, 0.0, 0.0)
+    );
+    assert!(row(0, "ranked_cases") >= 1.0);
+    for i in 1..3 {
+        let r = row(i, "mean_regret");
+        assert!((0.0..=1.0).contains(&r), "{rows}");
+    }
+    let closed = dir.path().join("closed.json");
+    let mut run = vec![
+        "run",
+        "--closed-loop",
+        "--planner",
+        "pdm",
+        "--default-cases",
+        "30",
+        "--out",
+        closed.to_str().unwrap(),
+    ];
+    run.extend(predictors);
+    sim(&run);
+    let figure = dir.path().join("s.svg");
+    args.extend([
+        "--closed",
+        closed.to_str().unwrap(),
+        "--figure",
+        figure.to_str().unwrap(),
+    ]);
+    let stdout = sim(&args);
+    assert!(stdout.contains("0 trained models"), "{stdout}");
+    assert!(
+        std::fs::read_to_string(&figure)
+            .unwrap()
+            .starts_with("<svg")
     );
 }

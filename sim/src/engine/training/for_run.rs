@@ -49,7 +49,10 @@ impl Default for RunTraining {
 /// named predictors shows both beside log, blind and cv. Their epochs go to `recorder`
 /// when there is one. For [`Objective::Pdm`] the sets carry the closed loop's maps and the
 /// files are `{tap,tip}[-vector]-pdm-OTHERS-TASK-REACTOR.safetensors`.
-#[allow(clippy::too_many_arguments, reason = "the run's settings, each used once")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the run's settings, each used once"
+)]
 pub fn train_for_run(
     objective: Objective,
     settings: &EvalSettings,

@@ -16,7 +16,5 @@ pub mod sets;
 
 pub use examples::{Examples, build_examples};
 pub use for_run::{RUN_EPOCHS, RUN_TRAIN_CASES, RUN_VALIDATION_CASES, RunTraining, train_for_run};
-pub use model::{
-    Objective, Quiet, TrainProgress, Watch, model_name, train_model, train_model_for,
-};
+pub use model::{Objective, Quiet, TrainProgress, Watch, model_name, train_model, train_model_for};
 pub use sets::{TrainingSets, VALIDATION_EVERY, training_sets};

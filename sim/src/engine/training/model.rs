@@ -15,8 +15,8 @@ use super::sets::TrainingSets;
 use crate::engine::dataset::CaseSet;
 use crate::engine::evaluate::{EvalSettings, Scorer, evaluate};
 use crate::engine::recording::Recorder;
-use crate::engine::rollout::RolloutSettings;
 use crate::engine::results::RunResults;
+use crate::engine::rollout::RolloutSettings;
 use crate::{Error, Result};
 
 /// Name of a model in tables: `tip:PATH` when trained with a task loss, `tap:PATH` without.

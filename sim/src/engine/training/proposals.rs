@@ -31,11 +31,16 @@ pub fn build_proposal_examples(
         .cases
         .par_iter()
         .map(|case| -> Result<Option<ProposalExample>> {
-            let (world, start) =
-                match prepare(case, settings, utility.as_ref(), reactor.as_ref(), Some(&budget))? {
-                    Ok(ws) => ws,
-                    Err(_) => return Ok(None),
-                };
+            let (world, start) = match prepare(
+                case,
+                settings,
+                utility.as_ref(),
+                reactor.as_ref(),
+                Some(&budget),
+            )? {
+                Ok(ws) => ws,
+                Err(_) => return Ok(None),
+            };
             let candidates = pdm::proposals(&world, &start);
             let geometry = pdm::geometries(&world, &start, &candidates);
             let decision = pdm::decide(&world, &Forecaster::Oracle, &start)?;
