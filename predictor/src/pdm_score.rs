@@ -83,15 +83,25 @@ pub fn check_steps() -> Vec<usize> {
         .collect()
 }
 
-/// The checks of one proposal, in [`check_steps`] order: per check the ego box's centre (after
-/// the projection) minus `origin`, its heading's cosine and sine, and whether it counts.
+/// The checks of one proposal, in [`check_steps`] order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProposalChecks {
+    /// The ego box's centre (after the projection) minus the samples' origin, m.
+    pub centres: Vec<[f32; 2]>,
+    /// Its heading's cosine and sine.
+    pub rot: Vec<[f32; 2]>,
+    /// 1 where the check counts, else 0.
+    pub mask: Vec<f32>,
+}
+
+/// The checks of one proposal (see [`ProposalChecks`]) for samples relative to `origin`, m.
 /// `passed`: the object overlaps the ego now (the scorer passes it over: nothing counts).
 pub fn proposal_checks(
     g: &ProposalGeometry,
     origin: [f32; 2],
     dt_s: f32,
     passed: bool,
-) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec<f32>) {
+) -> ProposalChecks {
     let h = PDM_HORIZON_STEPS;
     let at = |t: usize, ahead: usize| {
         let (c, s) = (g.heading_rad[t].cos(), g.heading_rad[t].sin());
@@ -122,7 +132,7 @@ pub fn proposal_checks(
             mask.push(counts(t + a > 0 && g.speed_mps[t] >= PDM_STOPPED_SPEED_MPS));
         }
     }
-    (centres, rot, mask)
+    ProposalChecks { centres, rot, mask }
 }
 
 /// Whether the object's box at `object_xy_m` (parallel to the ego's, half extents
@@ -169,10 +179,10 @@ pub struct PdmChecks {
 
 impl PdmChecks {
     /// The checks of B examples of P proposals each, C = [`check_steps`]`.len()`: per example
-    /// and proposal the output of [`proposal_checks`] and its (multiplier, progress, comfort);
+    /// and proposal its [`ProposalChecks`] and its (multiplier, progress, comfort);
     /// `half_sum` per example.
     pub fn new(
-        per_proposal: &[Vec<((Vec<[f32; 2]>, Vec<[f32; 2]>, Vec<f32>), [f64; 3])>],
+        per_proposal: &[Vec<(ProposalChecks, [f64; 3])>],
         half_sum: &[[f32; 2]],
     ) -> Result<Self> {
         let steps = check_steps();
@@ -189,7 +199,12 @@ impl PdmChecks {
             if example.len() != p {
                 candle_core::bail!("{} proposals in a batch of {p}", example.len());
             }
-            for ((cs, rs, ms), f) in example {
+            for (checks, f) in example {
+                let ProposalChecks {
+                    centres: cs,
+                    rot: rs,
+                    mask: ms,
+                } = checks;
                 if cs.len() != c || rs.len() != c || ms.len() != c {
                     candle_core::bail!("{} checks where the scorer has {c}", cs.len());
                 }
