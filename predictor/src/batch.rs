@@ -17,6 +17,8 @@ use planner::Plan;
 use crate::error::PredictorError;
 use crate::example::{Observed, PlanExample, WarningExample};
 use crate::model::{BackboneConfig, ModelConfig, ModelInput, SceneInput};
+use crate::pdm_score::{PdmChecks, proposal_checks};
+use crate::proposal::ProposalExample;
 use crate::scene::{Scene, scene_input};
 
 /// Observed steps of several examples as tensors: ([B, N, T_p, 2] positions, [B, N, T_p]
@@ -356,6 +358,154 @@ impl WarningBatch {
     }
 }
 
+/// A batch of proposal examples ([`ProposalExample`]), padded to P proposals each: a case's
+/// proposal count differs (6 on the route alone, 18 where the lanes cover the ego), so each
+/// example is padded to the batch's largest count by repeating its last proposal, and the
+/// padding counts in neither loss term.
+#[derive(Debug, Clone)]
+pub struct ProposalBatch {
+    /// Observed positions [B, 2, T_p, 2], m.
+    pub observed_xy: Tensor,
+    /// Observed validity [B, 2, T_p].
+    pub observed_valid: Tensor,
+    /// The proposals [B, P, T_f, 2], m (padded with each example's last).
+    pub plans: Tensor,
+    /// The object's current position [B, 2], m.
+    pub object_start: Tensor,
+    /// The object's true futures under the real proposals, relative to its start, [R, T_f, 2],
+    /// m (R real proposals in all, in example then proposal order).
+    pub truths: Tensor,
+    /// Row of each real proposal in the flattened [B P] proposals \[R\], u32.
+    pub real_rows: Tensor,
+    /// 0 for a real proposal, -1e4 for padding [B, P] (added to the scores in L_task).
+    pub padding: Tensor,
+    /// The scorer's checks, relative to the object's start.
+    pub checks: PdmChecks,
+    /// The best proposal \[B\], u32.
+    pub best: Tensor,
+    /// The vector backbone's scenes; `None` for the paper's.
+    pub scene: Option<SceneInput>,
+}
+
+impl ProposalBatch {
+    /// The examples as one batch. Errors when there are none or they differ in T_p or T_f.
+    pub fn new(examples: &[&ProposalExample]) -> Result<Self, PredictorError> {
+        let obs: Vec<(&str, &Observed)> = examples
+            .iter()
+            .map(|e| (e.case_id.as_str(), &e.observed))
+            .collect();
+        let (observed_xy, observed_valid) = observed_tensors(&obs)?;
+        let b = examples.len();
+        let p = examples
+            .iter()
+            .map(|e| e.proposals.len())
+            .max()
+            .unwrap_or(1);
+        let steps = examples[0].truths[0].len();
+        let (mut plans, mut truths): (Vec<f32>, Vec<f32>) = (vec![], vec![]);
+        let (mut rows, mut padding): (Vec<u32>, Vec<f32>) = (vec![], vec![]);
+        let mut per_example = Vec::with_capacity(b);
+        for (i, e) in examples.iter().enumerate() {
+            if e.truths[0].len() != steps {
+                return Err(PredictorError::Input {
+                    case: e.case_id.clone(),
+                    reason: format!("{} future steps in a batch of {steps}", e.truths[0].len()),
+                });
+            }
+            let o = e.object_start_xy_m;
+            let mut checks = Vec::with_capacity(p);
+            for j in 0..p {
+                let real = j < e.proposals.len();
+                let q = j.min(e.proposals.len() - 1);
+                plans.extend(e.proposals[q].iter().flatten());
+                padding.push(if real { 0.0f32 } else { -1e4 });
+                let g = &e.geometry[q];
+                let fixed = if real {
+                    [g.multiplier, g.progress_m, g.comfort]
+                } else {
+                    [0.0; 3]
+                };
+                checks.push((proposal_checks(g, o, e.step_s, e.passed), fixed));
+                if real {
+                    rows.push((i * p + j) as u32);
+                    truths.extend(e.truths[j].iter().flat_map(|x| [x[0] - o[0], x[1] - o[1]]));
+                }
+            }
+            per_example.push(checks);
+        }
+        let half: Vec<[f32; 2]> = examples.iter().map(|e| e.half_sum_m).collect();
+        let dev = Device::Cpu;
+        let r = rows.len();
+        let starts: Vec<f32> = examples.iter().flat_map(|e| e.object_start_xy_m).collect();
+        Ok(Self {
+            observed_xy,
+            observed_valid,
+            plans: Tensor::from_vec(plans, (b, p, steps, 2), &dev)?,
+            object_start: Tensor::from_vec(starts, (b, 2), &dev)?,
+            truths: Tensor::from_vec(truths, (r, steps, 2), &dev)?,
+            real_rows: Tensor::from_vec(rows, r, &dev)?,
+            padding: Tensor::from_vec(padding, (b, p), &dev)?,
+            checks: PdmChecks::new(&per_example, &half)?,
+            best: Tensor::from_vec(
+                examples.iter().map(|e| e.best as u32).collect::<Vec<u32>>(),
+                b,
+                &dev,
+            )?,
+            scene: None,
+        })
+    }
+
+    /// The batch with the scenes of `examples` when `model` has the vector backbone.
+    pub fn with_scenes(
+        mut self,
+        examples: &[&ProposalExample],
+        model: &ModelConfig,
+    ) -> Result<Self, PredictorError> {
+        if let BackboneConfig::Vector(v) = &model.backbone {
+            let p = self.plans.dim(1)?;
+            let mut scenes = Vec::with_capacity(examples.len());
+            for e in examples {
+                scenes.push(e.scene.as_ref().ok_or_else(|| PredictorError::Input {
+                    case: e.case_id.clone(),
+                    reason: "the example has no scene, and the vector backbone reads one".into(),
+                })?);
+            }
+            let plans: Vec<Vec<&[[f32; 2]]>> = examples
+                .iter()
+                .map(|e| {
+                    (0..p)
+                        .map(|j| e.proposals[j.min(e.proposals.len() - 1)].as_slice())
+                        .collect()
+                })
+                .collect();
+            self.scene = Some(scene_input(&scenes, Some(&plans), v, model.observed_steps)?);
+        }
+        Ok(self)
+    }
+
+    /// Number of examples B.
+    pub fn len(&self) -> usize {
+        self.best.dims().first().copied().unwrap_or(0)
+    }
+
+    /// Whether the batch has no examples (never true for a built batch).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The model's input: observed steps, proposals, and the object's start.
+    pub fn input(&self) -> Result<ModelInput, PredictorError> {
+        let b = self.len();
+        Ok(ModelInput {
+            observed_xy: self.observed_xy.clone(),
+            observed_valid: self.observed_valid.clone(),
+            plans: Some(self.plans.clone()),
+            start_xy: self.object_start.reshape((b, 1, 2))?,
+            scene: self.scene.clone(),
+        })
+    }
+}
+
 /// A batch of either kind.
 #[derive(Debug, Clone)]
 pub enum Batch {
@@ -364,7 +514,7 @@ pub enum Batch {
     /// Warning examples.
     Warning(WarningBatch),
     /// Examples for the `pdm` planner's proposals.
-    Proposal(Box<crate::proposal::ProposalBatch>),
+    Proposal(Box<ProposalBatch>),
 }
 
 impl Batch {
@@ -474,5 +624,31 @@ impl TrainExample for WarningExample {
         Ok(Batch::Warning(
             WarningBatch::new(examples)?.with_scenes(examples, model)?,
         ))
+    }
+}
+
+impl TrainExample for ProposalExample {
+    const JOINT: bool = false;
+
+    fn case_id(&self) -> &str {
+        &self.case_id
+    }
+
+    fn observed_steps(&self) -> usize {
+        self.observed.steps()
+    }
+
+    fn future_steps(&self) -> usize {
+        self.truths[0].len()
+    }
+
+    fn has_scene(&self) -> bool {
+        self.scene.is_some()
+    }
+
+    fn batch(examples: &[&Self], model: &ModelConfig) -> Result<Batch, PredictorError> {
+        Ok(Batch::Proposal(Box::new(
+            ProposalBatch::new(examples)?.with_scenes(examples, model)?,
+        )))
     }
 }

@@ -59,7 +59,7 @@ pub mod train;
 pub mod train_config;
 pub mod validation;
 
-pub use batch::{Batch, PlanBatch, TrainExample, WarningBatch};
+pub use batch::{Batch, PlanBatch, ProposalBatch, TrainExample, WarningBatch};
 pub use checkpoint::{CheckpointMeta, sidecar_path};
 pub use constant_velocity::ConstantVelocity;
 pub use error::PredictorError;
@@ -73,7 +73,7 @@ pub use model::{
 };
 pub use pdm_score::{PDM_SIGMOID_WIDTH_M, ProposalGeometry};
 pub use predictor::{Predictor, forecasts_for, forecasts_for_three};
-pub use proposal::{ProposalBatch, ProposalExample};
+pub use proposal::ProposalExample;
 pub use scene::{Scene, SceneCounts, SceneFlags};
 pub use train::{Hook, Trainer};
 pub use train_config::{DEFAULT_PATIENCE, TrainConfig};

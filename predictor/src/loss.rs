@@ -35,10 +35,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::batch::{Batch, PlanBatch, WarningBatch};
+use crate::batch::{Batch, PlanBatch, ProposalBatch, WarningBatch};
 use crate::error::PredictorError;
 use crate::model::ModelOutput;
 use crate::nn::distance_ops::{Reduce, reduced_distance};
+use crate::pdm_score::{PDM_SIGMOID_WIDTH_M, PDM_TEMPERATURE, soft_pdm_scores};
 use crate::soft_utility::{UtilityParams, plan_utilities, warn_utility};
 
 /// The norm of L_acc's displacement term (and of the winner-takes-all choice of k*); its name
@@ -220,9 +221,7 @@ pub fn loss(
     let (acc, task) = match (batch, cfg.task) {
         (Batch::Plan(b), Task::Planning | Task::Altruistic) => plan_terms(cfg, output, b, noise)?,
         (Batch::Warning(b), Task::Warning) => warning_terms(cfg, output, b, noise)?,
-        (Batch::Proposal(b), Task::Planning) => {
-            crate::proposal::proposal_terms(cfg, output, b, noise)?
-        }
+        (Batch::Proposal(b), Task::Planning) => proposal_terms(cfg, output, b, noise)?,
         (_, task) => {
             return Err(PredictorError::Config {
                 reason: format!("the {task} task cannot be trained on this kind of example"),
@@ -339,6 +338,47 @@ fn warning_terms(
     let u = Tensor::stack(&[&not_warn, &warn], 1)?;
     let u = perturb_utilities(&u, cfg.utility_noise, noise)?;
     let task = task_loss(&u, &batch.label, cfg.temperature)?;
+    Ok((acc, task))
+}
+
+/// L_acc (winner takes all over the real proposals) and L_task (`-softmax(score /
+/// `[`PDM_TEMPERATURE`]`)[best]`, the surrogate's scores at [`PDM_SIGMOID_WIDTH_M`], the
+/// utility noise of `cfg` added) of `output` on `batch`.
+pub fn proposal_terms(
+    cfg: &LossConfig,
+    output: &ModelOutput,
+    batch: &ProposalBatch,
+    noise: Option<&mut ChaCha8Rng>,
+) -> Result<(Tensor, Tensor), PredictorError> {
+    let dims = output.offsets_m.dims().to_vec();
+    let [b, p, k, t, a, _] =
+        <[usize; 6]>::try_from(dims.as_slice()).map_err(|_| PredictorError::Config {
+            reason: format!("model offsets have shape {dims:?}, expected 6 dimensions"),
+        })?;
+    if a != 1 || p != batch.plans.dim(1)? {
+        return Err(PredictorError::Config {
+            reason: format!(
+                "proposal loss needs the object under each of the batch's proposals, got {p} x {a}"
+            ),
+        });
+    }
+    let log_w = output.log_weights()?.reshape((b * p, k))?;
+    let offsets = output.offsets_m.reshape((b * p, k, t, 2))?;
+    let acc = accuracy_loss(
+        &offsets.index_select(&batch.real_rows, 0)?,
+        &log_w.index_select(&batch.real_rows, 0)?,
+        &batch.truths,
+        t,
+        cfg.acc_norm,
+    )?;
+    let scores = soft_pdm_scores(
+        &batch.checks,
+        &output.offsets_m,
+        &output.weights()?,
+        PDM_SIGMOID_WIDTH_M,
+    )?;
+    let scores = perturb_utilities(&scores, cfg.utility_noise, noise)?;
+    let task = task_loss(&(scores + &batch.padding)?, &batch.best, PDM_TEMPERATURE)?;
     Ok((acc, task))
 }
 
