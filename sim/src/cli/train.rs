@@ -122,20 +122,28 @@ pub fn run(args: &TrainArgs) -> anyhow::Result<()> {
         &agents,
     )?
     .for_backbone(args.backbone)?;
-    let rollout = RolloutSettings::new(args.task, args.reactor, args.seed, DEFAULT_REPLAN_S)?
-        .with(args.planner, args.others);
-    let (sets, objective) = match args.planner {
-        PlannerKind::Paper => (sets, Objective::ThreePlans),
+    // The closed loop whose proposals a pdm model trains for (none for the paper's plans).
+    let rollout = match args.planner {
+        PlannerKind::Paper => None,
         PlannerKind::Pdm => {
             if args.task != Task::Planning {
                 anyhow::bail!("--planner pdm trains the planning task, not {}", args.task);
             }
+            Some(
+                RolloutSettings::new(args.task, args.reactor, args.seed, DEFAULT_REPLAN_S)?
+                    .with(args.planner, args.others),
+            )
+        }
+    };
+    let (sets, objective) = match &rollout {
+        None => (sets, Objective::ThreePlans),
+        Some(rollout) => {
             let budget = rollout.map_budget();
             let sets = TrainingSets {
                 train: sets.train.with_maps(&budget)?,
                 validation: sets.validation.with_maps(&budget)?,
             };
-            (sets, Objective::Pdm(&rollout))
+            (sets, Objective::Pdm(rollout))
         }
     };
     eprintln!(
