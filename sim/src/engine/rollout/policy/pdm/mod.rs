@@ -174,6 +174,29 @@ pub fn proposals(world: &World, state: &SimState) -> Vec<Candidate> {
     out
 }
 
+/// What the score's surrogate knows of each of `candidates` at `state` (the ego now first, then
+/// the candidate's poses; [`score::geometry_of`]): the training examples' view of the scorer.
+pub fn geometries(
+    world: &World,
+    state: &SimState,
+    candidates: &[Candidate],
+) -> Vec<predictor::ProposalGeometry> {
+    let dt = world.case.step_s;
+    let half = [0.5 * world.case.ego.length_m, 0.5 * world.case.ego.width_m];
+    let speed_now = state.ego.speed_mps(dt);
+    let now = state.ego.pose();
+    candidates
+        .iter()
+        .map(|c| {
+            let poses: Vec<EgoPose> = std::iter::once(now)
+                .chain(c.poses.iter().copied())
+                .collect();
+            let scored = Scored::new(&poses, speed_now, world.lanes.as_ref(), half, dt);
+            score::geometry_of(&scored, dt)
+        })
+        .collect()
+}
+
 /// Proposals, forecasts, scores and the decision at `state` (see the module docs); the blind
 /// baseline scores its proposals with nothing else on the road, the always-aggressive policy
 /// drives the fastest one.

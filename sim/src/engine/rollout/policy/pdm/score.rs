@@ -289,6 +289,23 @@ fn fixed_terms(p: &Scored, dt_s: f32, window: usize) -> (f64, f64, f64) {
     (multiplier, progress, comfort)
 }
 
+/// What the surrogate of the score ([`predictor::pdm_score`]) knows of `p` (steps of `dt_s`):
+/// the ego's poses and speeds at the scored steps and [`fixed_terms`] (a proposal whose
+/// multiplier is 0 scores 0 in the surrogate too, whatever its progress and comfort).
+pub fn geometry_of(p: &Scored, dt_s: f32) -> predictor::ProposalGeometry {
+    let h = SCORE_HORIZON_STEPS;
+    let window = (DIRECTION_WINDOW_S / f64::from(dt_s)).round() as usize;
+    let (multiplier, progress_m, comfort) = fixed_terms(p, dt_s, window);
+    predictor::ProposalGeometry {
+        xy_m: p.poses[..=h].iter().map(|q| q.xy_m).collect(),
+        heading_rad: p.poses[..=h].iter().map(|q| q.heading_rad).collect(),
+        speed_mps: p.speeds_mps[..=h].to_vec(),
+        multiplier,
+        progress_m,
+        comfort,
+    }
+}
+
 /// Each hypothesis's weight and terms for one proposal (none: nothing else on the road).
 fn terms_under(
     p: &Scored,
