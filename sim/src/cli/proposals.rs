@@ -25,6 +25,9 @@ pub struct ProposalsArgs {
     /// The first N cases of the default evaluation set (generator seed 2023).
     #[arg(long, default_value_t = 2_000)]
     default_cases: u64,
+    /// Background vehicles per scenario of that set (the others that `--others` moves).
+    #[arg(long, default_value_t = 0)]
+    background_agents: usize,
     /// Run seed (the reactor's and the ego choice's).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -45,7 +48,7 @@ pub struct ProposalsArgs {
 pub fn run(args: &ProposalsArgs) -> anyhow::Result<()> {
     let settings = RolloutSettings::new(Task::Planning, args.reactor, args.seed, DEFAULT_REPLAN_S)?
         .with(PlannerKind::Pdm, args.others);
-    let set = Agents::pair(Task::Planning)
+    let set = Agents::new(Task::Planning, 2, Some(args.background_agents))?
         .synthetic_set(DEFAULT_SET_SEED, args.default_cases, args.seed)?
         .with_maps(&settings.map_budget())?;
     let forecasters = args
