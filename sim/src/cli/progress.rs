@@ -15,14 +15,20 @@ pub fn progress(len: u64, unit: &str) -> ProgressBar {
     bar
 }
 
-/// One line per epoch: the training loss terms and the validation metrics.
+/// One line per epoch: the training loss terms and the validation metrics (an AUC-ROC that is
+/// not defined, as for the pdm planner's proposals, shows as `-`).
 pub fn epoch_line(m: &EpochMetrics) -> String {
     let nan = f64::NAN;
     let (loss, min_ade_m, min_fde_m, auc_roc) = m.validation.map_or((nan, nan, nan, nan), |v| {
         (v.loss, v.min_ade_m, v.min_fde_m, v.auc_roc)
     });
+    let auc_roc = if auc_roc.is_nan() {
+        "-".to_string()
+    } else {
+        format!("{auc_roc:.4}")
+    };
     format!(
-        "epoch {:>3}: train loss {:.3} (acc {:.3}, task {:.4}); validation loss {loss:.3}, minADE {min_ade_m:.3} m, minFDE {min_fde_m:.3} m, AUC-ROC {auc_roc:.4}",
+        "epoch {:>3}: train loss {:.3} (acc {:.3}, task {:.4}); validation loss {loss:.3}, minADE {min_ade_m:.3} m, minFDE {min_fde_m:.3} m, AUC-ROC {auc_roc}",
         m.epoch, m.train.total, m.train.acc, m.train.task,
     )
 }
