@@ -95,6 +95,11 @@ impl Polyline {
         &self.points_m
     }
 
+    /// Arc length of each point from the first, m.
+    pub fn arc_m(&self) -> &[f32] {
+        &self.arc_m
+    }
+
     /// Total length, m.
     pub fn length_m(&self) -> f32 {
         self.arc_m.last().copied().unwrap_or(0.0)
@@ -106,6 +111,7 @@ impl Polyline {
     }
 
     /// Segment index holding arc length `s_m` (clamped to the first and last segment).
+    #[inline]
     fn segment(&self, s_m: f32) -> usize {
         let upper = self.arc_m.partition_point(|&a| a <= s_m);
         upper
@@ -116,6 +122,7 @@ impl Polyline {
     /// [`Polyline::segment`] of `s_m`, walking forward from segment `from` when `s_m` is not
     /// before it (successive arc lengths that do not decrease: no search per point), searching
     /// otherwise (`from` past the last segment: always).
+    #[inline]
     fn segment_from(&self, s_m: f32, from: usize) -> usize {
         let last = self.points_m.len().saturating_sub(2);
         if from > last
@@ -134,6 +141,7 @@ impl Polyline {
     }
 
     /// The point of segment `i` at arc length `s_m` (on its line, past its ends too).
+    #[inline]
     fn point_in(&self, i: usize, s_m: f32) -> [f32; 2] {
         let (a, d) = (self.points_m[i], self.direction(i));
         let along = s_m - self.arc_m[i];
@@ -151,12 +159,16 @@ impl Polyline {
     /// point (plans and rollouts place dozens of points per step).
     pub fn points_along(&self, s_m: &[f32]) -> Vec<[f32; 2]> {
         let mut i = usize::MAX;
-        s_m.iter()
-            .map(|&s| {
-                i = self.segment_from(s, i);
-                self.point_in(i, s)
-            })
-            .collect()
+        s_m.iter().map(|&s| self.point_at_from(s, &mut i)).collect()
+    }
+
+    /// [`Polyline::point_at`] of `s_m`, the segment found from `segment` on (the one of the
+    /// query before; `usize::MAX` for none) and left there: the same point, without a search
+    /// per query along arc lengths that do not decrease (an IDM object's progress, each step).
+    #[inline]
+    pub fn point_at_from(&self, s_m: f32, segment: &mut usize) -> [f32; 2] {
+        *segment = self.segment_from(s_m, *segment);
+        self.point_in(*segment, s_m)
     }
 
     /// Heading at arc length `s_m`, rad.
@@ -251,9 +263,11 @@ impl HeadedPath {
     /// same answers, without a search per point along arc lengths that do not decrease.
     pub fn point_and_heading_at(&self, s_m: f32, segment: &mut usize) -> ([f32; 2], f32) {
         let line = &self.line;
-        *segment = line.segment_from(s_m, *segment);
-        let heading = heading_in_segment(line, &self.heading_rad, s_m, *segment);
-        (line.point_in(*segment, s_m), heading)
+        let point = line.point_at_from(s_m, segment);
+        (
+            point,
+            heading_in_segment(line, &self.heading_rad, s_m, *segment),
+        )
     }
 }
 
@@ -417,6 +431,37 @@ mod tests {
         }
         let one = Polyline::new([[1.0, 2.0]]).unwrap();
         assert_eq!(one.points_along(&[0.5, -1.0]), vec![[1.5, 2.0], [0.0, 2.0]]);
+    }
+
+    #[test]
+    fn the_cursor_point_is_the_searched_one_on_random_paths() {
+        use rand::{Rng, SeedableRng};
+        // Random walks of 2-40 points and random queries, mostly increasing (an IDM object's
+        // progress), at times backwards or past either end: the same bits as point_at.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        for _ in 0..200 {
+            let n = rng.random_range(2..40);
+            let mut at = [0.0f32, 0.0];
+            let path = Polyline::new((0..n).map(|_| {
+                at = [
+                    at[0] + rng.random_range(-3.0..3.0f32),
+                    at[1] + rng.random_range(-3.0..3.0f32),
+                ];
+                at
+            }))
+            .unwrap();
+            let (mut s, mut cursor) = (-1.0f32, usize::MAX);
+            for _ in 0..60 {
+                s += if rng.random_bool(0.1) {
+                    rng.random_range(-20.0..0.0f32)
+                } else {
+                    rng.random_range(0.0..2.0f32)
+                };
+                let walked = path.point_at_from(s, &mut cursor);
+                let searched = path.point_at(s);
+                assert_eq!(walked.map(f32::to_bits), searched.map(f32::to_bits), "{s}");
+            }
+        }
     }
 
     #[test]

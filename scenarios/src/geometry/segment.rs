@@ -34,18 +34,21 @@ pub fn segment_crossing<F: Real>(
 ) -> Option<(F, F)> {
     let (r, s) = (sub(q, p), sub(v, u));
     let denom = cross(r, s);
-    let is_parallel = match parallel {
-        Parallel::CrossBelow(eps) => denom.abs() < eps,
-        Parallel::SineAtMost(eps) => denom.abs() <= eps * norm(r) * norm(s),
-    };
-    if is_parallel {
-        return None;
-    }
+    // The fractions first: most pairs of a search miss, and the parallel test's norms (two
+    // `hypot`s) are then not needed. Either order gives the same answer (a zero `denom` makes
+    // the fractions infinite or NaN: no crossing, as the parallel test says).
     let w = sub(u, p);
     let t = cross(w, s) / denom;
     let k = cross(w, r) / denom;
     let unit = F::ZERO..=F::ONE;
-    (unit.contains(&t) && unit.contains(&k)).then_some((t, k))
+    if !(unit.contains(&t) && unit.contains(&k)) {
+        return None;
+    }
+    let is_parallel = match parallel {
+        Parallel::CrossBelow(eps) => denom.abs() < eps,
+        Parallel::SineAtMost(eps) => denom.abs() <= eps * norm(r) * norm(s),
+    };
+    (!is_parallel).then_some((t, k))
 }
 
 /// The fraction along segment `a-b` of its point nearest to `p`, in [0, 1] (0 for a segment of
