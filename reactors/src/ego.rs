@@ -2,7 +2,7 @@
 //! is, heading and moving at each step ([`EgoAtStep`], [`ego_along_plan`]). Case frame, m.
 
 use scenarios::case::Case;
-use scenarios::geometry::{norm, sub};
+use scenarios::geometry::{dist_cmp, sub};
 
 /// Plan points closer than this are the ego standing still (its heading is kept), m.
 pub(crate) const STILL_M: f32 = 1e-3;
@@ -74,8 +74,10 @@ pub fn ego_along_plan(start: &EgoStart, plan_xy_m: &[[f32; 2]], dt_s: f32) -> Ve
 /// The heading from `at` towards `next`, or `kept_rad` when they are closer than 1 mm
 /// (`STILL_M`).
 pub fn heading_towards(at: [f32; 2], next: [f32; 2], kept_rad: f32) -> f32 {
-    let d = sub(next, at);
-    if norm(d) > STILL_M {
+    // `dist(next, at) > STILL_M`, from the squares where they decide it (every step of every
+    // plan asks).
+    if dist_cmp(next, at, STILL_M) == Some(std::cmp::Ordering::Greater) {
+        let d = sub(next, at);
         d[1].atan2(d[0])
     } else {
         kept_rad

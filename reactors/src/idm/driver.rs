@@ -1,7 +1,7 @@
 //! The IDM object one step at a time: its state (progress along its lane, speed, the yield
 //! it owes), the step against the ego as it is now, and the decision to yield at each intent.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use scenarios::case::{Case, CaseAgent};
 use scenarios::geometry::{norm, sub};
@@ -11,7 +11,7 @@ use scenarios::path::{
 
 use super::crossing::{arrival_s, first_crossing};
 use super::lane::Lane;
-use super::leader::{EgoBox, ObjectBox, leader};
+use super::leader::{Corridor, EgoBox, ObjectBox, leader};
 use super::params::IdmParams;
 use crate::ego::EgoAtStep;
 use crate::traffic::Footprint;
@@ -50,9 +50,20 @@ pub struct IdmDriver {
     dt_s: f32,
     object: ObjectBox,
     ego_half_m: [f32; 2],
+    /// The radius of the ego's box (`hypot` of its halves), m.
+    ego_radius_m: f32,
     ego_length_m: f32,
     /// Progress along the lane, m.
     s_m: f32,
+    /// The position at `s_m`, m.
+    here_m: [f32; 2],
+    /// The free-road progress profile of the first intent, shared by the clones of one
+    /// driver (an open-loop case steps a clone along each of its plans, all from the same
+    /// state).
+    free_road: Arc<OnceLock<FreeRoad>>,
+    /// The lane's segment of `s_m` ([`scenarios::path::Polyline::point_at_from`]'s cursor: progress never
+    /// decreases, so each step walks on from the last).
+    segment: usize,
     /// Speed, m/s.
     v_mps: f32,
     yielding: Option<Yield>,
@@ -97,6 +108,8 @@ impl IdmDriver {
         let v_mps = Some(agent.current_speed_mps(current, dt_s))
             .filter(|v| v.is_finite())
             .unwrap_or(0.0);
+        let mut segment = usize::MAX;
+        let here_m = lane.line.point_at_from(0.0, &mut segment);
         Some(IdmDriver {
             params: *params,
             lane: Arc::new(lane),
@@ -108,8 +121,12 @@ impl IdmDriver {
                 half_width_m: 0.5 * agent.width_m,
             },
             ego_half_m: [0.5 * ego.length_m, 0.5 * ego.width_m],
+            ego_radius_m: (0.5 * ego.length_m).hypot(0.5 * ego.width_m),
             ego_length_m: ego.length_m,
             s_m: 0.0,
+            here_m,
+            free_road: Arc::default(),
+            segment,
             v_mps,
             yielding: None,
             ego_travelled_m: 0.0,
@@ -121,7 +138,7 @@ impl IdmDriver {
 impl IdmDriver {
     /// The object's position now, m.
     pub fn position_m(&self) -> [f32; 2] {
-        self.lane.line.point_at(self.s_m)
+        self.here_m
     }
 
     /// The object's heading now: its logged heading interpolated along its lane
@@ -179,29 +196,35 @@ impl IdmDriver {
         }
         self.last_ego_m = Some(ego.centre_m);
         let (p, v) = (&self.params, self.v_mps);
-        let mut a_mps2 = p.accel_mps2(v, self.v0_mps, None);
+        let free = p.free_term(v, self.v0_mps);
+        let mut a_mps2 = p.accel_from_free_mps2(free, v, None);
         let lookahead_m = p.lookahead_m(v, self.ego_length_m);
-        let ego_box = EgoBox::of(ego.centre_m, ego.heading_rad, self.ego_half_m, ego.vel_mps);
+        let ego_box = EgoBox::of(
+            ego.centre_m,
+            ego.heading_rad,
+            (self.ego_half_m, self.ego_radius_m),
+            ego.vel_mps,
+        );
         let reach_m = self.object.half_length_m + lookahead_m;
-        // Where it is now matters only for traffic (a search along the lane per step).
-        let here = if traffic.is_empty() {
-            [0.0; 2]
-        } else {
-            self.position_m()
+        let here = self.here_m;
+        let others = traffic.iter().filter_map(|f| {
+            let radius_m = f.half_m[0].hypot(f.half_m[1]);
+            let r = reach_m + radius_m;
+            let d = sub(f.centre_m, here);
+            (d[0] * d[0] + d[1] * d[1] <= r * r)
+                .then(|| EgoBox::of(f.centre_m, f.heading_rad, (f.half_m, radius_m), f.vel_mps))
+        });
+        let to_m = self.s_m + self.object.half_length_m + lookahead_m;
+        let corridor = Corridor {
+            lane: &self.lane,
+            s_m: self.s_m,
+            here_m: here,
+            to_m,
+            segment: self.segment,
         };
-        let others = traffic
-            .iter()
-            .filter(|f| {
-                let r = reach_m + f.half_m[0].hypot(f.half_m[1]);
-                let d = sub(f.centre_m, here);
-                d[0] * d[0] + d[1] * d[1] <= r * r
-            })
-            .map(|f| EgoBox::of(f.centre_m, f.heading_rad, f.half_m, f.vel_mps));
         for leading in std::iter::once(ego_box).chain(others) {
-            if let Some((gap_m, lead_mps)) =
-                leader(&self.lane, self.s_m, lookahead_m, &self.object, &leading)
-            {
-                a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v - lead_mps))));
+            if let Some((gap_m, lead_mps)) = leader(&corridor, &self.object, &leading) {
+                a_mps2 = a_mps2.min(p.accel_from_free_mps2(free, v, Some((gap_m, v - lead_mps))));
             }
         }
         if let Some(y) = &self.yielding {
@@ -209,30 +232,37 @@ impl IdmDriver {
                 self.yielding = None;
             } else {
                 let gap_m = y.rear_m - (self.s_m + self.object.half_length_m);
-                a_mps2 = a_mps2.min(p.accel_mps2(v, self.v0_mps, Some((gap_m, v))));
+                a_mps2 = a_mps2.min(p.accel_from_free_mps2(free, v, Some((gap_m, v))));
             }
         }
         integrate(&mut self.s_m, &mut self.v_mps, a_mps2, self.dt_s);
-        self.position_m()
+        self.here_m = self.lane.line.point_at_from(self.s_m, &mut self.segment);
+        self.here_m
+    }
+
+    /// The object's progress on the free road from speed `v_mps`, after each step, m.
+    fn free_progress_m(&self, v_mps: f32) -> impl Iterator<Item = f32> + '_ {
+        let (mut s, mut v) = (0.0f32, v_mps);
+        std::iter::from_fn(move || {
+            let a = self.params.accel_mps2(v, self.v0_mps, None);
+            integrate(&mut s, &mut v, a, self.dt_s);
+            Some(s)
+        })
     }
 
     /// When the object, on the free road from speed `v_mps`, reaches `at_m` further along its
-    /// lane, s (interpolated between steps; infinite if not within `steps`).
+    /// lane, s (interpolated between steps; infinite if not within `steps`). The first intent's
+    /// profile is kept for the driver's clones ([`FreeRoad`]).
     fn free_arrival_s(&self, v_mps: f32, at_m: f32, steps: usize) -> f32 {
-        let (mut s, mut v) = (0.0f32, v_mps);
-        for k in 0..steps {
-            let (s_before, a) = (s, self.params.accel_mps2(v, self.v0_mps, None));
-            integrate(&mut s, &mut v, a, self.dt_s);
-            if s >= at_m {
-                let f = if s > s_before {
-                    (at_m - s_before) / (s - s_before)
-                } else {
-                    1.0
-                };
-                return (k as f32 + f) * self.dt_s;
-            }
+        let kept = self.free_road.get_or_init(|| FreeRoad {
+            v_mps,
+            progress_m: self.free_progress_m(v_mps).take(steps).collect(),
+        });
+        if kept.v_mps.to_bits() == v_mps.to_bits() && kept.progress_m.len() >= steps {
+            arrival_along(kept.progress_m.iter().copied(), at_m, steps, self.dt_s)
+        } else {
+            arrival_along(self.free_progress_m(v_mps), at_m, steps, self.dt_s)
         }
-        f32::INFINITY
     }
 
     /// The object's lane ahead of it, out to the farthest it could get in `steps`: points and
@@ -242,8 +272,10 @@ impl IdmDriver {
         let reach_m = self.v_mps.max(self.v0_mps) * self.dt_s * steps as f32
             + 2.0 * self.object.half_length_m;
         let points = lane.line.points_m();
-        let mut object_points = vec![self.position_m()];
-        let mut object_arc_m = vec![0.0];
+        let mut object_points = Vec::with_capacity(points.len() + 2);
+        let mut object_arc_m = Vec::with_capacity(points.len() + 2);
+        object_points.push(self.position_m());
+        object_arc_m.push(0.0);
         for (p, &a) in points.iter().zip(&lane.arc_m) {
             if a > self.s_m {
                 object_points.push(*p);
@@ -298,6 +330,34 @@ impl IdmDriver {
     }
 }
 
+/// The free-road progress of an IDM object from one speed: what its arrival at a crossing is
+/// read from.
+#[derive(Debug)]
+struct FreeRoad {
+    /// The speed it starts from, m/s.
+    v_mps: f32,
+    /// Progress after each step, m.
+    progress_m: Vec<f32>,
+}
+
+/// When `progress_m` (after each step of `dt_s`, from 0 at time 0) first reaches `at_m`
+/// within `steps` steps, s (interpolated within the step; infinite if it does not).
+fn arrival_along(progress_m: impl Iterator<Item = f32>, at_m: f32, steps: usize, dt_s: f32) -> f32 {
+    let mut s_before = 0.0f32;
+    for (k, s) in progress_m.take(steps).enumerate() {
+        if s >= at_m {
+            let f = if s > s_before {
+                (at_m - s_before) / (s - s_before)
+            } else {
+                1.0
+            };
+            return (k as f32 + f) * dt_s;
+        }
+        s_before = s;
+    }
+    f32::INFINITY
+}
+
 /// The object's top speed along its smoothed log, m/s: each run of consecutive valid steps
 /// (observed and future) is smoothed over a centred 1 s window
 /// ([`LOG_SMOOTHING_HALF_STEPS`], as the closed loop's ego route is), and the largest step
@@ -338,5 +398,45 @@ pub fn integrate(s_m: &mut f32, v_mps: &mut f32, a_mps2: f32, dt_s: f32) {
     } else {
         *s_m += 0.5 * (*v_mps + v_next) * dt_s;
         *v_mps = v_next;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::crossing_case;
+
+    #[test]
+    fn the_kept_free_road_profile_gives_the_stepped_arrivals() {
+        // The object drives at 10 m/s towards its desired speed; arrivals within the 80 steps
+        // and past them, at every speed the cache is asked for or not.
+        let case = crossing_case();
+        let driver = IdmDriver::new(&IdmParams::bark(), &case).unwrap();
+        let v = driver.v_mps;
+        let stepped = |v_mps: f32, at_m: f32| {
+            arrival_along(driver.free_progress_m(v_mps), at_m, 80, driver.dt_s)
+        };
+        let at_m = [0.5f32, 3.0, 10.0, 42.25, 79.9, 200.0, 1e4];
+        let (first, again) = (driver.clone(), driver.clone());
+        for &at in &at_m {
+            // The first clone fills the shared profile, the second reads it.
+            for d in [&first, &again] {
+                assert_eq!(
+                    d.free_arrival_s(v, at, 80).to_bits(),
+                    stepped(v, at).to_bits()
+                );
+            }
+            // Another speed, or more steps than were kept: stepped afresh.
+            assert_eq!(again.free_arrival_s(3.0, at, 80), stepped(3.0, at));
+            let longer = arrival_along(driver.free_progress_m(v), at, 90, driver.dt_s);
+            assert_eq!(again.free_arrival_s(v, at, 90), longer);
+        }
+        assert!(
+            again
+                .free_road
+                .get()
+                .is_some_and(|k| k.progress_m.len() == 80)
+        );
+        assert_eq!(stepped(v, 1e4), f32::INFINITY);
     }
 }

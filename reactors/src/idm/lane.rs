@@ -8,7 +8,8 @@ use scenarios::path::Polyline;
 #[derive(Debug)]
 pub(super) struct Lane {
     pub(super) line: Polyline,
-    /// Arc length of each point, m.
+    /// Arc length of each point, m: the line's own ([`Polyline::arc_m`]), so that a segment
+    /// the line finds for an arc length ([`Polyline::point_at_from`]) is the lane's.
     pub(super) arc_m: Vec<f32>,
     /// Unit direction of each segment.
     pub(super) dir: Vec<[f32; 2]>,
@@ -25,7 +26,7 @@ pub(super) const CHUNK_SEGMENTS: usize = 8;
 /// Slack of the far test, m: far more than the rounding of f32 coordinates of a case frame
 /// (a few hundred metres across, 3e-5 m apart), so a skipped piece is one the exact test
 /// would have rejected.
-const FAR_SLACK_M: f32 = 0.05;
+pub(super) const FAR_SLACK_M: f32 = 0.05;
 
 /// The bounding box of some consecutive segments and their longest length.
 #[derive(Debug, Clone, Copy)]
@@ -42,14 +43,12 @@ impl Lane {
         if points.len() < 2 {
             return None;
         }
-        let mut arc_m = Vec::with_capacity(points.len());
+        let arc_m = line.arc_m().to_vec();
         let mut dir = Vec::with_capacity(points.len() - 1);
         let mut heading_rad = Vec::with_capacity(points.len() - 1);
-        arc_m.push(0.0);
         for w in points.windows(2) {
             let d = sub(w[1], w[0]);
             let len = norm(d);
-            arc_m.push(arc_m.last().copied().unwrap_or(0.0) + len);
             dir.push([d[0] / len, d[1] / len]);
             heading_rad.push(d[1].atan2(d[0]));
         }
@@ -103,14 +102,6 @@ impl Lane {
 
     pub(super) fn segments(&self) -> usize {
         self.dir.len()
-    }
-
-    /// Segment holding arc length `s_m`, clamped to the first and last.
-    pub(super) fn segment_at(&self, s_m: f32) -> usize {
-        self.arc_m
-            .partition_point(|&a| a <= s_m)
-            .saturating_sub(1)
-            .min(self.segments() - 1)
     }
 
     /// Arc length where segment `i` ends: the last one goes on forever.

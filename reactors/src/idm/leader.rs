@@ -3,23 +3,27 @@
 
 use scenarios::geometry::{OrientedBox, cross, dot, sub};
 
-use super::lane::Lane;
+use super::lane::{CHUNK_SEGMENTS, FAR_SLACK_M, Lane};
 
 /// The ego at one step.
 pub(super) struct EgoBox {
     /// Its footprint.
     pub(super) body: OrientedBox<f32>,
+    /// The footprint's radius ([`OrientedBox::radius_m`]), m.
+    radius_m: f32,
     /// Velocity, m/s.
     pub(super) vel_mps: [f32; 2],
 }
 
 impl EgoBox {
-    /// The box centred at `centre_m` along `heading_rad` with half length and width `half_m`,
-    /// moving at `vel_mps`.
+    /// The box centred at `centre_m` along `heading_rad` with half length and width and
+    /// radius `(half_m, radius_m)` (the radius as [`OrientedBox::radius_m`] gives it, from the
+    /// caller: the ego's halves never change, so its driver computes it once), moving at
+    /// `vel_mps`.
     pub(super) fn of(
         centre_m: [f32; 2],
         heading_rad: f32,
-        half_m: [f32; 2],
+        (half_m, radius_m): ([f32; 2], f32),
         vel_mps: [f32; 2],
     ) -> Self {
         Self {
@@ -28,6 +32,7 @@ impl EgoBox {
                 heading_rad,
                 half_m,
             },
+            radius_m,
             vel_mps,
         }
     }
@@ -39,10 +44,34 @@ impl EgoBox {
     }
 }
 
-/// Gap between the projections of a piece of the corridor and a box on one of the piece's
-/// axes beyond which they are apart, m: far above the rounding of f32 case-frame coordinates
-/// (3e-5 m a few hundred metres out), so the cheap test never disagrees with parry2d's.
+/// Gap (or overlap) between the projections of a piece of the corridor and a box on one of
+/// their axes beyond which they are apart (or overlap), m: far above the rounding of f32
+/// case-frame coordinates (3e-5 m a few hundred metres out), so the cheap test never
+/// disagrees with parry2d's.
 const SEPARATED_M: f32 = 0.01;
+
+/// Two boxes' projections on one axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Axis {
+    /// Apart by more than [`SEPARATED_M`]: the boxes are apart.
+    Apart,
+    /// Overlapping by more than [`SEPARATED_M`].
+    Overlap,
+    /// Within [`SEPARATED_M`] of touching: parry2d decides.
+    Edge,
+}
+
+/// The projections on an axis of two boxes whose centres are `distance_m` apart along it and
+/// whose half extents along it sum to `extents_m` (NaN: [`Axis::Edge`], for parry2d).
+fn on_axis(distance_m: f32, extents_m: f32) -> Axis {
+    if distance_m > extents_m + SEPARATED_M {
+        Axis::Apart
+    } else if distance_m < extents_m - SEPARATED_M {
+        Axis::Overlap
+    } else {
+        Axis::Edge
+    }
+}
 
 /// Sizes of the object that the step needs.
 #[derive(Debug, Clone, Copy)]
@@ -53,27 +82,50 @@ pub(super) struct ObjectBox {
     pub(super) half_width_m: f32,
 }
 
-/// The ego's box as a leader of the object at progress `s_m`: the gap from the object's front
+/// The object's corridor at one step: its lane from its progress on, out to a lookahead.
+pub(super) struct Corridor<'l> {
+    pub(super) lane: &'l Lane,
+    /// The object's progress along the lane, m.
+    pub(super) s_m: f32,
+    /// The lane's point at `s_m` (the object's centre), m.
+    pub(super) here_m: [f32; 2],
+    /// Where the corridor ends along the lane: `s_m` plus the object's half length plus the
+    /// lookahead (past its front bumper), m.
+    pub(super) to_m: f32,
+    /// The lane's segment holding `s_m` (clamped to the first and last).
+    pub(super) segment: usize,
+}
+
+/// The ego's box as a leader of the object on `corridor`: the gap from the object's front
 /// bumper to the ego's rear along the path and the ego's speed along it, m and m/s.
-pub(super) fn leader(
-    lane: &Lane,
-    s_m: f32,
-    lookahead_m: f32,
-    object: &ObjectBox,
-    ego: &EgoBox,
-) -> Option<(f32, f32)> {
-    let (from_m, to_m) = (s_m, s_m + object.half_length_m + lookahead_m);
+pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> Option<(f32, f32)> {
+    let (lane, s_m) = (corridor.lane, corridor.s_m);
+    let (from_m, to_m) = (s_m, corridor.to_m);
     let body = &ego.body;
-    let radius_m = body.radius_m();
+    let radius_m = ego.radius_m;
+    // The whole corridor at once: a path is never shorter than its chord, so every point of
+    // the corridor lies within its length plus the object's half width of its start, and a
+    // box whose centre is farther than that plus its radius (and a slack far above the
+    // rounding) touches none of its pieces.
+    let window_m = (to_m - from_m) + object.half_width_m + radius_m + FAR_SLACK_M;
+    let apart = sub(body.centre_m, corridor.here_m);
+    if dot(apart, apart) > window_m * window_m {
+        return None;
+    }
     let points = lane.line.points_m();
-    let mut i = lane.segment_at(from_m);
+    let mut i = corridor.segment;
     let mut ego_dir: Option<[f32; 2]> = None;
+    // The chunk last found near the box: the far test is the same for all its segments.
+    let mut near_chunk = usize::MAX;
     while i < lane.segments() && lane.arc_m[i] < to_m {
         // Whole chunks of the corridor far from the box go at once: each of their pieces
         // would fail the distance test below.
-        if let Some(next) = lane.skip_far(i, body.centre_m, object.half_width_m + radius_m) {
-            i = next;
-            continue;
+        if i / CHUNK_SEGMENTS != near_chunk {
+            if let Some(next) = lane.skip_far(i, body.centre_m, object.half_width_m + radius_m) {
+                i = next;
+                continue;
+            }
+            near_chunk = i / CHUNK_SEGMENTS;
         }
         let lo = from_m.max(lane.arc_m[i]);
         let hi = to_m.min(lane.segment_end_m(i));
@@ -95,28 +147,38 @@ pub(super) fn leader(
         if dot(apart, apart) > reach_m * reach_m {
             continue;
         }
-        // The two axes of the piece separate most boxes near the corridor but not on it; a
-        // gap over SEPARATED_M on either means parry2d's test below would find none.
+        let ego_s_m = lane.arc_m[seg] + dot(sub(body.centre_m, p), d);
+        if ego_s_m <= s_m {
+            continue;
+        }
+        // The four separating axes of two rectangles (the piece's two, the box's two) decide
+        // most pairs; parry2d only those on the edge.
         let dir = *ego_dir.get_or_insert_with(|| ego.dir());
         let rel = sub(body.centre_m, centre_m);
         let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
         let ego_along_m = body.half_m[0] * along + body.half_m[1] * across;
         let ego_across_m = body.half_m[0] * across + body.half_m[1] * along;
-        if dot(rel, d).abs() > half_m + ego_along_m + SEPARATED_M
-            || cross(d, rel).abs() > object.half_width_m + ego_across_m + SEPARATED_M
-        {
-            continue;
-        }
-        let piece = OrientedBox {
-            centre_m,
-            heading_rad: lane.heading_rad[seg],
-            half_m: [half_m, object.half_width_m],
+        let piece_along_m = half_m * along + object.half_width_m * across;
+        let piece_across_m = half_m * across + object.half_width_m * along;
+        let axes = [
+            on_axis(dot(rel, d).abs(), half_m + ego_along_m),
+            on_axis(cross(d, rel).abs(), object.half_width_m + ego_across_m),
+            on_axis(dot(rel, dir).abs(), body.half_m[0] + piece_along_m),
+            on_axis(cross(dir, rel).abs(), body.half_m[1] + piece_across_m),
+        ];
+        let overlaps = if axes.contains(&Axis::Apart) {
+            false
+        } else if axes.iter().all(|&a| a == Axis::Overlap) {
+            true
+        } else {
+            let piece = OrientedBox {
+                centre_m,
+                heading_rad: lane.heading_rad[seg],
+                half_m: [half_m, object.half_width_m],
+            };
+            piece.overlaps(body)
         };
-        if !piece.overlaps(body) {
-            continue;
-        }
-        let ego_s_m = lane.arc_m[seg] + dot(sub(body.centre_m, p), d);
-        if ego_s_m <= s_m {
+        if !overlaps {
             continue;
         }
         let extent_m =

@@ -198,7 +198,23 @@ impl IdmParams {
     /// The IDM acceleration at speed `v_mps` with desired speed `v0_mps`, with a leader at gap
     /// `gap_m` approached at `dv_mps` when `leader` is `Some((gap_m, dv_mps))`, clipped; m/s^2.
     pub fn accel_mps2(&self, v_mps: f32, v0_mps: f32, leader: Option<(f32, f32)>) -> f32 {
-        let mut term = 1.0 - (v_mps / v0_mps).powf(self.accel_exponent);
+        self.accel_from_free_mps2(self.free_term(v_mps, v0_mps), v_mps, leader)
+    }
+
+    /// The free-road term `1 - (v / v0)^delta` at speed `v_mps` with desired speed `v0_mps`
+    /// (dimensionless): a step with leaders computes its `powf` once for all of them.
+    pub(super) fn free_term(&self, v_mps: f32, v0_mps: f32) -> f32 {
+        1.0 - (v_mps / v0_mps).powf(self.accel_exponent)
+    }
+
+    /// [`IdmParams::accel_mps2`] from its free-road term `free` ([`IdmParams::free_term`]).
+    pub(super) fn accel_from_free_mps2(
+        &self,
+        free: f32,
+        v_mps: f32,
+        leader: Option<(f32, f32)>,
+    ) -> f32 {
+        let mut term = free;
         if let Some((gap_m, dv_mps)) = leader {
             let braking = 2.0 * (self.max_accel_mps2 * self.comfort_decel_mps2).sqrt();
             let s_star =
