@@ -47,8 +47,10 @@
 //!
 //! (`a_min` the lower clip; `l_ego` the ego's length): at least the desired gap plus a car
 //! length and always past the distance the object needs to stop at its hardest braking, so a
-//! stopped leader is never missed. Overlap is tested with parry2d
-//! ([`scenarios::geometry::OrientedBox::overlaps`]), after a bounding-circle check.
+//! stopped leader is never missed. Overlap is decided by the four separating axes of the two
+//! rectangles where they are clear by more than 1 cm, else by parry2d
+//! ([`scenarios::geometry::OrientedBox::overlaps`]), after distance checks of the whole
+//! corridor, of chunks of it and of each piece.
 //! The ego counts only when its centre projects ahead of the object's centre. The gap is the
 //! arc length from the object's front bumper to the ego's box rear: the projection of the ego's
 //! centre on the overlapped segment minus the ego's half extent along that segment
