@@ -15,6 +15,11 @@
                                                     tap-sS / tip-aA-sS), the open-loop AUC-ROC
                                                     and regret; per model family the mean and
                                                     sd over seeds; OUT.md and OUT.csv
+  closed_loop_tables.py spearman TABLES.csv...      Spearman's rank correlation (average ranks
+                                                    for ties) of the open-loop AUC-ROC and
+                                                    regret with the closed-loop score over the
+                                                    trained models (TAP, TIP) of all the
+                                                    study's CSV files together
 """
 import csv
 import json
@@ -186,6 +191,34 @@ def study(closed_path, open_path, out_md):
         w.writerows(table)
 
 
+def ranks(v):
+    """Ranks from 1, ties given their average rank (as scipy.stats.rankdata)."""
+    order = sorted(range(len(v)), key=lambda i: v[i])
+    r = [0.0] * len(v)
+    i = 0
+    while i < len(order):
+        j = i
+        while j + 1 < len(order) and v[order[j + 1]] == v[order[i]]:
+            j += 1
+        for k in range(i, j + 1):
+            r[order[k]] = (i + j) / 2 + 1
+        i = j + 1
+    return r
+
+
+def spearman(paths):
+    rows = [
+        r
+        for p in paths
+        for r in csv.DictReader(open(p))
+        if r["family"].startswith(("TAP", "TIP"))
+    ]
+    score = ranks([float(r["score"]) for r in rows])
+    for column in ("open_auc_roc", "open_regret"):
+        rho = np.corrcoef(ranks([float(r[column]) for r in rows]), score)[0, 1]
+        print(f"{len(rows)} trained models: Spearman({column}, closed-loop score) {rho:+.3f}")
+
+
 if __name__ == "__main__":
     if len(sys.argv) >= 3 and sys.argv[1] == "table":
         print("\n\n".join(table(p) for p in sys.argv[2:]))
@@ -193,5 +226,7 @@ if __name__ == "__main__":
         paired(*sys.argv[2:])
     elif len(sys.argv) == 5 and sys.argv[1] == "study":
         study(*sys.argv[2:])
+    elif len(sys.argv) >= 3 and sys.argv[1] == "spearman":
+        spearman(sys.argv[2:])
     else:
         sys.exit(__doc__)
