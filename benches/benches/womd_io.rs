@@ -1,19 +1,17 @@
 //! Throughput of WOMD I/O: TFRecord framing, `Scenario` decode and encode, GPUDrive JSON import,
-//! on the real fixtures in `../shared/womd/`. `decode/RECORD` is the reader every command uses
+//! on the real fixtures ([`fixtures::womd_path`]: `TIPSIM_WOMD_DIR`, or `../shared/womd/`). `decode/RECORD` is the reader every command uses
 //! (one hand-written pass into the model, validated); `prost_decode/RECORD` the same through
 //! prost's messages, its reference. `benches/python/upb_decode.py` times Python protobuf (upb)
 //! on the same two records: compare in one sitting.
 
 use std::hint::black_box;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use scenarios::tfrecord::{RecordReader, RecordWriter};
 
 fn womd(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../shared/womd")
-        .join(rel)
+    fixtures::womd_path().join(rel)
 }
 
 fn bench_io(c: &mut Criterion) {

@@ -115,19 +115,44 @@ fn repeated_double(
     Ok(())
 }
 
+/// The length of a `MapPoint` that holds x, y and z once each (a one-byte key and 8 bytes
+/// apiece), as WOMD writes every point, ascending or descending.
+const FULL_POINT_BYTES: usize = 27;
+
+/// The index into a point of the double whose one-byte key is `key` (fields 1-3: 0x09, 0x11,
+/// 0x19), if it is one.
+#[inline(always)]
+fn coordinate(key: u8) -> Option<usize> {
+    match key {
+        0x09 => Some(0),
+        0x11 => Some(1),
+        0x19 => Some(2),
+        _ => None,
+    }
+}
+
+/// A point of [`FULL_POINT_BYTES`] whose keys, at bytes 0, 9 and 18, each name a coordinate
+/// (in any order; a coordinate twice keeps the last, one left out is 0, as prost reads it).
+#[inline(always)]
+fn full_point(bytes: &[u8; FULL_POINT_BYTES]) -> Option<Point3> {
+    let mut p = [0.0; 3];
+    for chunk in bytes.as_chunks::<9>().0 {
+        let [key, value @ ..] = chunk;
+        p[coordinate(*key)?] = f64::from_le_bytes(*value);
+    }
+    Some(p)
+}
+
 /// One `MapPoint`: x, y, z (fields 1-3; 0 when absent).
 #[inline]
 fn point(mut w: Wire<'_>) -> WireResult<Point3> {
+    if let Ok(bytes) = <&[u8; FULL_POINT_BYTES]>::try_from(w.rest())
+        && let Some(p) = full_point(bytes)
+    {
+        return Ok(p);
+    }
     let mut p = [0.0; 3];
     while !w.done() {
-        // The keys of doubles 1-3 are one byte (0x09, 0x11, 0x19): read them straight.
-        if let [key @ (0x09 | 0x11 | 0x19), value @ ..] = w.rest()
-            && let Some(bytes) = value.first_chunk::<8>()
-        {
-            p[usize::from(key >> 3) - 1] = f64::from_le_bytes(*bytes);
-            w.advance(9);
-            continue;
-        }
         let (number, kind) = w.key()?;
         match number {
             1..=3 => p[number as usize - 1] = double(&mut w, number, kind)?,
@@ -137,18 +162,33 @@ fn point(mut w: Wire<'_>) -> WireResult<Point3> {
     Ok(p)
 }
 
-/// One `ObjectState` (fields 2-11), with the model's defaults for absent fields.
-#[inline]
-fn state(mut w: Wire<'_>) -> WireResult<ObjectState> {
-    let mut s = ObjectState {
-        center_m: [0.0; 3],
-        length_m: 0.0,
-        width_m: 0.0,
-        height_m: 0.0,
-        heading_rad: 0.0,
-        velocity_mps: [0.0; 2],
-        valid: false,
+/// A polyline's or polygon's points field (`key`: its one-byte key) at the start of `w`,
+/// when it is a full point ([`full_point`]): appended to `points`, read past, true.
+#[inline(always)]
+fn full_point_field(w: &mut Wire<'_>, key: u8, points: &mut Vec<Point3>) -> bool {
+    let Some((&[field, len], rest)) = w.rest().split_first_chunk::<2>() else {
+        return false;
     };
+    if field != key || usize::from(len) != FULL_POINT_BYTES {
+        return false;
+    }
+    let Some(p) = rest.first_chunk().and_then(full_point) else {
+        return false;
+    };
+    if points.capacity() == 0 {
+        // Most of a feature's bytes are its points: room for as many as fit.
+        points.reserve(w.remaining() / (FULL_POINT_BYTES + 2));
+    }
+    points.push(p);
+    w.advance(FULL_POINT_BYTES + 2);
+    true
+}
+
+/// One `ObjectState` (fields 2-11) read into `s`, which holds the model's defaults for absent
+/// fields. `s` is the state's slot in its track: written in place, not built apart and moved
+/// (a copy through the stack that stalls on the fields' partial writes).
+#[inline]
+fn state(mut w: Wire<'_>, s: &mut ObjectState) -> WireResult<()> {
     while !w.done() {
         // Every field's key is one byte: the doubles 2-4 (0x11, 0x19, 0x21), the floats 5-10
         // (0x2d ... 0x55) and the bool 11 (0x58) are read straight; anything else (another
@@ -191,11 +231,12 @@ fn state(mut w: Wire<'_>) -> WireResult<ObjectState> {
             _ => w.skip(number, kind)?,
         }
     }
-    Ok(s)
+    Ok(())
 }
 
-/// One `Track`: id, object type code, states.
-fn track(mut w: Wire<'_>) -> WireResult<TrackParts> {
+/// One `Track`: id, object type code, states. `steps`: the timestamps read so far, the
+/// number of states a valid track holds (room for them is made at its first state).
+fn track(mut w: Wire<'_>, steps: usize) -> WireResult<TrackParts> {
     let mut t = TrackParts::default();
     while !w.done() {
         let (number, kind) = w.key()?;
@@ -203,11 +244,12 @@ fn track(mut w: Wire<'_>) -> WireResult<TrackParts> {
             1 => t.id = Some(varint(&mut w, number, kind)? as i32),
             2 => t.object_type = Some(varint(&mut w, number, kind)? as i32),
             3 => {
+                let bytes = sub(&mut w, number, kind)?;
                 if t.states.capacity() == 0 {
-                    // WOMD tracks hold 91 states.
-                    t.states.reserve(91);
+                    t.states.reserve_exact(steps);
                 }
-                t.states.push(state(sub(&mut w, number, kind)?)?)
+                t.states.push(ObjectState::default());
+                state(bytes, t.states.last_mut().expect("just pushed"))?;
             }
             _ => w.skip(number, kind)?,
         }
@@ -253,7 +295,15 @@ impl FeatureData {
                 .merge(w.rest())
                 .map_err(|_| w.error(WireProblem::Message(self.number)));
         }
+        let points_key = match self.number {
+            3 => 0x42,     // LaneCenter.polyline, field 8
+            4 | 5 => 0x12, // RoadLine and RoadEdge.polyline, field 2
+            _ => 0x0a,     // Crosswalk, SpeedBump and Driveway.polygon, field 1
+        };
         while !w.done() {
+            if full_point_field(&mut w, points_key, &mut self.points) {
+                continue;
+            }
             let (number, kind) = w.key()?;
             match &mut self.message {
                 proto::FeatureData::Lane(lane) => match number {
@@ -330,7 +380,10 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
         let (number, kind) = w.key()?;
         match number {
             1 => repeated_double(&mut w, number, kind, &mut s.timestamps_seconds)?,
-            2 => s.tracks.push(track(sub(&mut w, number, kind)?)?),
+            2 => {
+                let steps = s.timestamps_seconds.len();
+                s.tracks.push(track(sub(&mut w, number, kind)?, steps)?)
+            }
             4 => repeated_varint(&mut w, number, kind, &mut s.objects_of_interest, |v| {
                 v as i32
             })?,
