@@ -1,9 +1,10 @@
 //! `Scenario` records decoded by one hand-written pass over the wire: the hot messages (tracks
 //! and their states, the map's polylines and polygons) straight into the model's vectors, with
-//! no prost message per state or point; the few cold ones (boundaries, neighbours, stop signs,
-//! signal states, required predictions) through their prost messages. Enums and indices are
-//! checked by [`scenario_from_parts`], the one conversion the prost path uses too, so both give
-//! the same scenarios and the same problems.
+//! no prost message per state or point, and the finiteness checks of validation made on each
+//! value as it is read ([`Checked`]); the cold ones (boundaries, neighbours, signal states,
+//! required predictions) into their prost structs, read by hand too, and a stop sign through
+//! prost's own merge. Enums and indices are checked by [`scenario_from_parts`], the one
+//! conversion the prost path uses too, so both give the same scenarios and the same problems.
 //!
 //! prost's reading rules are kept: fields in any order, unknown fields (groups too) skipped,
 //! repeated scalars packed or not, the last value of a repeated optional scalar, two occurrences
@@ -14,6 +15,7 @@ use prost::Message;
 
 use crate::model::{ObjectState, Point3};
 use crate::proto;
+use crate::validate::{Checked, finite, non_finite_field};
 use crate::wire::{Wire, WireProblem, WireResult, WireType};
 use crate::womd::{ScenarioParts, TrackParts};
 
@@ -50,25 +52,6 @@ fn sub<'a>(w: &mut Wire<'a>, number: u32, kind: WireType) -> WireResult<Wire<'a>
     w.sub()
 }
 
-/// A message field's bytes merged into the prost message `into`, as prost does.
-fn merge<M: Message>(
-    w: &mut Wire<'_>,
-    number: u32,
-    kind: WireType,
-    into: &mut M,
-) -> WireResult<()> {
-    let bytes = sub(w, number, kind)?;
-    into.merge(bytes.rest())
-        .map_err(|_| bytes.error(WireProblem::Message(number)))
-}
-
-/// A message field decoded as a fresh prost message.
-fn message<M: Message + Default>(w: &mut Wire<'_>, number: u32, kind: WireType) -> WireResult<M> {
-    let mut m = M::default();
-    merge(w, number, kind, &mut m)?;
-    Ok(m)
-}
-
 /// A repeated varint field, packed or not, appended to `out` through `map`.
 fn repeated_varint<T>(
     w: &mut Wire<'_>,
@@ -81,6 +64,8 @@ fn repeated_varint<T>(
         WireType::Varint => out.push(map(w.varint()?)),
         WireType::Len => {
             let mut packed = w.sub()?;
+            // Each varint ends in the one byte of it below 0x80.
+            out.reserve(packed.rest().iter().filter(|&&b| b < 0x80).count());
             while !packed.done() {
                 out.push(map(packed.varint()?));
             }
@@ -145,13 +130,19 @@ fn full_point(bytes: &[u8; FULL_POINT_BYTES]) -> Option<Point3> {
 
 /// One `MapPoint`: x, y, z (fields 1-3; 0 when absent).
 #[inline]
-fn point(mut w: Wire<'_>) -> WireResult<Point3> {
+fn point(w: Wire<'_>) -> WireResult<Point3> {
     if let Ok(bytes) = <&[u8; FULL_POINT_BYTES]>::try_from(w.rest())
         && let Some(p) = full_point(bytes)
     {
         return Ok(p);
     }
     let mut p = [0.0; 3];
+    point_into(w, &mut p)?;
+    Ok(p)
+}
+
+/// A `MapPoint`'s fields read over `p`: those it has replace `p`'s (prost's merge).
+fn point_into(mut w: Wire<'_>, p: &mut Point3) -> WireResult<()> {
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
@@ -159,29 +150,102 @@ fn point(mut w: Wire<'_>) -> WireResult<Point3> {
             _ => w.skip(number, kind)?,
         }
     }
-    Ok(p)
+    Ok(())
 }
 
 /// A polyline's or polygon's points field (`key`: its one-byte key) at the start of `w`,
-/// when it is a full point ([`full_point`]): appended to `points`, read past, true.
+/// when it is a full point ([`full_point`]): read past and given.
 #[inline(always)]
-fn full_point_field(w: &mut Wire<'_>, key: u8, points: &mut Vec<Point3>) -> bool {
-    let Some((&[field, len], rest)) = w.rest().split_first_chunk::<2>() else {
-        return false;
-    };
+fn full_point_field(w: &mut Wire<'_>, key: u8) -> Option<Point3> {
+    let (&[field, len], rest) = w.rest().split_first_chunk::<2>()?;
     if field != key || usize::from(len) != FULL_POINT_BYTES {
-        return false;
+        return None;
     }
-    let Some(p) = rest.first_chunk().and_then(full_point) else {
-        return false;
-    };
-    if points.capacity() == 0 {
-        // Most of a feature's bytes are its points: room for as many as fit.
-        points.reserve(w.remaining() / (FULL_POINT_BYTES + 2));
-    }
-    points.push(p);
+    let p = full_point(rest.first_chunk()?)?;
     w.advance(FULL_POINT_BYTES + 2);
-    true
+    Some(p)
+}
+
+/// One `BoundarySegment` (fields 1-4).
+fn boundary(mut w: Wire<'_>) -> WireResult<proto::BoundarySegment> {
+    let mut b = proto::BoundarySegment::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => b.lane_start_index = Some(varint(&mut w, number, kind)? as i32),
+            2 => b.lane_end_index = Some(varint(&mut w, number, kind)? as i32),
+            3 => b.boundary_feature_id = Some(varint(&mut w, number, kind)? as i64),
+            4 => b.boundary_type = Some(varint(&mut w, number, kind)? as i32),
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(b)
+}
+
+/// One `LaneNeighbor` (fields 1-6).
+fn neighbor(mut w: Wire<'_>) -> WireResult<proto::LaneNeighbor> {
+    let mut n = proto::LaneNeighbor::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => n.feature_id = Some(varint(&mut w, number, kind)? as i64),
+            2 => n.self_start_index = Some(varint(&mut w, number, kind)? as i32),
+            3 => n.self_end_index = Some(varint(&mut w, number, kind)? as i32),
+            4 => n.neighbor_start_index = Some(varint(&mut w, number, kind)? as i32),
+            5 => n.neighbor_end_index = Some(varint(&mut w, number, kind)? as i32),
+            6 => n.boundaries.push(boundary(sub(&mut w, number, kind)?)?),
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(n)
+}
+
+/// One `TrafficSignalLaneState` (fields 1-3; a stop point twice merges, as prost merges it).
+fn lane_state(mut w: Wire<'_>) -> WireResult<proto::TrafficSignalLaneState> {
+    let mut l = proto::TrafficSignalLaneState::default();
+    let mut stop: Option<Point3> = None;
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => l.lane = Some(varint(&mut w, number, kind)? as i64),
+            2 => l.state = Some(varint(&mut w, number, kind)? as i32),
+            3 => point_into(sub(&mut w, number, kind)?, stop.get_or_insert_default())?,
+            _ => w.skip(number, kind)?,
+        }
+    }
+    l.stop_point = stop.map(|[x, y, z]| proto::MapPoint {
+        x: Some(x),
+        y: Some(y),
+        z: Some(z),
+    });
+    Ok(l)
+}
+
+/// One `DynamicMapState` (field 1).
+fn dynamic_state(mut w: Wire<'_>) -> WireResult<proto::DynamicMapState> {
+    let mut d = proto::DynamicMapState::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => d.lane_states.push(lane_state(sub(&mut w, number, kind)?)?),
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(d)
+}
+
+/// One `RequiredPrediction` (fields 1-2).
+fn required_prediction(mut w: Wire<'_>) -> WireResult<proto::RequiredPrediction> {
+    let mut r = proto::RequiredPrediction::default();
+    while !w.done() {
+        let (number, kind) = w.key()?;
+        match number {
+            1 => r.track_index = Some(varint(&mut w, number, kind)? as i32),
+            2 => r.difficulty = Some(varint(&mut w, number, kind)? as i32),
+            _ => w.skip(number, kind)?,
+        }
+    }
+    Ok(r)
 }
 
 /// One `ObjectState` (fields 2-11) read into `s`, which holds the model's defaults for absent
@@ -235,8 +299,9 @@ fn state(mut w: Wire<'_>, s: &mut ObjectState) -> WireResult<()> {
 }
 
 /// One `Track`: id, object type code, states. `steps`: the timestamps read so far, the
-/// number of states a valid track holds (room for them is made at its first state).
-fn track(mut w: Wire<'_>, steps: usize) -> WireResult<TrackParts> {
+/// number of states a valid track holds (room for them is made at its first state). Whether
+/// each valid state's values are finite is checked here, for validation (`checked`).
+fn track(mut w: Wire<'_>, steps: usize, checked: &mut Checked) -> WireResult<TrackParts> {
     let mut t = TrackParts::default();
     while !w.done() {
         let (number, kind) = w.key()?;
@@ -249,7 +314,9 @@ fn track(mut w: Wire<'_>, steps: usize) -> WireResult<TrackParts> {
                     t.states.reserve_exact(steps);
                 }
                 t.states.push(ObjectState::default());
-                state(bytes, t.states.last_mut().expect("just pushed"))?;
+                let s = t.states.last_mut().expect("just pushed");
+                state(bytes, s)?;
+                checked.valid_states_finite &= !s.valid || non_finite_field(s).is_none();
             }
             _ => w.skip(number, kind)?,
         }
@@ -266,6 +333,8 @@ struct FeatureData {
     message: proto::FeatureData,
     /// Its polyline or polygon.
     points: Vec<Point3>,
+    /// Whether every point so far is finite (validation's check, made here).
+    points_finite: bool,
 }
 
 impl FeatureData {
@@ -284,7 +353,19 @@ impl FeatureData {
             number,
             message,
             points: Vec::new(),
+            points_finite: true,
         }
+    }
+
+    /// Appends a point that starts the last `bytes_left` bytes of the data.
+    #[inline(always)]
+    fn push_point(&mut self, p: Point3, bytes_left: usize) {
+        if self.points.capacity() == 0 {
+            // Most of a feature's bytes are its points: room for as many as fit.
+            self.points.reserve(bytes_left / (FULL_POINT_BYTES + 2));
+        }
+        self.points_finite &= finite(&p);
+        self.points.push(p);
     }
 
     /// One occurrence of the data's bytes, merged in.
@@ -301,7 +382,9 @@ impl FeatureData {
             _ => 0x0a,     // Crosswalk, SpeedBump and Driveway.polygon, field 1
         };
         while !w.done() {
-            if full_point_field(&mut w, points_key, &mut self.points) {
+            let bytes_left = w.remaining();
+            if let Some(p) = full_point_field(&mut w, points_key) {
+                self.push_point(p, bytes_left);
                 continue;
             }
             let (number, kind) = w.key()?;
@@ -310,29 +393,37 @@ impl FeatureData {
                     1 => lane.speed_limit_mph = Some(double(&mut w, number, kind)?),
                     2 => lane.r#type = Some(varint(&mut w, number, kind)? as i32),
                     3 => lane.interpolating = Some(varint(&mut w, number, kind)? != 0),
-                    8 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    8 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     9 => {
                         repeated_varint(&mut w, number, kind, &mut lane.entry_lanes, |v| v as i64)?
                     }
                     10 => {
                         repeated_varint(&mut w, number, kind, &mut lane.exit_lanes, |v| v as i64)?
                     }
-                    11 => lane.left_neighbors.push(message(&mut w, number, kind)?),
-                    12 => lane.right_neighbors.push(message(&mut w, number, kind)?),
-                    13 => lane.left_boundaries.push(message(&mut w, number, kind)?),
-                    14 => lane.right_boundaries.push(message(&mut w, number, kind)?),
+                    11 => lane
+                        .left_neighbors
+                        .push(neighbor(sub(&mut w, number, kind)?)?),
+                    12 => lane
+                        .right_neighbors
+                        .push(neighbor(sub(&mut w, number, kind)?)?),
+                    13 => lane
+                        .left_boundaries
+                        .push(boundary(sub(&mut w, number, kind)?)?),
+                    14 => lane
+                        .right_boundaries
+                        .push(boundary(sub(&mut w, number, kind)?)?),
                     _ => w.skip(number, kind)?,
                 },
                 proto::FeatureData::RoadLine(proto::RoadLine { r#type, .. })
                 | proto::FeatureData::RoadEdge(proto::RoadEdge { r#type, .. }) => match number {
                     1 => *r#type = Some(varint(&mut w, number, kind)? as i32),
-                    2 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    2 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     _ => w.skip(number, kind)?,
                 },
                 proto::FeatureData::Crosswalk(_)
                 | proto::FeatureData::SpeedBump(_)
                 | proto::FeatureData::Driveway(_) => match number {
-                    1 => self.points.push(point(sub(&mut w, number, kind)?)?),
+                    1 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     _ => w.skip(number, kind)?,
                 },
                 proto::FeatureData::StopSign(_) => unreachable!("merged above"),
@@ -343,7 +434,11 @@ impl FeatureData {
 }
 
 /// One `MapFeature`: its message (points left out) and, but for a stop sign, its points.
-fn feature(mut w: Wire<'_>) -> WireResult<(proto::MapFeature, Option<Vec<Point3>>)> {
+/// Whether they are finite is noted in `checked`, for validation.
+fn feature(
+    mut w: Wire<'_>,
+    checked: &mut Checked,
+) -> WireResult<(proto::MapFeature, Option<Vec<Point3>>)> {
     let mut id = None;
     let mut data: Option<FeatureData> = None;
     while !w.done() {
@@ -364,6 +459,7 @@ fn feature(mut w: Wire<'_>) -> WireResult<(proto::MapFeature, Option<Vec<Point3>
     }
     let (feature_data, points) = match data {
         Some(d) => {
+            checked.polylines_finite &= d.points_finite;
             let points = (d.number != 7).then_some(d.points);
             (Some(d.message), points)
         }
@@ -376,13 +472,18 @@ fn feature(mut w: Wire<'_>) -> WireResult<(proto::MapFeature, Option<Vec<Point3>
 pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
     let mut w = Wire::new(record);
     let mut s = ScenarioParts::default();
+    let mut checked = Checked {
+        valid_states_finite: true,
+        polylines_finite: true,
+    };
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
             1 => repeated_double(&mut w, number, kind, &mut s.timestamps_seconds)?,
             2 => {
                 let steps = s.timestamps_seconds.len();
-                s.tracks.push(track(sub(&mut w, number, kind)?, steps)?)
+                s.tracks
+                    .push(track(sub(&mut w, number, kind)?, steps, &mut checked)?)
             }
             4 => repeated_varint(&mut w, number, kind, &mut s.objects_of_interest, |v| {
                 v as i32
@@ -394,10 +495,16 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
                 s.scenario_id = Some(text.to_owned());
             }
             6 => s.sdc_track_index = Some(varint(&mut w, number, kind)? as i32),
-            7 => s.dynamic_map_states.push(message(&mut w, number, kind)?),
-            8 => s.map_features.push(feature(sub(&mut w, number, kind)?)?),
+            7 => s
+                .dynamic_map_states
+                .push(dynamic_state(sub(&mut w, number, kind)?)?),
+            8 => s
+                .map_features
+                .push(feature(sub(&mut w, number, kind)?, &mut checked)?),
             10 => s.current_time_index = Some(varint(&mut w, number, kind)? as i32),
-            11 => s.tracks_to_predict.push(message(&mut w, number, kind)?),
+            11 => s
+                .tracks_to_predict
+                .push(required_prediction(sub(&mut w, number, kind)?)?),
             12 => s
                 .compressed_frame_laser_data
                 .push(sub(&mut w, number, kind)?.rest().to_vec()),
@@ -407,5 +514,6 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
             _ => w.skip(number, kind)?,
         }
     }
+    s.checked = checked;
     Ok(s)
 }

@@ -1,6 +1,6 @@
 //! Consistency checks every scenario passes before tipsim uses it, whatever its source.
 
-use crate::model::{MapFeatureKind, Point3, Scenario};
+use crate::model::{MapFeatureKind, ObjectState, Point3, Scenario};
 
 /// What is wrong with a decoded scenario.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -121,8 +121,39 @@ pub struct LayoutMismatch {
     pub want_current: usize,
 }
 
-fn finite(p: &Point3) -> bool {
+pub(crate) fn finite(p: &Point3) -> bool {
     p.iter().all(|v| v.is_finite())
+}
+
+/// The first of a valid state's values (in the order centre, heading, velocity, size) that
+/// is NaN or infinite, if any: what [`ScenarioProblem::NonFiniteState`] names.
+#[inline]
+pub(crate) fn non_finite_field(state: &ObjectState) -> Option<&'static str> {
+    if !finite(&state.center_m) {
+        Some("center")
+    } else if !state.heading_rad.is_finite() {
+        Some("heading")
+    } else if !(state.velocity_mps.iter().all(|v| v.is_finite())) {
+        Some("velocity")
+    } else if ![state.length_m, state.width_m, state.height_m]
+        .iter()
+        .all(|v| v.is_finite())
+    {
+        Some("size")
+    } else {
+        None
+    }
+}
+
+/// Checks of [`Scenario::validate`] that a decoder has already made in its own pass over the
+/// values, so that validation does not read them all a second time. Each is true only when
+/// the check passed; false (the default) leaves it to validation.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub(crate) struct Checked {
+    /// Every valid state's values are finite ([`non_finite_field`] of each is `None`).
+    pub valid_states_finite: bool,
+    /// Every point of every polyline and polygon (stop-sign positions aside) is finite.
+    pub polylines_finite: bool,
 }
 
 fn check_index(field: &'static str, value: usize, len: usize) -> Result<(), ScenarioProblem> {
@@ -142,6 +173,12 @@ impl Scenario {
     /// state per timestamp in every track, indices in range, unique track ids, objects of
     /// interest that exist, finite values wherever a state is valid and in the map.
     pub fn validate(&self) -> Result<(), ScenarioProblem> {
+        self.validate_unchecked(Checked::default())
+    }
+
+    /// [`Scenario::validate`] but for the checks in `checked`, which passed already: the
+    /// same outcome, the same problem first.
+    pub(crate) fn validate_unchecked(&self, checked: Checked) -> Result<(), ScenarioProblem> {
         if self.id.is_empty() {
             return Err(ScenarioProblem::MissingId);
         }
@@ -167,7 +204,7 @@ impl Scenario {
                 self.tracks.len(),
             )?;
         }
-        self.validate_tracks(steps)?;
+        self.validate_tracks(steps, checked.valid_states_finite)?;
         for &id in &self.objects_of_interest {
             if self.track_index(id).is_none() {
                 return Err(ScenarioProblem::UnknownObjectOfInterest { id });
@@ -181,7 +218,9 @@ impl Scenario {
             });
         }
         for (index, feature) in self.map.features.iter().enumerate() {
-            if !feature.kind.points_m().iter().all(finite) {
+            let polyline = !matches!(feature.kind, MapFeatureKind::StopSign { .. });
+            let known_finite = polyline && checked.polylines_finite;
+            if !known_finite && !feature.kind.points_m().iter().all(finite) {
                 return Err(ScenarioProblem::NonFiniteMapPoint {
                     feature: index,
                     id: feature.id,
@@ -201,7 +240,7 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_tracks(&self, steps: usize) -> Result<(), ScenarioProblem> {
+    fn validate_tracks(&self, steps: usize, states_finite: bool) -> Result<(), ScenarioProblem> {
         let mut ids: Vec<(i32, usize)> = Vec::with_capacity(self.tracks.len());
         for (index, track) in self.tracks.iter().enumerate() {
             if track.states.len() != steps {
@@ -212,25 +251,12 @@ impl Scenario {
                     timestamps: steps,
                 });
             }
-            for (step, state) in track.states.iter().enumerate() {
+            let states = if states_finite { &[][..] } else { &track.states[..] };
+            for (step, state) in states.iter().enumerate() {
                 if !state.valid {
                     continue;
                 }
-                let bad = if !finite(&state.center_m) {
-                    Some("center")
-                } else if !state.heading_rad.is_finite() {
-                    Some("heading")
-                } else if !(state.velocity_mps.iter().all(|v| v.is_finite())) {
-                    Some("velocity")
-                } else if ![state.length_m, state.width_m, state.height_m]
-                    .iter()
-                    .all(|v| v.is_finite())
-                {
-                    Some("size")
-                } else {
-                    None
-                };
-                if let Some(field) = bad {
+                if let Some(field) = non_finite_field(state) {
                     return Err(ScenarioProblem::NonFiniteState {
                         track: index,
                         id: track.id,

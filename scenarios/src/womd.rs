@@ -8,7 +8,7 @@ use crate::model::{
     RoadLineType, RoadMap, Scenario, SensorPayloads, SignalState, Track, TrafficSignalLaneState,
 };
 use crate::proto;
-use crate::validate::ScenarioProblem;
+use crate::validate::{Checked, ScenarioProblem};
 
 /// Why a record's bytes are not a usable scenario.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -37,8 +37,9 @@ pub fn decode_scenario(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
         problem: e.problem.to_string(),
         offset: e.offset,
     })?;
+    let checked = parts.checked;
     let scenario = scenario_from_parts(parts)?;
-    scenario.validate()?;
+    scenario.validate_unchecked(checked)?;
     Ok(scenario)
 }
 
@@ -104,9 +105,15 @@ fn state_from_proto(s: &proto::ObjectState) -> ObjectState {
     }
 }
 
+/// A field's name in an error, built only when there is an error (a record has thousands of
+/// fields that could be named, and formatting each name up front costs more than the rest).
+trait FieldName: Fn() -> String + Copy {}
+
+impl<F: Fn() -> String + Copy> FieldName for F {}
+
 fn boundary_from_proto(
     b: &proto::BoundarySegment,
-    field: impl Fn() -> String,
+    field: impl FnOnce() -> String,
 ) -> Result<BoundarySegment, ScenarioProblem> {
     Ok(BoundarySegment {
         lane_start_index: b.lane_start_index.unwrap_or(0),
@@ -118,17 +125,17 @@ fn boundary_from_proto(
 
 fn boundaries_from_proto(
     bs: &[proto::BoundarySegment],
-    field: &str,
+    field: impl FieldName,
 ) -> Result<Vec<BoundarySegment>, ScenarioProblem> {
     bs.iter()
         .enumerate()
-        .map(|(i, b)| boundary_from_proto(b, || format!("{field}[{i}].boundary_type")))
+        .map(|(i, b)| boundary_from_proto(b, || format!("{}[{i}].boundary_type", field())))
         .collect()
 }
 
 fn neighbors_from_proto(
     ns: &[proto::LaneNeighbor],
-    field: &str,
+    field: impl FieldName,
 ) -> Result<Vec<LaneNeighbor>, ScenarioProblem> {
     ns.iter()
         .enumerate()
@@ -139,51 +146,46 @@ fn neighbors_from_proto(
                 self_end_index: n.self_end_index.unwrap_or(0),
                 neighbor_start_index: n.neighbor_start_index.unwrap_or(0),
                 neighbor_end_index: n.neighbor_end_index.unwrap_or(0),
-                boundaries: boundaries_from_proto(
-                    &n.boundaries,
-                    &format!("{field}[{i}].boundaries"),
-                )?,
+                boundaries: boundaries_from_proto(&n.boundaries, || {
+                    format!("{}[{i}].boundaries", field())
+                })?,
             })
         })
         .collect()
 }
 
-fn lane_from_proto(l: &proto::LaneCenter, at: &str) -> Result<LaneCenter, ScenarioProblem> {
+fn lane_from_proto(l: proto::LaneCenter, at: impl FieldName) -> Result<LaneCenter, ScenarioProblem> {
     Ok(LaneCenter {
         speed_limit_mph: l.speed_limit_mph.unwrap_or(0.0),
-        lane_type: enum_value(|| format!("{at}.lane.type"), l.r#type, LaneType::from_code)?,
+        lane_type: enum_value(|| format!("{}.lane.type", at()), l.r#type, LaneType::from_code)?,
         interpolating: l.interpolating.unwrap_or(false),
         polyline_m: points(&l.polyline),
-        entry_lanes: l.entry_lanes.clone(),
-        exit_lanes: l.exit_lanes.clone(),
-        left_boundaries: boundaries_from_proto(
-            &l.left_boundaries,
-            &format!("{at}.lane.left_boundaries"),
-        )?,
-        right_boundaries: boundaries_from_proto(
-            &l.right_boundaries,
-            &format!("{at}.lane.right_boundaries"),
-        )?,
-        left_neighbors: neighbors_from_proto(
-            &l.left_neighbors,
-            &format!("{at}.lane.left_neighbors"),
-        )?,
-        right_neighbors: neighbors_from_proto(
-            &l.right_neighbors,
-            &format!("{at}.lane.right_neighbors"),
-        )?,
+        left_boundaries: boundaries_from_proto(&l.left_boundaries, || {
+            format!("{}.lane.left_boundaries", at())
+        })?,
+        right_boundaries: boundaries_from_proto(&l.right_boundaries, || {
+            format!("{}.lane.right_boundaries", at())
+        })?,
+        left_neighbors: neighbors_from_proto(&l.left_neighbors, || {
+            format!("{}.lane.left_neighbors", at())
+        })?,
+        right_neighbors: neighbors_from_proto(&l.right_neighbors, || {
+            format!("{}.lane.right_neighbors", at())
+        })?,
+        entry_lanes: l.entry_lanes,
+        exit_lanes: l.exit_lanes,
     })
 }
 
-fn feature_from_proto(index: usize, f: &proto::MapFeature) -> Result<MapFeature, ScenarioProblem> {
+fn feature_from_proto(index: usize, f: proto::MapFeature) -> Result<MapFeature, ScenarioProblem> {
     let id = f.id.unwrap_or(0);
-    let at = format!("map_features[{index}]");
-    let kind = match &f.feature_data {
+    let at = || format!("map_features[{index}]");
+    let kind = match f.feature_data {
         None => return Err(ScenarioProblem::EmptyMapFeature { feature: index, id }),
-        Some(proto::FeatureData::Lane(l)) => MapFeatureKind::Lane(lane_from_proto(l, &at)?),
+        Some(proto::FeatureData::Lane(l)) => MapFeatureKind::Lane(lane_from_proto(l, at)?),
         Some(proto::FeatureData::RoadLine(l)) => MapFeatureKind::RoadLine {
             line_type: enum_value(
-                || format!("{at}.road_line.type"),
+                || format!("{}.road_line.type", at()),
                 l.r#type,
                 RoadLineType::from_code,
             )?,
@@ -191,14 +193,14 @@ fn feature_from_proto(index: usize, f: &proto::MapFeature) -> Result<MapFeature,
         },
         Some(proto::FeatureData::RoadEdge(e)) => MapFeatureKind::RoadEdge {
             edge_type: enum_value(
-                || format!("{at}.road_edge.type"),
+                || format!("{}.road_edge.type", at()),
                 e.r#type,
                 RoadEdgeType::from_code,
             )?,
             polyline_m: points(&e.polyline),
         },
         Some(proto::FeatureData::StopSign(s)) => MapFeatureKind::StopSign {
-            lanes: s.lane.clone(),
+            lanes: s.lane,
             position_m: s.position.as_ref().map(point).unwrap_or_default(),
         },
         Some(proto::FeatureData::Crosswalk(p)) => MapFeatureKind::Crosswalk {
@@ -255,6 +257,8 @@ pub(crate) struct ScenarioParts {
     pub tracks_to_predict: Vec<proto::RequiredPrediction>,
     pub compressed_frame_laser_data: Vec<Vec<u8>>,
     pub frame_camera_tokens: Vec<Vec<u8>>,
+    /// The validation checks made while reading (none from prost's messages).
+    pub checked: Checked,
 }
 
 /// A track as read off the wire: its id, its object type's code and its states.
@@ -287,6 +291,7 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
         tracks_to_predict: wire.tracks_to_predict,
         compressed_frame_laser_data: wire.compressed_frame_laser_data,
         frame_camera_tokens: wire.frame_camera_tokens,
+        checked: Checked::default(),
     })
 }
 
@@ -355,7 +360,7 @@ pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, Scena
                 .into_iter()
                 .enumerate()
                 .map(|(i, (f, points))| {
-                    let mut feature = feature_from_proto(i, &f)?;
+                    let mut feature = feature_from_proto(i, f)?;
                     if let (Some(points), Some(slot)) = (points, points_mut(&mut feature.kind)) {
                         *slot = points;
                     }

@@ -1086,3 +1086,62 @@ fn the_hand_written_decoder_gives_what_prost_gives() {
         "{decoded} decoded, {failed} failed"
     );
 }
+
+#[test]
+fn non_finite_values_are_rejected_by_both_decoders_alike() {
+    let Some(womd) = fixtures::womd() else {
+        return;
+    };
+    // The hand-written decoder makes validation's finiteness checks while it reads: the same
+    // problem as prost's path, found at the same place, and none where the state is invalid.
+    let good = read_one(&fixture(&womd, "motion_data_one_scenario.tfrecord"));
+    let (track, step) = (5, 40);
+    assert!(good.tracks[track].states[step].valid);
+    let lane = good
+        .map
+        .features
+        .iter()
+        .position(|f| matches!(f.kind, MapFeatureKind::Lane(_)))
+        .unwrap();
+    let id = good.tracks[track].id;
+    // Scenarios compared as their bytes (a NaN is not equal to itself).
+    let both = |s: &Scenario| {
+        let bytes = encode_scenario(s);
+        let hand = decode_scenario(&bytes).map(|s| encode_scenario(&s));
+        let prost = scenarios::decode_scenario_with_prost(&bytes).map(|s| encode_scenario(&s));
+        assert_eq!(hand, prost);
+        hand.map(drop)
+    };
+    let state_problem = |field| {
+        Err(ScenarioProblem::NonFiniteState {
+            track,
+            id,
+            step,
+            field,
+        }
+        .into())
+    };
+
+    let mut s = good.clone();
+    s.tracks[track].states[step].heading_rad = f32::NAN;
+    assert_eq!(both(&s), state_problem("heading"));
+    s.tracks[track].states[step].center_m[1] = f64::INFINITY;
+    assert_eq!(both(&s), state_problem("center"));
+    s.tracks[track].states[step].valid = false;
+    assert!(both(&s).is_ok(), "an invalid state's values mean nothing");
+
+    let mut s = good.clone();
+    s.tracks[track].states[step].width_m = f32::NEG_INFINITY;
+    assert_eq!(both(&s), state_problem("size"));
+
+    let mut s = good.clone();
+    if let MapFeatureKind::Lane(l) = &mut s.map.features[lane].kind {
+        l.polyline_m[1][0] = f64::NAN;
+    }
+    let want = ScenarioProblem::NonFiniteMapPoint {
+        feature: lane,
+        id: s.map.features[lane].id,
+        kind: "lane",
+    };
+    assert_eq!(both(&s), Err(want.into()));
+}
