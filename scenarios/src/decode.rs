@@ -248,11 +248,62 @@ fn required_prediction(mut w: Wire<'_>) -> WireResult<proto::RequiredPrediction>
     Ok(r)
 }
 
+/// The one-byte keys of `ObjectState`'s fields 2-11: centre x, y, z (doubles); length, width,
+/// height, heading, velocity x, y (floats); valid (a bool).
+const STATE_KEYS: [u8; 10] = [0x11, 0x19, 0x21, 0x2d, 0x35, 0x3d, 0x45, 0x4d, 0x55, 0x58];
+
+/// Each of those fields' bytes, key included.
+const STATE_FIELD_BYTES: [usize; 10] = [9, 9, 9, 5, 5, 5, 5, 5, 5, 2];
+
+/// The length of a state that holds every field once: what WOMD writes for a valid state.
+const FULL_STATE_BYTES: usize = 59;
+
+/// Where each field's key sits in a full state written in ascending or descending field order
+/// (WOMD's files hold both).
+const FULL_STATE_LAYOUTS: [[usize; 10]; 2] = [state_layout(false), state_layout(true)];
+
+const fn state_layout(descending: bool) -> [usize; 10] {
+    let mut at = [0; 10];
+    let (mut i, mut offset) = (0, 0);
+    while i < 10 {
+        let field = if descending { 9 - i } else { i };
+        at[field] = offset;
+        offset += STATE_FIELD_BYTES[field];
+        i += 1;
+    }
+    at
+}
+
+/// A full state laid out as `at` says ([`FULL_STATE_LAYOUTS`]), its valid flag one byte,
+/// read into `s` with no test per field; false (and `s` untouched) when it is not one.
+#[inline(always)]
+fn full_state(bytes: &[u8; FULL_STATE_BYTES], at: &[usize; 10], s: &mut ObjectState) -> bool {
+    if !(0..10).all(|field| bytes[at[field]] == STATE_KEYS[field]) || bytes[at[9] + 1] >= 0x80 {
+        return false;
+    }
+    let double = |field: usize| f64::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("8 bytes"));
+    let float = |field: usize| f32::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("4 bytes"));
+    s.center_m = [double(0), double(1), double(2)];
+    s.length_m = float(3);
+    s.width_m = float(4);
+    s.height_m = float(5);
+    s.heading_rad = float(6);
+    s.velocity_mps = [float(7), float(8)];
+    s.valid = bytes[at[9] + 1] != 0;
+    true
+}
+
 /// One `ObjectState` (fields 2-11) read into `s`, which holds the model's defaults for absent
 /// fields. `s` is the state's slot in its track: written in place, not built apart and moved
 /// (a copy through the stack that stalls on the fields' partial writes).
 #[inline]
 fn state(mut w: Wire<'_>, s: &mut ObjectState) -> WireResult<()> {
+    if let Ok(bytes) = <&[u8; FULL_STATE_BYTES]>::try_from(w.rest())
+        && (full_state(bytes, &FULL_STATE_LAYOUTS[0], s)
+            || full_state(bytes, &FULL_STATE_LAYOUTS[1], s))
+    {
+        return Ok(());
+    }
     while !w.done() {
         // Every field's key is one byte: the doubles 2-4 (0x11, 0x19, 0x21), the floats 5-10
         // (0x2d ... 0x55) and the bool 11 (0x58) are read straight; anything else (another
