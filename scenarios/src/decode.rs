@@ -85,15 +85,13 @@ fn repeated_double(
     match kind {
         WireType::Fixed64 => out.push(w.double()?),
         WireType::Len => {
-            let mut packed = w.sub()?;
-            let n = packed.remaining();
-            if n % 8 != 0 {
+            let packed = w.sub()?;
+            let values = packed.rest().chunks_exact(8);
+            if !values.remainder().is_empty() {
                 return Err(packed.error(WireProblem::Packed));
             }
-            out.reserve(n / 8);
-            while !packed.done() {
-                out.push(packed.double()?);
-            }
+            out.reserve(values.len());
+            out.extend(values.map(|v| f64::from_le_bytes(v.try_into().expect("8 bytes"))));
         }
         _ => return Err(w.wrong(number)),
     }

@@ -124,17 +124,22 @@ impl<'a> Wire<'a> {
     /// The next varint, as prost reads it: at most 10 bytes, the tenth at most 1.
     #[inline(always)]
     pub(crate) fn varint(&mut self) -> WireResult<u64> {
-        // The common one-byte case first.
-        if let Some(&byte) = self.bytes.get(self.at)
-            && byte < 0x80
-        {
-            self.at += 1;
-            return Ok(u64::from(byte));
+        // The common cases first: one byte (keys, small values, a state's length), two bytes
+        // (a map point's or lane's length, most ids).
+        match self.rest() {
+            [low, ..] if *low < 0x80 => {
+                self.at += 1;
+                Ok(u64::from(*low))
+            }
+            [low, high, ..] if *high < 0x80 => {
+                self.at += 2;
+                Ok(u64::from(low & 0x7f) | u64::from(*high) << 7)
+            }
+            _ => self.long_varint(),
         }
-        self.long_varint()
     }
 
-    /// A varint of two bytes or more.
+    /// A varint of three bytes or more, or one that runs past the end.
     #[inline(never)]
     fn long_varint(&mut self) -> WireResult<u64> {
         let start = self.at;
