@@ -1,9 +1,10 @@
-//! `Scenario` records decoded by one hand-written pass over the wire: the hot messages (tracks
-//! and their states, the map's polylines and polygons) straight into the model's vectors, with
-//! no prost message per state or point, and the finiteness checks of validation made on each
-//! value as it is read ([`Checked`]); the cold ones (boundaries, neighbours, signal states,
-//! required predictions) into their prost structs, read by hand too, and a stop sign through
-//! prost's own merge. Enums and indices are checked by [`scenario_from_parts`], the one
+//! `Scenario` records decoded by one hand-written pass over the wire straight into the model:
+//! tracks and their states, the map (polylines, polygons, lanes with their boundaries and
+//! neighbours, stop signs) and the signal states, with no prost message on the way, and
+//! validation's finiteness checks made on each value as it is read ([`Checked`]). Enum codes
+//! are checked as they are read too; a record with one the schema lacks (or a map feature
+//! without data) is left to the prost path, which names the problem with its precedence.
+//! Indices and the track and prediction enums are checked by [`scenario_from_parts`], the one
 //! conversion the prost path uses too, so both give the same scenarios and the same problems.
 //!
 //! prost's reading rules are kept: fields in any order, unknown fields (groups too) skipped,
@@ -11,9 +12,11 @@
 //! of a message field merged (a feature's data of the same kind twice, a stop sign's position),
 //! another kind of feature data replacing the first.
 
-use prost::Message;
-
-use crate::model::{ObjectState, Point3};
+use crate::model::{
+    BoundarySegment, DynamicMapState, LaneCenter, LaneNeighbor, LaneType, MapFeature,
+    MapFeatureKind, ObjectState, Point3, RoadEdgeType, RoadLineType, SignalState,
+    TrafficSignalLaneState,
+};
 use crate::proto;
 use crate::validate::{Checked, finite, non_finite_field};
 use crate::wire::{Wire, WireProblem, WireResult, WireType};
@@ -164,68 +167,74 @@ fn full_point_field(w: &mut Wire<'_>, key: u8) -> Option<Point3> {
     Some(p)
 }
 
-/// One `BoundarySegment` (fields 1-4).
-fn boundary(mut w: Wire<'_>) -> WireResult<proto::BoundarySegment> {
-    let mut b = proto::BoundarySegment::default();
+/// One `BoundarySegment` (fields 1-4), in the model.
+fn boundary(mut w: Wire<'_>, found: &mut Findings) -> WireResult<BoundarySegment> {
+    let mut b = BoundarySegment::default();
+    let mut type_code = None;
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
-            1 => b.lane_start_index = Some(varint(&mut w, number, kind)? as i32),
-            2 => b.lane_end_index = Some(varint(&mut w, number, kind)? as i32),
-            3 => b.boundary_feature_id = Some(varint(&mut w, number, kind)? as i64),
-            4 => b.boundary_type = Some(varint(&mut w, number, kind)? as i32),
+            1 => b.lane_start_index = varint(&mut w, number, kind)? as i32,
+            2 => b.lane_end_index = varint(&mut w, number, kind)? as i32,
+            3 => b.boundary_feature_id = varint(&mut w, number, kind)? as i64,
+            4 => type_code = Some(varint(&mut w, number, kind)? as i32),
             _ => w.skip(number, kind)?,
         }
     }
+    b.boundary_type = found.code(type_code, RoadLineType::from_code);
     Ok(b)
 }
 
-/// One `LaneNeighbor` (fields 1-6).
-fn neighbor(mut w: Wire<'_>) -> WireResult<proto::LaneNeighbor> {
-    let mut n = proto::LaneNeighbor::default();
+/// One `LaneNeighbor` (fields 1-6), in the model.
+fn neighbor(mut w: Wire<'_>, found: &mut Findings) -> WireResult<LaneNeighbor> {
+    let mut n = LaneNeighbor::default();
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
-            1 => n.feature_id = Some(varint(&mut w, number, kind)? as i64),
-            2 => n.self_start_index = Some(varint(&mut w, number, kind)? as i32),
-            3 => n.self_end_index = Some(varint(&mut w, number, kind)? as i32),
-            4 => n.neighbor_start_index = Some(varint(&mut w, number, kind)? as i32),
-            5 => n.neighbor_end_index = Some(varint(&mut w, number, kind)? as i32),
-            6 => n.boundaries.push(boundary(sub(&mut w, number, kind)?)?),
+            1 => n.feature_id = varint(&mut w, number, kind)? as i64,
+            2 => n.self_start_index = varint(&mut w, number, kind)? as i32,
+            3 => n.self_end_index = varint(&mut w, number, kind)? as i32,
+            4 => n.neighbor_start_index = varint(&mut w, number, kind)? as i32,
+            5 => n.neighbor_end_index = varint(&mut w, number, kind)? as i32,
+            6 => n
+                .boundaries
+                .push(boundary(sub(&mut w, number, kind)?, found)?),
             _ => w.skip(number, kind)?,
         }
     }
     Ok(n)
 }
 
-/// One `TrafficSignalLaneState` (fields 1-3; a stop point twice merges, as prost merges it).
-fn lane_state(mut w: Wire<'_>) -> WireResult<proto::TrafficSignalLaneState> {
-    let mut l = proto::TrafficSignalLaneState::default();
-    let mut stop: Option<Point3> = None;
+/// One `TrafficSignalLaneState` (fields 1-3; a stop point twice merges, as prost merges a
+/// message field), in the model.
+fn lane_state(mut w: Wire<'_>, found: &mut Findings) -> WireResult<TrafficSignalLaneState> {
+    let mut l = TrafficSignalLaneState::default();
+    let mut state_code = None;
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
-            1 => l.lane = Some(varint(&mut w, number, kind)? as i64),
-            2 => l.state = Some(varint(&mut w, number, kind)? as i32),
-            3 => point_into(sub(&mut w, number, kind)?, stop.get_or_insert_default())?,
+            1 => l.lane = varint(&mut w, number, kind)? as i64,
+            2 => state_code = Some(varint(&mut w, number, kind)? as i32),
+            3 => point_into(
+                sub(&mut w, number, kind)?,
+                l.stop_point_m.get_or_insert_default(),
+            )?,
             _ => w.skip(number, kind)?,
         }
     }
-    l.stop_point = stop.map(|[x, y, z]| proto::MapPoint {
-        x: Some(x),
-        y: Some(y),
-        z: Some(z),
-    });
+    l.state = found.code(state_code, SignalState::from_code);
     Ok(l)
 }
 
-/// One `DynamicMapState` (field 1).
-fn dynamic_state(mut w: Wire<'_>) -> WireResult<proto::DynamicMapState> {
-    let mut d = proto::DynamicMapState::default();
+/// One `DynamicMapState` (field 1), in the model.
+fn dynamic_state(mut w: Wire<'_>, found: &mut Findings) -> WireResult<DynamicMapState> {
+    let mut d = DynamicMapState::default();
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
-            1 => d.lane_states.push(lane_state(sub(&mut w, number, kind)?)?),
+            1 => d
+                .lane_states
+                .push(lane_state(sub(&mut w, number, kind)?, found)?),
             _ => w.skip(number, kind)?,
         }
     }
@@ -349,7 +358,7 @@ fn state(mut w: Wire<'_>, s: &mut ObjectState) -> WireResult<()> {
 
 /// One `Track`: id, object type code, states. `steps`: the timestamps read so far, the
 /// number of states a valid track holds (room for them is made at its first state). Whether
-/// each valid state's values are finite is checked here, for validation (`checked`).
+/// each valid state's values are finite is checked here, for validation.
 fn track(mut w: Wire<'_>, steps: usize, checked: &mut Checked) -> WireResult<TrackParts> {
     let mut t = TrackParts::default();
     while !w.done() {
@@ -373,13 +382,37 @@ fn track(mut w: Wire<'_>, steps: usize, checked: &mut Checked) -> WireResult<Tra
     Ok(t)
 }
 
-/// A feature's data as read so far: its prost message (points left out) and its points.
+/// What a pass finds besides the values: the validation checks it made, and whether the
+/// record holds a problem that it leaves to the prost path to name.
+struct Findings {
+    /// The checks made, for [`Scenario::validate`](crate::model::Scenario).
+    checked: Checked,
+    /// An enum code the schema lacks, or a map feature without data: rare (a damaged or newer
+    /// record), so the prost path finds it again and names it, with its precedence.
+    needs_reference: bool,
+}
+
+impl Findings {
+    /// The enum value of `code` (absent: 0, as prost reads it), or the default when the
+    /// schema has none: then the record's problem is left to the prost path.
+    fn code<T: Default>(&mut self, code: Option<i32>, from_code: fn(i32) -> Option<T>) -> T {
+        from_code(code.unwrap_or(0)).unwrap_or_else(|| {
+            self.needs_reference = true;
+            T::default()
+        })
+    }
+}
+
+/// A feature's data as read so far: the model's kind (its points and enum codes apart, put
+/// in when it is complete), as two occurrences of the same kind merge into it.
 struct FeatureData {
     /// The `MapFeature` field number of the data (3 lane, 4 road line, 5 road edge, 7 stop
     /// sign, 8 crosswalk, 9 speed bump, 10 driveway).
     number: u32,
-    /// The data's message, without points.
-    message: proto::FeatureData,
+    /// The data, without points and with default enum values.
+    kind: MapFeatureKind,
+    /// The code of its type (a lane's, road line's or road edge's), the last one read.
+    type_code: Option<i32>,
     /// Its polyline or polygon.
     points: Vec<Point3>,
     /// Whether every point so far is finite (validation's check, made here).
@@ -389,18 +422,34 @@ struct FeatureData {
 impl FeatureData {
     /// Empty data of the kind of field `number`.
     fn empty(number: u32) -> Self {
-        let message = match number {
-            3 => proto::FeatureData::Lane(Default::default()),
-            4 => proto::FeatureData::RoadLine(Default::default()),
-            5 => proto::FeatureData::RoadEdge(Default::default()),
-            7 => proto::FeatureData::StopSign(Default::default()),
-            8 => proto::FeatureData::Crosswalk(Default::default()),
-            9 => proto::FeatureData::SpeedBump(Default::default()),
-            _ => proto::FeatureData::Driveway(Default::default()),
+        let kind = match number {
+            3 => MapFeatureKind::Lane(LaneCenter::default()),
+            4 => MapFeatureKind::RoadLine {
+                line_type: RoadLineType::default(),
+                polyline_m: Vec::new(),
+            },
+            5 => MapFeatureKind::RoadEdge {
+                edge_type: RoadEdgeType::default(),
+                polyline_m: Vec::new(),
+            },
+            7 => MapFeatureKind::StopSign {
+                lanes: Vec::new(),
+                position_m: [0.0; 3],
+            },
+            8 => MapFeatureKind::Crosswalk {
+                polygon_m: Vec::new(),
+            },
+            9 => MapFeatureKind::SpeedBump {
+                polygon_m: Vec::new(),
+            },
+            _ => MapFeatureKind::Driveway {
+                polygon_m: Vec::new(),
+            },
         };
         Self {
             number,
-            message,
+            kind,
+            type_code: None,
             points: Vec::new(),
             points_finite: true,
         }
@@ -418,13 +467,7 @@ impl FeatureData {
     }
 
     /// One occurrence of the data's bytes, merged in.
-    fn merge(&mut self, mut w: Wire<'_>) -> WireResult<()> {
-        if let proto::FeatureData::StopSign(stop) = &mut self.message {
-            // Cold, and its position merges over occurrences: prost's own merge.
-            return stop
-                .merge(w.rest())
-                .map_err(|_| w.error(WireProblem::Message(self.number)));
-        }
+    fn merge(&mut self, mut w: Wire<'_>, found: &mut Findings) -> WireResult<()> {
         let points_key = match self.number {
             3 => 0x42,     // LaneCenter.polyline, field 8
             4 | 5 => 0x12, // RoadLine and RoadEdge.polyline, field 2
@@ -432,16 +475,18 @@ impl FeatureData {
         };
         while !w.done() {
             let bytes_left = w.remaining();
-            if let Some(p) = full_point_field(&mut w, points_key) {
+            if self.number != 7
+                && let Some(p) = full_point_field(&mut w, points_key)
+            {
                 self.push_point(p, bytes_left);
                 continue;
             }
             let (number, kind) = w.key()?;
-            match &mut self.message {
-                proto::FeatureData::Lane(lane) => match number {
-                    1 => lane.speed_limit_mph = Some(double(&mut w, number, kind)?),
-                    2 => lane.r#type = Some(varint(&mut w, number, kind)? as i32),
-                    3 => lane.interpolating = Some(varint(&mut w, number, kind)? != 0),
+            match &mut self.kind {
+                MapFeatureKind::Lane(lane) => match number {
+                    1 => lane.speed_limit_mph = double(&mut w, number, kind)?,
+                    2 => self.type_code = Some(varint(&mut w, number, kind)? as i32),
+                    3 => lane.interpolating = varint(&mut w, number, kind)? != 0,
                     8 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     9 => {
                         repeated_varint(&mut w, number, kind, &mut lane.entry_lanes, |v| v as i64)?
@@ -451,49 +496,87 @@ impl FeatureData {
                     }
                     11 => lane
                         .left_neighbors
-                        .push(neighbor(sub(&mut w, number, kind)?)?),
+                        .push(neighbor(sub(&mut w, number, kind)?, found)?),
                     12 => lane
                         .right_neighbors
-                        .push(neighbor(sub(&mut w, number, kind)?)?),
+                        .push(neighbor(sub(&mut w, number, kind)?, found)?),
                     13 => lane
                         .left_boundaries
-                        .push(boundary(sub(&mut w, number, kind)?)?),
+                        .push(boundary(sub(&mut w, number, kind)?, found)?),
                     14 => lane
                         .right_boundaries
-                        .push(boundary(sub(&mut w, number, kind)?)?),
+                        .push(boundary(sub(&mut w, number, kind)?, found)?),
                     _ => w.skip(number, kind)?,
                 },
-                proto::FeatureData::RoadLine(proto::RoadLine { r#type, .. })
-                | proto::FeatureData::RoadEdge(proto::RoadEdge { r#type, .. }) => match number {
-                    1 => *r#type = Some(varint(&mut w, number, kind)? as i32),
+                MapFeatureKind::RoadLine { .. } | MapFeatureKind::RoadEdge { .. } => match number {
+                    1 => self.type_code = Some(varint(&mut w, number, kind)? as i32),
                     2 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     _ => w.skip(number, kind)?,
                 },
-                proto::FeatureData::Crosswalk(_)
-                | proto::FeatureData::SpeedBump(_)
-                | proto::FeatureData::Driveway(_) => match number {
+                MapFeatureKind::StopSign { lanes, position_m } => match number {
+                    1 => repeated_varint(&mut w, number, kind, lanes, |v| v as i64)?,
+                    // A position twice merges, as prost merges a message field.
+                    2 => point_into(sub(&mut w, number, kind)?, position_m)?,
+                    _ => w.skip(number, kind)?,
+                },
+                MapFeatureKind::Crosswalk { .. }
+                | MapFeatureKind::SpeedBump { .. }
+                | MapFeatureKind::Driveway { .. } => match number {
                     1 => self.push_point(point(sub(&mut w, number, kind)?)?, bytes_left),
                     _ => w.skip(number, kind)?,
                 },
-                proto::FeatureData::StopSign(_) => unreachable!("merged above"),
             }
         }
         Ok(())
     }
+
+    /// The complete data: its points and its type in place.
+    fn finish(self, found: &mut Findings) -> MapFeatureKind {
+        let Self {
+            mut kind,
+            type_code,
+            points,
+            points_finite,
+            ..
+        } = self;
+        found.checked.polylines_finite &= points_finite;
+        match &mut kind {
+            MapFeatureKind::Lane(lane) => {
+                lane.lane_type = found.code(type_code, LaneType::from_code);
+                lane.polyline_m = points;
+            }
+            MapFeatureKind::RoadLine {
+                line_type,
+                polyline_m,
+            } => {
+                *line_type = found.code(type_code, RoadLineType::from_code);
+                *polyline_m = points;
+            }
+            MapFeatureKind::RoadEdge {
+                edge_type,
+                polyline_m,
+            } => {
+                *edge_type = found.code(type_code, RoadEdgeType::from_code);
+                *polyline_m = points;
+            }
+            MapFeatureKind::StopSign { .. } => {}
+            MapFeatureKind::Crosswalk { polygon_m }
+            | MapFeatureKind::SpeedBump { polygon_m }
+            | MapFeatureKind::Driveway { polygon_m } => *polygon_m = points,
+        }
+        kind
+    }
 }
 
-/// One `MapFeature`: its message (points left out) and, but for a stop sign, its points.
-/// Whether they are finite is noted in `checked`, for validation.
-fn feature(
-    mut w: Wire<'_>,
-    checked: &mut Checked,
-) -> WireResult<(proto::MapFeature, Option<Vec<Point3>>)> {
-    let mut id = None;
+/// One `MapFeature`, in the model; `None` (and the problem left to the prost path) when it
+/// holds no data of a known kind.
+fn feature(mut w: Wire<'_>, found: &mut Findings) -> WireResult<Option<MapFeature>> {
+    let mut id = 0;
     let mut data: Option<FeatureData> = None;
     while !w.done() {
         let (number, kind) = w.key()?;
         match number {
-            1 => id = Some(varint(&mut w, number, kind)? as i64),
+            1 => id = varint(&mut w, number, kind)? as i64,
             3..=5 | 7..=10 => {
                 let bytes = sub(&mut w, number, kind)?;
                 // The same kind again merges; another kind replaces (prost's oneof).
@@ -501,29 +584,30 @@ fn feature(
                     Some(d) if d.number == number => d,
                     _ => data.insert(FeatureData::empty(number)),
                 };
-                slot.merge(bytes)?;
+                slot.merge(bytes, found)?;
             }
             _ => w.skip(number, kind)?,
         }
     }
-    let (feature_data, points) = match data {
-        Some(d) => {
-            checked.polylines_finite &= d.points_finite;
-            let points = (d.number != 7).then_some(d.points);
-            (Some(d.message), points)
-        }
-        None => (None, None),
+    let Some(data) = data else {
+        found.needs_reference = true;
+        return Ok(None);
     };
-    Ok((proto::MapFeature { id, feature_data }, points))
+    let kind = data.finish(found);
+    Ok(Some(MapFeature { id, kind }))
 }
 
-/// A record's parts, read in one pass.
-pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
+/// A record's parts, read in one pass; `None` when it holds a problem left to the prost path
+/// ([`Findings::needs_reference`]).
+pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<Option<ScenarioParts>> {
     let mut w = Wire::new(record);
     let mut s = ScenarioParts::default();
-    let mut checked = Checked {
-        valid_states_finite: true,
-        polylines_finite: true,
+    let mut found = Findings {
+        checked: Checked {
+            valid_states_finite: true,
+            polylines_finite: true,
+        },
+        needs_reference: false,
     };
     while !w.done() {
         let (number, kind) = w.key()?;
@@ -531,8 +615,8 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
             1 => repeated_double(&mut w, number, kind, &mut s.timestamps_seconds)?,
             2 => {
                 let steps = s.timestamps_seconds.len();
-                s.tracks
-                    .push(track(sub(&mut w, number, kind)?, steps, &mut checked)?)
+                let bytes = sub(&mut w, number, kind)?;
+                s.tracks.push(track(bytes, steps, &mut found.checked)?)
             }
             4 => repeated_varint(&mut w, number, kind, &mut s.objects_of_interest, |v| {
                 v as i32
@@ -546,10 +630,10 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
             6 => s.sdc_track_index = Some(varint(&mut w, number, kind)? as i32),
             7 => s
                 .dynamic_map_states
-                .push(dynamic_state(sub(&mut w, number, kind)?)?),
+                .push(dynamic_state(sub(&mut w, number, kind)?, &mut found)?),
             8 => s
                 .map_features
-                .push(feature(sub(&mut w, number, kind)?, &mut checked)?),
+                .extend(feature(sub(&mut w, number, kind)?, &mut found)?),
             10 => s.current_time_index = Some(varint(&mut w, number, kind)? as i32),
             11 => s
                 .tracks_to_predict
@@ -563,6 +647,6 @@ pub(crate) fn scenario_parts(record: &[u8]) -> WireResult<ScenarioParts> {
             _ => w.skip(number, kind)?,
         }
     }
-    s.checked = checked;
-    Ok(s)
+    s.checked = found.checked;
+    Ok((!found.needs_reference).then_some(s))
 }

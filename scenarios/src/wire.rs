@@ -38,8 +38,6 @@ pub(crate) enum WireProblem {
     Packed,
     /// A string that is not UTF-8.
     Utf8,
-    /// The message of this field (one decoded by prost) is malformed.
-    Message(u32),
 }
 
 impl std::fmt::Display for WireProblem {
@@ -52,7 +50,6 @@ impl std::fmt::Display for WireProblem {
             WireProblem::Group => write!(f, "an unmatched group end"),
             WireProblem::Packed => write!(f, "a packed field of a partial value"),
             WireProblem::Utf8 => write!(f, "a string that is not UTF-8"),
-            WireProblem::Message(field) => write!(f, "the message of field {field} is malformed"),
         }
     }
 }

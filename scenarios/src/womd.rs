@@ -37,6 +37,10 @@ pub fn decode_scenario(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
         problem: e.problem.to_string(),
         offset: e.offset,
     })?;
+    let Some(parts) = parts else {
+        // A problem the hand decoder leaves to prost's path, to name it alike.
+        return decode_scenario_with_prost(bytes);
+    };
     let checked = parts.checked;
     let scenario = scenario_from_parts(parts)?;
     scenario.validate_unchecked(checked)?;
@@ -239,19 +243,22 @@ fn dynamic_from_proto(
     Ok(DynamicMapState { lane_states })
 }
 
-/// A `Scenario` record as read off the wire, before its enums and indices are checked: what
-/// both decoders ([`scenario_from_proto`] from prost's messages, [`crate::decode`] by hand)
-/// hand to [`scenario_from_parts`], so that the model and its errors come from one place.
+/// A `Scenario` record as read off the wire, before its indices and track and prediction
+/// enums are checked: what both decoders ([`scenario_from_proto`] from prost's messages,
+/// [`crate::decode`] by hand) hand to [`scenario_from_parts`], so that the model and its
+/// errors come from one place.
 #[derive(Debug, Default)]
 pub(crate) struct ScenarioParts {
     pub scenario_id: Option<String>,
     pub timestamps_seconds: Vec<f64>,
     pub current_time_index: Option<i32>,
     pub tracks: Vec<TrackParts>,
-    pub dynamic_map_states: Vec<proto::DynamicMapState>,
-    /// Each feature's message and, from the hand decoder, its points (its message then holds
-    /// none); `None`: the points are in the message.
-    pub map_features: Vec<(proto::MapFeature, Option<Vec<Point3>>)>,
+    pub dynamic_map_states: Vec<DynamicMapState>,
+    pub map_features: Vec<MapFeature>,
+    /// The first problem of the dynamic map states, else of the map features (an enum code
+    /// the schema lacks, a feature without data), which [`scenario_from_parts`] reports after
+    /// those of the indices.
+    pub map_problem: Option<ScenarioProblem>,
     pub sdc_track_index: Option<i32>,
     pub objects_of_interest: Vec<i32>,
     pub tracks_to_predict: Vec<proto::RequiredPrediction>,
@@ -269,8 +276,34 @@ pub(crate) struct TrackParts {
     pub states: Vec<ObjectState>,
 }
 
+/// The values of `items` up to the first problem, and that problem.
+fn until_problem<T>(
+    items: impl IntoIterator<Item = Result<T, ScenarioProblem>>,
+) -> (Vec<T>, Option<ScenarioProblem>) {
+    let mut values = Vec::new();
+    for item in items {
+        match item {
+            Ok(value) => values.push(value),
+            Err(problem) => return (values, Some(problem)),
+        }
+    }
+    (values, None)
+}
+
 /// Converts the wire form into the model, checking enum values and indices.
 pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioProblem> {
+    let (dynamic_map_states, dynamic_problem) = until_problem(
+        wire.dynamic_map_states
+            .iter()
+            .enumerate()
+            .map(|(step, d)| dynamic_from_proto(step, d)),
+    );
+    let (map_features, feature_problem) = until_problem(
+        wire.map_features
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| feature_from_proto(i, f)),
+    );
     scenario_from_parts(ScenarioParts {
         scenario_id: wire.scenario_id,
         timestamps_seconds: wire.timestamps_seconds,
@@ -284,8 +317,9 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
                 states: t.states.iter().map(state_from_proto).collect(),
             })
             .collect(),
-        dynamic_map_states: wire.dynamic_map_states,
-        map_features: wire.map_features.into_iter().map(|f| (f, None)).collect(),
+        dynamic_map_states,
+        map_features,
+        map_problem: dynamic_problem.or(feature_problem),
         sdc_track_index: wire.sdc_track_index,
         objects_of_interest: wire.objects_of_interest,
         tracks_to_predict: wire.tracks_to_predict,
@@ -295,21 +329,9 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
     })
 }
 
-/// The points of a feature's polyline or polygon (`None` for a stop sign's one position).
-fn points_mut(kind: &mut MapFeatureKind) -> Option<&mut Vec<Point3>> {
-    match kind {
-        MapFeatureKind::Lane(lane) => Some(&mut lane.polyline_m),
-        MapFeatureKind::RoadLine { polyline_m, .. }
-        | MapFeatureKind::RoadEdge { polyline_m, .. } => Some(polyline_m),
-        MapFeatureKind::StopSign { .. } => None,
-        MapFeatureKind::Crosswalk { polygon_m }
-        | MapFeatureKind::SpeedBump { polygon_m }
-        | MapFeatureKind::Driveway { polygon_m } => Some(polygon_m),
-    }
-}
-
 /// The model of a record's parts, checking enum values and indices (tracks first, then the
-/// required predictions, the current step, the SDC, the dynamic states and the map).
+/// required predictions, the current step, the SDC, then the dynamic states' and the map's
+/// problem).
 pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, ScenarioProblem> {
     let steps = wire.timestamps_seconds.len();
     let tracks = wire
@@ -343,30 +365,19 @@ pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, Scena
             })
         })
         .collect::<Result<_, ScenarioProblem>>()?;
+    let current_time_index = index("current_time_index", wire.current_time_index, steps.max(1))?;
+    let sdc_track_index = index("sdc_track_index", wire.sdc_track_index, tracks.len().max(1))?;
+    if let Some(problem) = wire.map_problem {
+        return Err(problem);
+    }
     Ok(Scenario {
         id: wire.scenario_id.unwrap_or_default(),
-        current_time_index: index("current_time_index", wire.current_time_index, steps.max(1))?,
-        sdc_track_index: index("sdc_track_index", wire.sdc_track_index, tracks.len().max(1))?,
+        current_time_index,
+        sdc_track_index,
         timestamps_s: wire.timestamps_seconds,
-        dynamic_map_states: wire
-            .dynamic_map_states
-            .iter()
-            .enumerate()
-            .map(|(step, d)| dynamic_from_proto(step, d))
-            .collect::<Result<_, _>>()?,
+        dynamic_map_states: wire.dynamic_map_states,
         map: RoadMap {
-            features: wire
-                .map_features
-                .into_iter()
-                .enumerate()
-                .map(|(i, (f, points))| {
-                    let mut feature = feature_from_proto(i, f)?;
-                    if let (Some(points), Some(slot)) = (points, points_mut(&mut feature.kind)) {
-                        *slot = points;
-                    }
-                    Ok(feature)
-                })
-                .collect::<Result<_, _>>()?,
+            features: wire.map_features,
         },
         tracks,
         objects_of_interest: wire.objects_of_interest,

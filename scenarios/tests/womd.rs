@@ -1145,3 +1145,53 @@ fn non_finite_values_are_rejected_by_both_decoders_alike() {
     };
     assert_eq!(both(&s), Err(want.into()));
 }
+
+#[test]
+fn unknown_enum_codes_are_named_alike_by_both_decoders() {
+    use prost::Message;
+    use scenarios::proto::{self, FeatureData};
+    let Some(womd) = fixtures::womd() else {
+        return;
+    };
+    // The hand-written decoder leaves these (rare) problems to the prost path: the same
+    // problem, with the same precedence (the tracks' before the signals' before the map's).
+    let bytes = std::fs::read(fixture(&womd, "motion_data_one_scenario.tfrecord")).unwrap();
+    let good = proto::Scenario::decode(&bytes[12..bytes.len() - 4]).unwrap();
+    let lane = good
+        .map_features
+        .iter()
+        .position(|f| matches!(&f.feature_data, Some(FeatureData::Lane(l)) if !l.left_boundaries.is_empty()))
+        .unwrap();
+    let both = |s: &proto::Scenario| {
+        let bytes = s.encode_to_vec();
+        let hand = decode_scenario(&bytes).map(|s| encode_scenario(&s));
+        let prost = scenarios::decode_scenario_with_prost(&bytes).map(|s| encode_scenario(&s));
+        assert_eq!(hand, prost);
+        match hand {
+            Err(scenarios::womd::DecodeProblem::Invalid(problem)) => problem,
+            other => panic!("not an invalid scenario: {other:?}"),
+        }
+    };
+    let unknown = |field: &str, value| ScenarioProblem::UnknownEnumValue {
+        field: field.into(),
+        value,
+    };
+
+    let mut s = good.clone();
+    if let Some(FeatureData::Lane(l)) = &mut s.map_features[lane].feature_data {
+        l.left_boundaries[0].boundary_type = Some(99);
+    }
+    let boundary = format!("map_features[{lane}].lane.left_boundaries[0].boundary_type");
+    assert_eq!(both(&s), unknown(&boundary, 99));
+    s.dynamic_map_states[3].lane_states[0].state = Some(42);
+    let signal = "dynamic_map_states[3].lane_states[0].state";
+    assert_eq!(both(&s), unknown(signal, 42));
+    s.tracks[7].object_type = Some(9);
+    assert_eq!(both(&s), unknown("tracks[7].object_type", 9));
+
+    let mut s = good.clone();
+    s.map_features[lane].feature_data = None;
+    let id = s.map_features[lane].id.unwrap();
+    let want = ScenarioProblem::EmptyMapFeature { feature: lane, id };
+    assert_eq!(both(&s), want);
+}
