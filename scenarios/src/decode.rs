@@ -288,8 +288,10 @@ fn full_state(bytes: &[u8; FULL_STATE_BYTES], at: &[usize; 10], s: &mut ObjectSt
     if !(0..10).all(|field| bytes[at[field]] == STATE_KEYS[field]) || bytes[at[9] + 1] >= 0x80 {
         return false;
     }
-    let double = |field: usize| f64::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("8 bytes"));
-    let float = |field: usize| f32::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("4 bytes"));
+    let double =
+        |field: usize| f64::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("8 bytes"));
+    let float =
+        |field: usize| f32::from_le_bytes(*bytes[at[field] + 1..].first_chunk().expect("4 bytes"));
     s.center_m = [double(0), double(1), double(2)];
     s.length_m = float(3);
     s.width_m = float(4);
@@ -297,6 +299,22 @@ fn full_state(bytes: &[u8; FULL_STATE_BYTES], at: &[usize; 10], s: &mut ObjectSt
     s.heading_rad = float(6);
     s.velocity_mps = [float(7), float(8)];
     s.valid = bytes[at[9] + 1] != 0;
+    true
+}
+
+/// A state of the centre's z and the valid flag only (11 bytes, in either order), as WOMD
+/// writes an invalid one, read into `s`; false (and `s` untouched) when it is not one.
+#[inline(always)]
+fn short_state(bytes: &[u8], s: &mut ObjectState) -> bool {
+    let (z, valid) = match bytes {
+        [0x21, z @ .., 0x58, valid] | [0x58, valid, 0x21, z @ ..] if z.len() == 8 => (z, *valid),
+        _ => return false,
+    };
+    if valid >= 0x80 {
+        return false;
+    }
+    s.center_m[2] = f64::from_le_bytes(z.try_into().expect("8 bytes"));
+    s.valid = valid != 0;
     true
 }
 
@@ -309,6 +327,9 @@ fn state(mut w: Wire<'_>, s: &mut ObjectState) -> WireResult<()> {
         && (full_state(bytes, &FULL_STATE_LAYOUTS[0], s)
             || full_state(bytes, &FULL_STATE_LAYOUTS[1], s))
     {
+        return Ok(());
+    }
+    if short_state(w.rest(), s) {
         return Ok(());
     }
     while !w.done() {

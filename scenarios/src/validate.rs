@@ -121,6 +121,7 @@ pub struct LayoutMismatch {
     pub want_current: usize,
 }
 
+/// Whether every coordinate of `p` is finite.
 pub(crate) fn finite(p: &Point3) -> bool {
     p.iter().all(|v| v.is_finite())
 }
@@ -173,12 +174,12 @@ impl Scenario {
     /// state per timestamp in every track, indices in range, unique track ids, objects of
     /// interest that exist, finite values wherever a state is valid and in the map.
     pub fn validate(&self) -> Result<(), ScenarioProblem> {
-        self.validate_unchecked(Checked::default())
+        self.validate_after(Checked::default())
     }
 
     /// [`Scenario::validate`] but for the checks in `checked`, which passed already: the
     /// same outcome, the same problem first.
-    pub(crate) fn validate_unchecked(&self, checked: Checked) -> Result<(), ScenarioProblem> {
+    pub(crate) fn validate_after(&self, checked: Checked) -> Result<(), ScenarioProblem> {
         if self.id.is_empty() {
             return Err(ScenarioProblem::MissingId);
         }
@@ -251,7 +252,11 @@ impl Scenario {
                     timestamps: steps,
                 });
             }
-            let states = if states_finite { &[][..] } else { &track.states[..] };
+            let states = if states_finite {
+                &[][..]
+            } else {
+                &track.states[..]
+            };
             for (step, state) in states.iter().enumerate() {
                 if !state.valid {
                     continue;

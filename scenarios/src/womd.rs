@@ -43,7 +43,7 @@ pub fn decode_scenario(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
     };
     let checked = parts.checked;
     let scenario = scenario_from_parts(parts)?;
-    scenario.validate_unchecked(checked)?;
+    scenario.validate_after(checked)?;
     Ok(scenario)
 }
 
@@ -158,10 +158,17 @@ fn neighbors_from_proto(
         .collect()
 }
 
-fn lane_from_proto(l: proto::LaneCenter, at: impl FieldName) -> Result<LaneCenter, ScenarioProblem> {
+fn lane_from_proto(
+    l: proto::LaneCenter,
+    at: impl FieldName,
+) -> Result<LaneCenter, ScenarioProblem> {
     Ok(LaneCenter {
         speed_limit_mph: l.speed_limit_mph.unwrap_or(0.0),
-        lane_type: enum_value(|| format!("{}.lane.type", at()), l.r#type, LaneType::from_code)?,
+        lane_type: enum_value(
+            || format!("{}.lane.type", at()),
+            l.r#type,
+            LaneType::from_code,
+        )?,
         interpolating: l.interpolating.unwrap_or(false),
         polyline_m: points(&l.polyline),
         left_boundaries: boundaries_from_proto(&l.left_boundaries, || {
