@@ -1,8 +1,9 @@
 //! Throughput of WOMD I/O: TFRecord framing, `Scenario` decode and encode, GPUDrive JSON import,
-//! on the real fixtures ([`fixtures::womd_path`]: `TIPSIM_WOMD_DIR`, or `../shared/womd/`). `decode/RECORD` is the reader every command uses
-//! (one hand-written pass into the model, validated); `prost_decode/RECORD` the same through
-//! prost's messages, its reference. `benches/python/upb_decode.py` times Python protobuf (upb)
-//! on the same two records: compare in one sitting.
+//! on the real fixtures ([`fixtures::womd_path`]: `TIPSIM_WOMD_DIR`, or `../shared/womd/`).
+//! `decode/RECORD` is the reader every command uses (one hand-written pass into the model,
+//! validated); `prost_decode/RECORD` the same through prost's messages, its reference.
+//! `benches/python/upb_decode.py` times Python protobuf (upb) on the same two records: compare
+//! in one sitting.
 
 use std::hint::black_box;
 use std::path::PathBuf;
