@@ -38,8 +38,6 @@ pub(crate) enum WireProblem {
     Packed,
     /// A string that is not UTF-8.
     Utf8,
-    /// The message of this field (one decoded by prost) is malformed.
-    Message(u32),
 }
 
 impl std::fmt::Display for WireProblem {
@@ -52,7 +50,6 @@ impl std::fmt::Display for WireProblem {
             WireProblem::Group => write!(f, "an unmatched group end"),
             WireProblem::Packed => write!(f, "a packed field of a partial value"),
             WireProblem::Utf8 => write!(f, "a string that is not UTF-8"),
-            WireProblem::Message(field) => write!(f, "the message of field {field} is malformed"),
         }
     }
 }
@@ -124,17 +121,22 @@ impl<'a> Wire<'a> {
     /// The next varint, as prost reads it: at most 10 bytes, the tenth at most 1.
     #[inline(always)]
     pub(crate) fn varint(&mut self) -> WireResult<u64> {
-        // The common one-byte case first.
-        if let Some(&byte) = self.bytes.get(self.at)
-            && byte < 0x80
-        {
-            self.at += 1;
-            return Ok(u64::from(byte));
+        // The common cases first: one byte (keys, small values, a state's length), two bytes
+        // (a map point's or lane's length, most ids).
+        match self.rest() {
+            [low, ..] if *low < 0x80 => {
+                self.at += 1;
+                Ok(u64::from(*low))
+            }
+            [low, high, ..] if *high < 0x80 => {
+                self.at += 2;
+                Ok(u64::from(low & 0x7f) | u64::from(*high) << 7)
+            }
+            _ => self.long_varint(),
         }
-        self.long_varint()
     }
 
-    /// A varint of two bytes or more.
+    /// A varint of three bytes or more, or one that runs past the end.
     #[inline(never)]
     fn long_varint(&mut self) -> WireResult<u64> {
         let start = self.at;

@@ -8,7 +8,7 @@ use crate::model::{
     RoadLineType, RoadMap, Scenario, SensorPayloads, SignalState, Track, TrafficSignalLaneState,
 };
 use crate::proto;
-use crate::validate::ScenarioProblem;
+use crate::validate::{Checked, ScenarioProblem};
 
 /// Why a record's bytes are not a usable scenario.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -37,8 +37,13 @@ pub fn decode_scenario(bytes: &[u8]) -> Result<Scenario, DecodeProblem> {
         problem: e.problem.to_string(),
         offset: e.offset,
     })?;
+    let Some(parts) = parts else {
+        // A problem the hand decoder leaves to prost's path, to name it alike.
+        return decode_scenario_with_prost(bytes);
+    };
+    let checked = parts.checked;
     let scenario = scenario_from_parts(parts)?;
-    scenario.validate()?;
+    scenario.validate_after(checked)?;
     Ok(scenario)
 }
 
@@ -104,9 +109,15 @@ fn state_from_proto(s: &proto::ObjectState) -> ObjectState {
     }
 }
 
+/// A field's name in an error, built only when there is an error (a record has thousands of
+/// fields that could be named, and formatting each name up front costs more than the rest).
+trait FieldName: Fn() -> String + Copy {}
+
+impl<F: Fn() -> String + Copy> FieldName for F {}
+
 fn boundary_from_proto(
     b: &proto::BoundarySegment,
-    field: impl Fn() -> String,
+    field: impl FnOnce() -> String,
 ) -> Result<BoundarySegment, ScenarioProblem> {
     Ok(BoundarySegment {
         lane_start_index: b.lane_start_index.unwrap_or(0),
@@ -118,17 +129,17 @@ fn boundary_from_proto(
 
 fn boundaries_from_proto(
     bs: &[proto::BoundarySegment],
-    field: &str,
+    field: impl FieldName,
 ) -> Result<Vec<BoundarySegment>, ScenarioProblem> {
     bs.iter()
         .enumerate()
-        .map(|(i, b)| boundary_from_proto(b, || format!("{field}[{i}].boundary_type")))
+        .map(|(i, b)| boundary_from_proto(b, || format!("{}[{i}].boundary_type", field())))
         .collect()
 }
 
 fn neighbors_from_proto(
     ns: &[proto::LaneNeighbor],
-    field: &str,
+    field: impl FieldName,
 ) -> Result<Vec<LaneNeighbor>, ScenarioProblem> {
     ns.iter()
         .enumerate()
@@ -139,51 +150,53 @@ fn neighbors_from_proto(
                 self_end_index: n.self_end_index.unwrap_or(0),
                 neighbor_start_index: n.neighbor_start_index.unwrap_or(0),
                 neighbor_end_index: n.neighbor_end_index.unwrap_or(0),
-                boundaries: boundaries_from_proto(
-                    &n.boundaries,
-                    &format!("{field}[{i}].boundaries"),
-                )?,
+                boundaries: boundaries_from_proto(&n.boundaries, || {
+                    format!("{}[{i}].boundaries", field())
+                })?,
             })
         })
         .collect()
 }
 
-fn lane_from_proto(l: &proto::LaneCenter, at: &str) -> Result<LaneCenter, ScenarioProblem> {
+fn lane_from_proto(
+    l: proto::LaneCenter,
+    at: impl FieldName,
+) -> Result<LaneCenter, ScenarioProblem> {
     Ok(LaneCenter {
         speed_limit_mph: l.speed_limit_mph.unwrap_or(0.0),
-        lane_type: enum_value(|| format!("{at}.lane.type"), l.r#type, LaneType::from_code)?,
+        lane_type: enum_value(
+            || format!("{}.lane.type", at()),
+            l.r#type,
+            LaneType::from_code,
+        )?,
         interpolating: l.interpolating.unwrap_or(false),
         polyline_m: points(&l.polyline),
-        entry_lanes: l.entry_lanes.clone(),
-        exit_lanes: l.exit_lanes.clone(),
-        left_boundaries: boundaries_from_proto(
-            &l.left_boundaries,
-            &format!("{at}.lane.left_boundaries"),
-        )?,
-        right_boundaries: boundaries_from_proto(
-            &l.right_boundaries,
-            &format!("{at}.lane.right_boundaries"),
-        )?,
-        left_neighbors: neighbors_from_proto(
-            &l.left_neighbors,
-            &format!("{at}.lane.left_neighbors"),
-        )?,
-        right_neighbors: neighbors_from_proto(
-            &l.right_neighbors,
-            &format!("{at}.lane.right_neighbors"),
-        )?,
+        left_boundaries: boundaries_from_proto(&l.left_boundaries, || {
+            format!("{}.lane.left_boundaries", at())
+        })?,
+        right_boundaries: boundaries_from_proto(&l.right_boundaries, || {
+            format!("{}.lane.right_boundaries", at())
+        })?,
+        left_neighbors: neighbors_from_proto(&l.left_neighbors, || {
+            format!("{}.lane.left_neighbors", at())
+        })?,
+        right_neighbors: neighbors_from_proto(&l.right_neighbors, || {
+            format!("{}.lane.right_neighbors", at())
+        })?,
+        entry_lanes: l.entry_lanes,
+        exit_lanes: l.exit_lanes,
     })
 }
 
-fn feature_from_proto(index: usize, f: &proto::MapFeature) -> Result<MapFeature, ScenarioProblem> {
+fn feature_from_proto(index: usize, f: proto::MapFeature) -> Result<MapFeature, ScenarioProblem> {
     let id = f.id.unwrap_or(0);
-    let at = format!("map_features[{index}]");
-    let kind = match &f.feature_data {
+    let at = || format!("map_features[{index}]");
+    let kind = match f.feature_data {
         None => return Err(ScenarioProblem::EmptyMapFeature { feature: index, id }),
-        Some(proto::FeatureData::Lane(l)) => MapFeatureKind::Lane(lane_from_proto(l, &at)?),
+        Some(proto::FeatureData::Lane(l)) => MapFeatureKind::Lane(lane_from_proto(l, at)?),
         Some(proto::FeatureData::RoadLine(l)) => MapFeatureKind::RoadLine {
             line_type: enum_value(
-                || format!("{at}.road_line.type"),
+                || format!("{}.road_line.type", at()),
                 l.r#type,
                 RoadLineType::from_code,
             )?,
@@ -191,14 +204,14 @@ fn feature_from_proto(index: usize, f: &proto::MapFeature) -> Result<MapFeature,
         },
         Some(proto::FeatureData::RoadEdge(e)) => MapFeatureKind::RoadEdge {
             edge_type: enum_value(
-                || format!("{at}.road_edge.type"),
+                || format!("{}.road_edge.type", at()),
                 e.r#type,
                 RoadEdgeType::from_code,
             )?,
             polyline_m: points(&e.polyline),
         },
         Some(proto::FeatureData::StopSign(s)) => MapFeatureKind::StopSign {
-            lanes: s.lane.clone(),
+            lanes: s.lane,
             position_m: s.position.as_ref().map(point).unwrap_or_default(),
         },
         Some(proto::FeatureData::Crosswalk(p)) => MapFeatureKind::Crosswalk {
@@ -237,24 +250,29 @@ fn dynamic_from_proto(
     Ok(DynamicMapState { lane_states })
 }
 
-/// A `Scenario` record as read off the wire, before its enums and indices are checked: what
-/// both decoders ([`scenario_from_proto`] from prost's messages, [`crate::decode`] by hand)
-/// hand to [`scenario_from_parts`], so that the model and its errors come from one place.
+/// A `Scenario` record as read off the wire, before its indices and track and prediction
+/// enums are checked: what both decoders ([`scenario_from_proto`] from prost's messages,
+/// [`crate::decode`] by hand) hand to [`scenario_from_parts`], so that the model and its
+/// errors come from one place.
 #[derive(Debug, Default)]
 pub(crate) struct ScenarioParts {
     pub scenario_id: Option<String>,
     pub timestamps_seconds: Vec<f64>,
     pub current_time_index: Option<i32>,
     pub tracks: Vec<TrackParts>,
-    pub dynamic_map_states: Vec<proto::DynamicMapState>,
-    /// Each feature's message and, from the hand decoder, its points (its message then holds
-    /// none); `None`: the points are in the message.
-    pub map_features: Vec<(proto::MapFeature, Option<Vec<Point3>>)>,
+    pub dynamic_map_states: Vec<DynamicMapState>,
+    pub map_features: Vec<MapFeature>,
+    /// The first problem of the dynamic map states, else of the map features (an enum code
+    /// the schema lacks, a feature without data), which [`scenario_from_parts`] reports after
+    /// those of the indices.
+    pub map_problem: Option<ScenarioProblem>,
     pub sdc_track_index: Option<i32>,
     pub objects_of_interest: Vec<i32>,
     pub tracks_to_predict: Vec<proto::RequiredPrediction>,
     pub compressed_frame_laser_data: Vec<Vec<u8>>,
     pub frame_camera_tokens: Vec<Vec<u8>>,
+    /// The validation checks made while reading (none from prost's messages).
+    pub checked: Checked,
 }
 
 /// A track as read off the wire: its id, its object type's code and its states.
@@ -265,8 +283,34 @@ pub(crate) struct TrackParts {
     pub states: Vec<ObjectState>,
 }
 
+/// The values of `items` up to the first problem, and that problem.
+fn until_problem<T>(
+    items: impl IntoIterator<Item = Result<T, ScenarioProblem>>,
+) -> (Vec<T>, Option<ScenarioProblem>) {
+    let mut values = Vec::new();
+    for item in items {
+        match item {
+            Ok(value) => values.push(value),
+            Err(problem) => return (values, Some(problem)),
+        }
+    }
+    (values, None)
+}
+
 /// Converts the wire form into the model, checking enum values and indices.
 pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioProblem> {
+    let (dynamic_map_states, dynamic_problem) = until_problem(
+        wire.dynamic_map_states
+            .iter()
+            .enumerate()
+            .map(|(step, d)| dynamic_from_proto(step, d)),
+    );
+    let (map_features, feature_problem) = until_problem(
+        wire.map_features
+            .into_iter()
+            .enumerate()
+            .map(|(i, f)| feature_from_proto(i, f)),
+    );
     scenario_from_parts(ScenarioParts {
         scenario_id: wire.scenario_id,
         timestamps_seconds: wire.timestamps_seconds,
@@ -280,31 +324,21 @@ pub fn scenario_from_proto(wire: proto::Scenario) -> Result<Scenario, ScenarioPr
                 states: t.states.iter().map(state_from_proto).collect(),
             })
             .collect(),
-        dynamic_map_states: wire.dynamic_map_states,
-        map_features: wire.map_features.into_iter().map(|f| (f, None)).collect(),
+        dynamic_map_states,
+        map_features,
+        map_problem: dynamic_problem.or(feature_problem),
         sdc_track_index: wire.sdc_track_index,
         objects_of_interest: wire.objects_of_interest,
         tracks_to_predict: wire.tracks_to_predict,
         compressed_frame_laser_data: wire.compressed_frame_laser_data,
         frame_camera_tokens: wire.frame_camera_tokens,
+        checked: Checked::default(),
     })
 }
 
-/// The points of a feature's polyline or polygon (`None` for a stop sign's one position).
-fn points_mut(kind: &mut MapFeatureKind) -> Option<&mut Vec<Point3>> {
-    match kind {
-        MapFeatureKind::Lane(lane) => Some(&mut lane.polyline_m),
-        MapFeatureKind::RoadLine { polyline_m, .. }
-        | MapFeatureKind::RoadEdge { polyline_m, .. } => Some(polyline_m),
-        MapFeatureKind::StopSign { .. } => None,
-        MapFeatureKind::Crosswalk { polygon_m }
-        | MapFeatureKind::SpeedBump { polygon_m }
-        | MapFeatureKind::Driveway { polygon_m } => Some(polygon_m),
-    }
-}
-
 /// The model of a record's parts, checking enum values and indices (tracks first, then the
-/// required predictions, the current step, the SDC, the dynamic states and the map).
+/// required predictions, the current step, the SDC, then the dynamic states' and the map's
+/// problem).
 pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, ScenarioProblem> {
     let steps = wire.timestamps_seconds.len();
     let tracks = wire
@@ -338,30 +372,19 @@ pub(crate) fn scenario_from_parts(wire: ScenarioParts) -> Result<Scenario, Scena
             })
         })
         .collect::<Result<_, ScenarioProblem>>()?;
+    let current_time_index = index("current_time_index", wire.current_time_index, steps.max(1))?;
+    let sdc_track_index = index("sdc_track_index", wire.sdc_track_index, tracks.len().max(1))?;
+    if let Some(problem) = wire.map_problem {
+        return Err(problem);
+    }
     Ok(Scenario {
         id: wire.scenario_id.unwrap_or_default(),
-        current_time_index: index("current_time_index", wire.current_time_index, steps.max(1))?,
-        sdc_track_index: index("sdc_track_index", wire.sdc_track_index, tracks.len().max(1))?,
+        current_time_index,
+        sdc_track_index,
         timestamps_s: wire.timestamps_seconds,
-        dynamic_map_states: wire
-            .dynamic_map_states
-            .iter()
-            .enumerate()
-            .map(|(step, d)| dynamic_from_proto(step, d))
-            .collect::<Result<_, _>>()?,
+        dynamic_map_states: wire.dynamic_map_states,
         map: RoadMap {
-            features: wire
-                .map_features
-                .into_iter()
-                .enumerate()
-                .map(|(i, (f, points))| {
-                    let mut feature = feature_from_proto(i, &f)?;
-                    if let (Some(points), Some(slot)) = (points, points_mut(&mut feature.kind)) {
-                        *slot = points;
-                    }
-                    Ok(feature)
-                })
-                .collect::<Result<_, _>>()?,
+            features: wire.map_features,
         },
         tracks,
         objects_of_interest: wire.objects_of_interest,
