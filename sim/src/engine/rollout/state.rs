@@ -161,12 +161,47 @@ impl<'a> World<'a> {
         lateral_slope: f32,
         segment: &mut usize,
     ) -> EgoPose {
-        let (c, h) = self.route.point_and_heading_at(s_m, segment);
-        let (sin, cos) = h.sin_cos();
+        self.route_point_from(s_m, segment)
+            .offset(lateral_m, lateral_slope)
+    }
+
+    /// The route's centre point and heading at progress `s_m`, the segment found from
+    /// `segment` on: what every pose at that progress shares, whatever its offset.
+    pub fn route_point_from(&self, s_m: f32, segment: &mut usize) -> RoutePoint {
+        let (xy_m, heading_rad) = self.route.point_and_heading_at(s_m, segment);
+        let (sin, cos) = heading_rad.sin_cos();
+        RoutePoint {
+            s_m,
+            xy_m,
+            heading_rad,
+            sin,
+            cos,
+        }
+    }
+}
+
+/// A point on the ego's route centre line, with its heading's sine and cosine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RoutePoint {
+    /// Progress along the route, m.
+    pub s_m: f32,
+    /// The centre line's point, case frame, m.
+    pub xy_m: [f32; 2],
+    /// The route's heading there, rad.
+    pub heading_rad: f32,
+    sin: f32,
+    cos: f32,
+}
+
+impl RoutePoint {
+    /// The ego's pose `lateral_m` to the left of this point (across the route's heading), its
+    /// offset changing by `lateral_slope` per metre: heading turned by `atan(lateral_slope)`.
+    pub fn offset(&self, lateral_m: f32, lateral_slope: f32) -> EgoPose {
+        let c = self.xy_m;
         EgoPose {
-            xy_m: [c[0] - sin * lateral_m, c[1] + cos * lateral_m],
-            heading_rad: h + lateral_slope.atan(),
-            route_s_m: s_m,
+            xy_m: [c[0] - self.sin * lateral_m, c[1] + self.cos * lateral_m],
+            heading_rad: self.heading_rad + lateral_slope.atan(),
+            route_s_m: self.s_m,
             lateral_m,
             lateral_slope,
         }

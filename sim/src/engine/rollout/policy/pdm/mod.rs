@@ -40,7 +40,7 @@ use crate::Result;
 use crate::engine::rollout::forecaster::Forecaster;
 use crate::engine::rollout::history::Replan;
 use crate::engine::rollout::pose::EgoPose;
-use crate::engine::rollout::state::{SimState, World};
+use crate::engine::rollout::state::{RoutePoint, SimState, World};
 
 /// Target speeds, fractions of the route's speed: the stop, then PDM's
 /// `speed_limit_fraction: [0.2, 0.4, 0.6, 0.8, 1.0]`.
@@ -106,16 +106,14 @@ fn shift_at(d0: f32, d1: f32, target: f32, length: f32, x: f32) -> (f32, f32) {
     (value, du / length)
 }
 
-/// One proposal: IDM (or the stop, `fraction` 0) along the route from the ego's state towards
-/// `fraction` of the route's speed, shifting towards `offset_m` off it.
-fn unroll(world: &World, state: &SimState, fraction: f32, offset_m: f32) -> Vec<EgoPose> {
+/// The route points of the proposals at `fraction` of the route's speed, one per step: IDM
+/// (or the stop, `fraction` 0) along the route from the ego's state. Every lateral offset at
+/// that speed shares them ([`offset_poses`]).
+fn route_points(world: &World, state: &SimState, fraction: f32) -> Vec<RoutePoint> {
     let p = IdmParams::pdm();
     let dt = world.case.step_s;
-    let ego = &state.ego;
-    let (mut s, mut v) = (ego.route_s_m, ego.speed_mps(dt));
+    let (mut s, mut v) = (state.ego.route_s_m, state.ego.speed_mps(dt));
     let target = fraction * world.route_speed_mps;
-    let length = LATERAL_SHIFT_S * v.max(1.0);
-    let s0 = s;
     let mut segment = usize::MAX;
     (0..world.steps)
         .map(|_| {
@@ -125,8 +123,33 @@ fn unroll(world: &World, state: &SimState, fraction: f32, offset_m: f32) -> Vec<
                 p.accel_mps2(v, target, None)
             };
             integrate(&mut s, &mut v, a, dt);
-            let (d, slope) = shift_at(ego.lateral_m, ego.lateral_slope, offset_m, length, s - s0);
-            world.route_pose_from(s, d, slope, &mut segment)
+            world.route_point_from(s, &mut segment)
+        })
+        .collect()
+}
+
+/// One proposal's poses along `points` ([`route_points`]), shifting from the ego's offset
+/// towards `offset_m` off the route over [`LATERAL_SHIFT_S`] of travel at its speed now.
+fn offset_poses(
+    world: &World,
+    state: &SimState,
+    points: &[RoutePoint],
+    offset_m: f32,
+) -> Vec<EgoPose> {
+    let ego = &state.ego;
+    let length = LATERAL_SHIFT_S * ego.speed_mps(world.case.step_s).max(1.0);
+    let s0 = ego.route_s_m;
+    points
+        .iter()
+        .map(|q| {
+            let (d, slope) = shift_at(
+                ego.lateral_m,
+                ego.lateral_slope,
+                offset_m,
+                length,
+                q.s_m - s0,
+            );
+            q.offset(d, slope)
         })
         .collect()
 }
@@ -154,10 +177,11 @@ pub fn proposals(world: &World, state: &SimState) -> Vec<Candidate> {
         Some(l) if l.covers(state.ego.xy_m, radius) => LATERAL_OFFSETS_M.len(),
         _ => 1,
     };
+    let points = SPEED_FRACTIONS.map(|fraction| route_points(world, state, fraction));
     let mut out = Vec::with_capacity(offsets * SPEED_FRACTIONS.len());
     for (o, &offset_m) in LATERAL_OFFSETS_M.iter().enumerate().take(offsets) {
-        for (f, &fraction) in SPEED_FRACTIONS.iter().enumerate() {
-            let poses = unroll(world, state, fraction, offset_m);
+        for (f, points) in points.iter().enumerate() {
+            let poses = offset_poses(world, state, points, offset_m);
             out.push(Candidate {
                 label: LABELS[o][f],
                 plan: Plan {
