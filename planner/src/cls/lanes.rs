@@ -157,8 +157,8 @@ impl LaneArea {
         }
         let columns = (((hi[0] - lo[0]) / CELL_M).ceil() as usize).max(1);
         let rows = (((hi[1] - lo[1]) / CELL_M).ceil() as usize).max(1);
-        let mut cells = vec![Vec::new(); columns * rows];
-        for (i, s) in segments.iter().enumerate() {
+        // The cells each segment's band reaches, in the segments' order.
+        let reached = |s: &LaneSegment| {
             let c0 = ((s.a[0].min(s.b[0]) - reach - lo[0]) / CELL_M)
                 .floor()
                 .max(0.0) as usize;
@@ -167,22 +167,36 @@ impl LaneArea {
                 .floor()
                 .max(0.0) as usize;
             let r1 = ((s.a[1].max(s.b[1]) + reach - lo[1]) / CELL_M).floor() as usize;
-            for r in r0..=r1.min(rows - 1) {
-                for c in c0..=c1.min(columns - 1) {
-                    cells[r * columns + c].push(i);
-                }
+            (r0..=r1.min(rows - 1))
+                .flat_map(move |r| (c0..=c1.min(columns - 1)).map(move |c| r * columns + c))
+        };
+        // A counting sort: each cell's segments in the segments' order, without a vector per
+        // cell.
+        let mut cell_start = vec![0u32; columns * rows + 1];
+        for s in &segments {
+            for cell in reached(s) {
+                cell_start[cell + 1] += 1;
             }
         }
-        let mut cell_start = Vec::with_capacity(cells.len() + 1);
-        let mut items = Vec::new();
-        for cell in &cells {
-            cell_start.push(items.len() as u32);
-            items.extend(cell.iter().map(|&i| CellSegment {
-                segment: PreparedSegment::new(segments[i].a, segments[i].b),
-                feature: segments[i].feature,
-            }));
+        for i in 0..columns * rows {
+            cell_start[i + 1] += cell_start[i];
         }
-        cell_start.push(items.len() as u32);
+        let mut filled: Vec<u32> = cell_start[..columns * rows].to_vec();
+        let placeholder = CellSegment {
+            segment: PreparedSegment::new(segments[0].a, segments[0].b),
+            feature: segments[0].feature,
+        };
+        let mut items = vec![placeholder; cell_start[columns * rows] as usize];
+        for s in &segments {
+            let prepared = CellSegment {
+                segment: PreparedSegment::new(s.a, s.b),
+                feature: s.feature,
+            };
+            for cell in reached(s) {
+                items[filled[cell] as usize] = prepared;
+                filled[cell] += 1;
+            }
+        }
         Some(Self {
             cell_start,
             items,
@@ -287,14 +301,14 @@ impl LaneArea {
             .any(|s| s.segment.distance2(p) <= drivable2)
     }
 
-    /// Whether `body`'s centre lies in a lane band that runs its way: at once where the band
-    /// that holds its fine cell does, else from the cell's segments.
-    fn with_traffic(&self, body: &OrientedBox<f32>) -> bool {
+    /// Whether `body`'s centre lies in a lane band that runs its way (`heading`: its heading's
+    /// cosine and sine): at once where the band that holds its fine cell does, else from the
+    /// cell's segments.
+    fn with_traffic(&self, body: &OrientedBox<f32>, heading: [f32; 2]) -> bool {
         let Some((i, f)) = self.located(body.centre_m) else {
             return false;
         };
         let half2 = LANE_HALF_WIDTH_M * LANE_HALF_WIDTH_M;
-        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
         let items = self.cell_items(i);
         let lane = self.fine_cell(i, f) & FINE_LANE;
         if lane > 0 && dot(items[lane as usize - 1].segment.direction(), heading) > 0.0 {
@@ -345,10 +359,14 @@ impl LaneArea {
         if !self.covers(body.centre_m, body.radius_m()) {
             return Road::default();
         }
+        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
         Road {
             covered: true,
-            off_road: !body.corners_m().iter().all(|&p| self.drivable_at(p)),
-            oncoming: !self.with_traffic(body),
+            off_road: !body
+                .corners_along(heading)
+                .iter()
+                .all(|&p| self.drivable_at(p)),
+            oncoming: !self.with_traffic(body, heading),
         }
     }
 

@@ -100,8 +100,14 @@ impl<F: Real> OrientedBox<F> {
     /// The corners, counter-clockwise from the front left (front left, rear left, rear right,
     /// front right), m.
     pub fn corners_m(&self) -> [Vec2<F>; 4] {
+        self.corners_along([self.heading_rad.cos(), self.heading_rad.sin()])
+    }
+
+    /// [`OrientedBox::corners_m`] from `direction_m`, the heading's cosine and sine (for a
+    /// caller that needs them too).
+    pub fn corners_along(&self, direction_m: Vec2<F>) -> [Vec2<F>; 4] {
         let [hl, hw] = self.half_m;
-        let (s, c) = (self.heading_rad.sin(), self.heading_rad.cos());
+        let [c, s] = direction_m;
         [[hl, hw], [-hl, hw], [-hl, -hw], [hl, -hw]].map(|[a, b]| {
             [
                 self.centre_m[0] + c * a - s * b,
