@@ -79,9 +79,84 @@ fn fit_weights(window: usize, order: usize, deriv: usize, at: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The weights of [`savgol`] for a signal of `n` points: per output, where its window starts
-/// and the window's weights (unit spacing).
-type Plan = Vec<(usize, std::rc::Rc<Vec<f64>>)>;
+/// The weights of [`savgol`] for a signal of `n` points (unit spacing): the first and last
+/// `window / 2` outputs each have their own (from the polynomial of the first or last window),
+/// the interior outputs share one window placed `lead` steps before each.
+struct Plan {
+    window: usize,
+    /// Per edge output: its index, where its window starts, its weights.
+    edges: Vec<(usize, usize, Vec<f64>)>,
+    /// The interior outputs, `interior.start..interior.end`.
+    interior: std::ops::Range<usize>,
+    /// How far before its output an interior window starts.
+    lead: usize,
+    /// The interior window's weights.
+    weights: Vec<f64>,
+}
+
+impl Plan {
+    fn new(n: usize, window: usize, order: usize, deriv: usize) -> Self {
+        let half = window / 2;
+        // Interior: the window starts `half` before (odd) or `half - 1` before (even), centred
+        // on the output or half a step before it, as scipy's convolution is.
+        let (lead, centre) = if window % 2 == 1 {
+            (half, half as f64)
+        } else {
+            (half - 1, half as f64 - 0.5)
+        };
+        let last = n - window;
+        let edges = (0..half)
+            .map(|i| (i, 0, fit_weights(window, order, deriv, i as f64)))
+            .chain((n - half..n).map(|i| {
+                let at = (i - last) as f64;
+                (i, last, fit_weights(window, order, deriv, at))
+            }))
+            .collect();
+        Self {
+            window,
+            edges,
+            interior: half..n - half,
+            lead,
+            weights: fit_weights(window, order, deriv, centre),
+        }
+    }
+
+    /// The filtered `y` into `out`, each output divided by `scale`. Each output is its
+    /// products summed in the window's order, the interior ones computed side by side (the
+    /// same sums, in the same order: `sum` starts at -0.0, which the first product replaces
+    /// exactly).
+    fn apply(&self, y: &[f64], scale: f64, out: &mut [f64]) {
+        let window = self.window;
+        for (i, start, w) in &self.edges {
+            out[*i] = w
+                .iter()
+                .zip(&y[*start..*start + window])
+                .map(|(a, b)| a * b)
+                .sum::<f64>()
+                / scale;
+        }
+        let range = self.interior.clone();
+        if range.is_empty() {
+            return;
+        }
+        let first = range.start - self.lead;
+        let acc = &mut out[range.clone()];
+        let w = &self.weights;
+        let ys = &y[first..first + acc.len()];
+        for (a, yk) in acc.iter_mut().zip(ys) {
+            *a = w[0] * yk;
+        }
+        for (j, wj) in w.iter().enumerate().skip(1) {
+            let ys = &y[first + j..first + j + acc.len()];
+            for (a, yk) in acc.iter_mut().zip(ys) {
+                *a += wj * yk;
+            }
+        }
+        for a in acc.iter_mut() {
+            *a /= scale;
+        }
+    }
+}
 
 /// [`savgol`]'s weights for a signal of `n` points (`window <= n`, `order < window`): every
 /// rollout and proposal has one of a few lengths, so they are computed once per thread.
@@ -101,31 +176,7 @@ fn savgol_plan(n: usize, window: usize, order: usize, deriv: usize) -> std::rc::
     }) {
         return p;
     }
-    let half = window / 2;
-    // Interior: the window starts `half` before (odd) or `half - 1` before (even), centred on
-    // the output or half a step before it, as scipy's convolution is.
-    let (lead, centre) = if window % 2 == 1 {
-        (half, half as f64)
-    } else {
-        (half - 1, half as f64 - 0.5)
-    };
-    let interior = Rc::new(fit_weights(window, order, deriv, centre));
-    let last = n - window;
-    let plan: Plan = (0..n)
-        .map(|i| {
-            if i < half {
-                (0, Rc::new(fit_weights(window, order, deriv, i as f64)))
-            } else if i >= n - half {
-                (
-                    last,
-                    Rc::new(fit_weights(window, order, deriv, (i - last) as f64)),
-                )
-            } else {
-                (i - lead, interior.clone())
-            }
-        })
-        .collect();
-    let plan = Rc::new(plan);
+    let plan = Rc::new(Plan::new(n, window, order, deriv));
     PLANS.with(|c| c.borrow_mut().push((key, plan.clone())));
     plan
 }
@@ -139,20 +190,13 @@ fn savgol_plan(n: usize, window: usize, order: usize, deriv: usize) -> std::rc::
 pub fn savgol(y: &[f64], window: usize, order: usize, deriv: usize, delta_s: f64) -> Vec<f64> {
     let n = y.len();
     let window = window.min(n);
+    let mut out = vec![0.0; n];
     if n == 0 || window <= order || deriv > order {
-        return vec![0.0; n];
+        return out;
     }
     let scale = delta_s.powi(deriv as i32);
-    savgol_plan(n, window, order, deriv)
-        .iter()
-        .map(|(start, w)| {
-            w.iter()
-                .zip(&y[*start..*start + window])
-                .map(|(a, b)| a * b)
-                .sum::<f64>()
-                / scale
-        })
-        .collect()
+    savgol_plan(n, window, order, deriv).apply(y, scale, &mut out);
+    out
 }
 
 /// Headings made continuous: each step's difference brought into [-pi, pi] (nuPlan's
@@ -270,6 +314,78 @@ mod tests {
         let c: Vec<f64> = (0..20).map(|t| (t * t * t) as f64).collect();
         let d2 = savgol(&c, 15, 3, 2, 1.0);
         close(&d2, &(0..20).map(|t| 6.0 * t as f64).collect::<Vec<_>>());
+    }
+
+    /// [`savgol`] one output at a time: each window's weights from [`fit_weights`] at the
+    /// output's position, their products summed in order (the filter before its interior was
+    /// computed side by side).
+    fn savgol_per_output(
+        y: &[f64],
+        window: usize,
+        order: usize,
+        deriv: usize,
+        dt: f64,
+    ) -> Vec<f64> {
+        let n = y.len();
+        let half = window / 2;
+        let (lead, centre) = if window % 2 == 1 {
+            (half, half as f64)
+        } else {
+            (half - 1, half as f64 - 0.5)
+        };
+        let last = n - window;
+        (0..n)
+            .map(|i| {
+                let (start, w) = if i < half {
+                    (0, fit_weights(window, order, deriv, i as f64))
+                } else if i >= n - half {
+                    (last, fit_weights(window, order, deriv, (i - last) as f64))
+                } else {
+                    (i - lead, fit_weights(window, order, deriv, centre))
+                };
+                w.iter()
+                    .zip(&y[start..start + window])
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>()
+                    / dt.powi(deriv as i32)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn savgol_side_by_side_is_the_per_output_sum_bit_for_bit() {
+        // A speed-like signal with noise from a fixed xorshift, and zeros (whose signs the
+        // side-by-side sums must keep too: `sum` starts at -0.0), at the comfort filters' windows and orders and
+        // the lengths a proposal (41) and a rollout (81) have, and a window of the signal.
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        let mut noise = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [8, 15, 16, 41, 81] {
+            let y: Vec<f64> = (0..n)
+                .map(|k| {
+                    if k % 7 == 3 {
+                        -0.0
+                    } else {
+                        10.0 + 0.3 * k as f64 + noise()
+                    }
+                })
+                .collect();
+            for (window, order, deriv) in [(8, 2, 1), (15, 2, 1), (15, 3, 2), (5, 2, 0)] {
+                let window = window.min(n);
+                let fast = savgol(&y, window, order, deriv, 0.1);
+                let slow = savgol_per_output(&y, window, order, deriv, 0.1);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&fast),
+                    bits(&slow),
+                    "n {n} window {window} order {order}"
+                );
+            }
+        }
     }
 
     #[test]
