@@ -66,36 +66,47 @@ macro_rules! real {
             const INFINITY: Self = <$t>::INFINITY;
             const NEG_INFINITY: Self = <$t>::NEG_INFINITY;
 
+            #[inline]
             fn abs(self) -> Self {
                 <$t>::abs(self)
             }
+            #[inline]
             fn sqrt(self) -> Self {
                 <$t>::sqrt(self)
             }
+            #[inline]
             fn hypot(self, y: Self) -> Self {
                 <$t>::hypot(self, y)
             }
+            #[inline]
             fn min(self, other: Self) -> Self {
                 <$t>::min(self, other)
             }
+            #[inline]
             fn max(self, other: Self) -> Self {
                 <$t>::max(self, other)
             }
+            #[inline]
             fn clamp(self, lo: Self, hi: Self) -> Self {
                 <$t>::clamp(self, lo, hi)
             }
+            #[inline]
             fn cos(self) -> Self {
                 <$t>::cos(self)
             }
+            #[inline]
             fn sin(self) -> Self {
                 <$t>::sin(self)
             }
+            #[inline]
             fn to_f32(self) -> f32 {
                 self as f32
             }
+            #[inline]
             fn from_f32(x: f32) -> Self {
                 Self::from(x)
             }
+            #[inline]
             fn parry_origin(first_centre_m: [Self; 2]) -> [Self; 2] {
                 let origin: fn([Self; 2]) -> [Self; 2] = $origin;
                 origin(first_centre_m)
