@@ -18,7 +18,7 @@ use super::metrics::RolloutMetrics;
 use super::policy::forecasts::intent_of;
 use super::policy::{Candidate, PolicyMemory, act, paper, pdm};
 use super::results::{ClosedLoopResults, Rollout, RolloutRecord};
-use super::score::rollout_score;
+use super::score::at_fault_collision;
 use super::settings::{OthersMode, PlannerKind, RolloutSettings};
 use super::state::{OtherAgent, SimState, World};
 use crate::engine::dataset::CaseSet;
@@ -102,15 +102,9 @@ fn unavoidable(world: &World, start: &SimState) -> Result<bool> {
         PlannerKind::Paper => paper::candidates(world, start)?.candidates,
         PlannerKind::Pdm => pdm::proposals(world, start),
     };
-    let case = world.case;
-    let speed0 = f64::from(case.ego.current_speed_mps(case.current, case.step_s));
-    let reference: f64 = (0..world.steps)
-        .map(|k| f64::from(world.reference_step(k)))
-        .sum();
-    Ok(candidates.iter().all(|c| {
-        let history = held(world, start, c);
-        rollout_score(world, &history, speed0, reference).at_fault_collision
-    }))
+    Ok(candidates
+        .iter()
+        .all(|c| at_fault_collision(world, &held(world, start, c))))
 }
 
 /// The rollout of `world` from `start` with `forecaster`.

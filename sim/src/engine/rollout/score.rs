@@ -63,6 +63,93 @@ fn body(history: &RolloutHistory, agent: usize, t: usize) -> Option<OrientedBox<
     history.frames[t].poses[agent].map(|p| p.body(half))
 }
 
+/// The ego at frame `t` of the history, with its speed.
+fn ego_mover(history: &RolloutHistory, t: usize) -> Option<Mover> {
+    body(history, EGO, t).map(|b| Mover {
+        body: b,
+        speed_mps: speed_at(history, EGO, t),
+    })
+}
+
+/// The ego's collisions in a history: the first overlap with each agent.
+struct Collisions {
+    /// Per agent, the frame of its first overlap with the ego.
+    collided_at: Vec<Option<usize>>,
+    /// The classes of the agents hit at fault, and the frames.
+    at_fault: Vec<TrackClass>,
+    at_fault_steps: Vec<usize>,
+    /// The first collision's frame and kind.
+    first: Option<(usize, CollisionType)>,
+    /// The smallest signed box distance, m (infinite unless asked for).
+    min_box: f32,
+}
+
+/// The ego's collisions over the simulated frames of `history`; `off_lane(t)`: whether the
+/// ego is in several lanes or off the road at frame `t` (read only at a collision);
+/// `with_min_box`: whether to measure the closest approach too.
+fn collisions(
+    history: &RolloutHistory,
+    off_lane: impl Fn(usize) -> bool,
+    with_min_box: bool,
+) -> Collisions {
+    let agents = history.agents.len();
+    let mut c = Collisions {
+        collided_at: vec![None; agents],
+        at_fault: Vec::new(),
+        at_fault_steps: Vec::new(),
+        first: None,
+        min_box: f32::INFINITY,
+    };
+    for t in 1..history.frames.len() {
+        let Some(ego) = ego_mover(history, t) else {
+            continue;
+        };
+        let radius = ego.body.radius_m();
+        for (a, collided) in c.collided_at.iter_mut().enumerate().skip(OBJECT) {
+            let Some(b) = body(history, a, t) else {
+                continue;
+            };
+            if with_min_box {
+                let lower = ego.body.centre_distance_m(&b) - radius - b.radius_m();
+                if lower < c.min_box {
+                    c.min_box = c.min_box.min(ego.body.signed_distance_m(&b));
+                }
+            }
+            if collided.is_some() || !ego.body.overlaps(&b) {
+                continue;
+            }
+            *collided = Some(t);
+            let kind = collision_type(
+                &ego,
+                &Mover {
+                    body: b,
+                    speed_mps: speed_at(history, a, t),
+                },
+            );
+            if c.first.is_none() {
+                c.first = Some((t, kind));
+            }
+            if is_at_fault(kind, off_lane(t)) {
+                c.at_fault
+                    .push(TrackClass::of(history.agents[a].object_type));
+                c.at_fault_steps.push(t);
+            }
+        }
+    }
+    c
+}
+
+/// Whether the ego collides at fault in `history` ([`RolloutScore::at_fault_collision`]),
+/// without the rest of the score: where the ego is on the map is judged only at collisions.
+pub fn at_fault_collision(world: &World, history: &RolloutHistory) -> bool {
+    let ego_half = history.agents[EGO].half_extents_m();
+    let off_lane = |t: usize| match (&world.lanes, history.frames[t].poses[EGO]) {
+        (Some(l), Some(p)) => l.off_lane(&p.body(ego_half)),
+        _ => false,
+    };
+    !collisions(history, off_lane, false).at_fault.is_empty()
+}
+
 /// The closed-loop score of `history`, a rollout of `world`'s case; `speed0_mps` is the ego's
 /// logged speed at the start, `reference_progress_m` the log's progress over the same steps.
 pub fn rollout_score(
@@ -80,49 +167,14 @@ pub fn rollout_score(
             _ => EgoArea::default(),
         })
         .collect();
-    let ego_mover = |t: usize| {
-        body(history, EGO, t).map(|b| Mover {
-            body: b,
-            speed_mps: speed_at(history, EGO, t),
-        })
-    };
-    // Collisions: the first overlap with each agent.
-    let mut collided_at: Vec<Option<usize>> = vec![None; agents];
-    let mut at_fault: Vec<TrackClass> = Vec::new();
-    let mut at_fault_steps: Vec<usize> = Vec::new();
-    let mut first: Option<(usize, CollisionType)> = None;
-    let mut min_box = f32::INFINITY;
-    for (t, area) in areas.iter().enumerate().skip(1) {
-        let Some(ego) = ego_mover(t) else { continue };
-        let radius = ego.body.radius_m();
-        for (a, collided) in collided_at.iter_mut().enumerate().skip(OBJECT) {
-            let Some(b) = body(history, a, t) else {
-                continue;
-            };
-            let lower = ego.body.centre_distance_m(&b) - radius - b.radius_m();
-            if lower < min_box {
-                min_box = min_box.min(ego.body.signed_distance_m(&b));
-            }
-            if collided.is_some() || !ego.body.overlaps(&b) {
-                continue;
-            }
-            *collided = Some(t);
-            let kind = collision_type(
-                &ego,
-                &Mover {
-                    body: b,
-                    speed_mps: speed_at(history, a, t),
-                },
-            );
-            if first.is_none() {
-                first = Some((t, kind));
-            }
-            if is_at_fault(kind, area.off_lane()) {
-                at_fault.push(TrackClass::of(history.agents[a].object_type));
-                at_fault_steps.push(t);
-            }
-        }
-    }
+    let ego_mover = |t: usize| ego_mover(history, t);
+    let Collisions {
+        collided_at,
+        at_fault,
+        at_fault_steps,
+        first,
+        min_box,
+    } = collisions(history, |t| areas[t].off_lane(), true);
     // Time to collision: 0 at an at-fault collision, else the projection against the tracks
     // that matter and have not collided yet.
     let mut min_ttc: Option<f32> = None;
