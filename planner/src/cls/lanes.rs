@@ -224,17 +224,17 @@ impl LaneArea {
     fn located(&self, p: [f32; 2]) -> Option<(usize, usize)> {
         let x = p[0] - self.origin_m[0];
         let y = p[1] - self.origin_m[1];
-        // Not below 0, a cast is the floor (NaN casts to 0, as its floor does).
-        let (u, v) = (x / CELL_M, y / CELL_M);
-        if u < 0.0 || v < 0.0 {
+        if x < 0.0 || y < 0.0 {
             return None;
         }
-        let (c, r) = (u as usize, v as usize);
+        // Not below 0, a cast is the floor (NaN casts to 0, as its floor does); the cell is
+        // the fine cell's floor divided by FINE, exactly (floor(floor(z) / n) = floor(z / n)).
+        let fine_m = CELL_M / FINE as f32;
+        let (fc, fr) = ((x / fine_m) as usize, (y / fine_m) as usize);
+        let (c, r) = (fc / FINE, fr / FINE);
         if c >= self.columns || r >= self.rows {
             return None;
         }
-        let fine_m = CELL_M / FINE as f32;
-        let (fc, fr) = ((x / fine_m) as usize, (y / fine_m) as usize);
         Some((r * self.columns + c, fr * self.columns * FINE + fc))
     }
 

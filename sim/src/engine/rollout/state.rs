@@ -180,6 +180,12 @@ impl<'a> World<'a> {
     }
 }
 
+/// `atan(slope)`, rad: the slope itself where it is 0 (`atan(±0) = ±0` exactly; most poses
+/// have finished their lateral shift).
+fn turn_rad(slope: f32) -> f32 {
+    if slope == 0.0 { slope } else { slope.atan() }
+}
+
 /// A point on the ego's route centre line, with its heading's sine and cosine.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RoutePoint {
@@ -200,7 +206,7 @@ impl RoutePoint {
         let c = self.xy_m;
         EgoPose {
             xy_m: [c[0] - self.sin * lateral_m, c[1] + self.cos * lateral_m],
-            heading_rad: self.heading_rad + lateral_slope.atan(),
+            heading_rad: self.heading_rad + turn_rad(lateral_slope),
             route_s_m: self.s_m,
             lateral_m,
             lateral_slope,

@@ -85,9 +85,17 @@ impl<'a> Scored<'a> {
         let Some(lanes) = lanes else {
             return vec![Road::default(); scored.len()];
         };
-        let mut roads = Vec::with_capacity(scored.len());
-        for p in scored {
-            let road = lanes.road(&ego_body(p, ego_half_m));
+        let mut roads: Vec<Road> = Vec::with_capacity(scored.len());
+        let same = |a: &EgoPose, b: &EgoPose| {
+            let bits = |q: &EgoPose| [q.xy_m[0], q.xy_m[1], q.heading_rad].map(f32::to_bits);
+            bits(a) == bits(b)
+        };
+        for (t, p) in scored.iter().enumerate() {
+            // A stopped ego's pose repeats, and so does its road.
+            let road = match roads.last() {
+                Some(&r) if same(&scored[t - 1], p) => r,
+                _ => lanes.road(&ego_body(p, ego_half_m)),
+            };
             roads.push(road);
             if road.off_road {
                 break;
