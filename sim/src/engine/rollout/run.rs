@@ -288,3 +288,53 @@ pub fn roll_out(
     }
     Ok((rolled, details))
 }
+
+#[cfg(test)]
+mod tests {
+    use planner::Task;
+    use reactors::ReactorKind;
+
+    use super::*;
+    use crate::engine::dataset::default_case_set;
+    use crate::engine::rollout::score::rollout_score;
+
+    #[test]
+    fn the_unavoidable_test_reads_the_at_fault_collision_the_rollout_score_gives() {
+        // Every PDM proposal held from the start over the first 40 default cases with their
+        // maps (IDM object): at_fault_collision alone against the whole rollout score, and
+        // some of them collide at fault, so both answers are exercised.
+        let settings = RolloutSettings::new(Task::Planning, ReactorKind::Idm, 0, 1.0)
+            .unwrap()
+            .with(PlannerKind::Pdm, OthersMode::Log);
+        let budget = settings.map_budget();
+        let set = default_case_set(40, 0).unwrap().with_maps(&budget).unwrap();
+        let (utility, reactor) = (settings.utility(), settings.reactor().reactor());
+        let mut at_fault = [0usize; 2];
+        for case in &set.cases {
+            let Ok((world, start)) = prepare(
+                case,
+                &settings,
+                utility.as_ref(),
+                reactor.as_ref(),
+                Some(&budget),
+            )
+            .unwrap() else {
+                continue;
+            };
+            let speed0 = f64::from(case.ego.current_speed_mps(case.current, case.step_s));
+            for c in pdm::proposals(&world, &start) {
+                let history = held(&world, &start, &c);
+                let whole = rollout_score(&world, &history, speed0, 0.0).at_fault_collision;
+                assert_eq!(
+                    at_fault_collision(&world, &history),
+                    whole,
+                    "{} {}",
+                    case.id,
+                    c.label
+                );
+                at_fault[usize::from(whole)] += 1;
+            }
+        }
+        assert!(at_fault[0] > 0 && at_fault[1] > 0, "{at_fault:?}");
+    }
+}
