@@ -356,10 +356,16 @@ impl LaneArea {
     /// Where `body` is, but for the lanes its corners touch ([`Road`]): what a scorer reads at
     /// every step, each test stopping at the first lane that answers it.
     pub fn road(&self, body: &OrientedBox<f32>) -> Road {
-        if !self.covers(body.centre_m, body.radius_m()) {
+        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
+        self.road_along(body, heading, body.radius_m())
+    }
+
+    /// [`LaneArea::road`] from what a caller already has: `heading`, the body's heading's
+    /// cosine and sine, and `radius_m`, its [`OrientedBox::radius_m`].
+    pub fn road_along(&self, body: &OrientedBox<f32>, heading: [f32; 2], radius_m: f32) -> Road {
+        if !self.covers(body.centre_m, radius_m) {
             return Road::default();
         }
-        let heading = [body.heading_rad.cos(), body.heading_rad.sin()];
         Road {
             covered: true,
             off_road: !body

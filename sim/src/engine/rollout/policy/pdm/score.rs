@@ -49,6 +49,9 @@ pub struct Scored<'a> {
     pub poses: &'a [EgoPose],
     /// The ego's speed at each of those, m/s.
     pub speeds_mps: Vec<f32>,
+    /// The cosine and sine of the ego's heading at each of the first `SCORE_HORIZON_STEPS + 1`
+    /// (the road and the time to collision read them).
+    pub directions: Vec<[f32; 2]>,
     /// Where the ego's box is on the road at each of the first `SCORE_HORIZON_STEPS + 1`,
     /// up to the first step off the road (after it the proposal's drivable-area multiplier is
     /// 0 whatever the rest: [`Scored::roads`]).
@@ -70,21 +73,32 @@ impl<'a> Scored<'a> {
         let speeds_mps = std::iter::once(speed_now_mps)
             .chain(poses.windows(2).map(|w| dist(w[0].xy_m, w[1].xy_m) / dt_s))
             .collect();
+        let directions: Vec<[f32; 2]> = poses[..=SCORE_HORIZON_STEPS]
+            .iter()
+            .map(|p| [p.heading_rad.cos(), p.heading_rad.sin()])
+            .collect();
         Self {
             poses,
             speeds_mps,
-            roads: Self::roads(poses, lanes, ego_half_m),
+            roads: Self::roads(poses, &directions, lanes, ego_half_m),
+            directions,
             lanes,
         }
     }
 
     /// [`LaneArea::road`] at each of the first `SCORE_HORIZON_STEPS + 1` poses, up to and
     /// including the first off the road (every step without lanes: nothing is judged).
-    fn roads(poses: &[EgoPose], lanes: Option<&LaneArea>, ego_half_m: [f32; 2]) -> Vec<Road> {
+    fn roads(
+        poses: &[EgoPose],
+        directions: &[[f32; 2]],
+        lanes: Option<&LaneArea>,
+        ego_half_m: [f32; 2],
+    ) -> Vec<Road> {
         let scored = &poses[..=SCORE_HORIZON_STEPS];
         let Some(lanes) = lanes else {
             return vec![Road::default(); scored.len()];
         };
+        let radius = ego_half_m[0].hypot(ego_half_m[1]);
         let mut roads: Vec<Road> = Vec::with_capacity(scored.len());
         let same = |a: &EgoPose, b: &EgoPose| {
             let bits = |q: &EgoPose| [q.xy_m[0], q.xy_m[1], q.heading_rad].map(f32::to_bits);
@@ -94,7 +108,7 @@ impl<'a> Scored<'a> {
             // A stopped ego's pose repeats, and so does its road.
             let road = match roads.last() {
                 Some(&r) if same(&scored[t - 1], p) => r,
-                _ => lanes.road(&ego_body(p, ego_half_m)),
+                _ => lanes.road_along(&ego_body(p, ego_half_m), directions[t], radius),
             };
             roads.push(road);
             if road.off_road {
@@ -225,7 +239,7 @@ fn hypothesis_terms(
             continue;
         }
         let ego = body_at(t);
-        let dir = [ego.heading_rad.cos(), ego.heading_rad.sin()];
+        let dir = proposal.directions[t];
         for ahead in TTC_PROJECTION_STEPS {
             let projected = OrientedBox {
                 centre_m: add(ego.centre_m, scale(dir, speed * ahead as f32 * dt_s)),
