@@ -543,7 +543,7 @@ fn random_corruptions_never_panic_nor_pass_unnoticed() {
             let at = (next() % bytes.len() as u64) as usize;
             bytes[at] ^= 1 << (next() % 8);
         }
-        if next() % 4 == 0 {
+        if next().is_multiple_of(4) {
             bytes.truncate((next() % bytes.len() as u64) as usize);
         }
         for item in scenarios::tfrecord::RecordReader::new(&bytes[..]).take(4) {
