@@ -8,9 +8,7 @@ use std::path::Path;
 use planner::cls::collision::TrackClass;
 use predictor::pdm_score::{PdmChecks, proposal_checks, soft_pdm_scores_of};
 use sim::engine::rollout::policy::forecasts::Track;
-use sim::engine::rollout::policy::pdm::score::{
-    Hypothesis, Scored, geometry_of, score_proposals,
-};
+use sim::engine::rollout::policy::pdm::score::{Hypothesis, Scored, geometry_of, score_proposals};
 use sim::engine::rollout::{EgoPose, Pose};
 
 use std::process::Command;
