@@ -1,5 +1,6 @@
 //! The open loop of `sim run`, piece by piece: the IDM reactor alone in agent-steps per second
-//! (one reaction = one object stepped along one plan of 80 steps), the default set's cases
+//! (one reaction = one object stepped along one plan of 80 steps; each plan on its own, and a
+//! case's three plans in one `react_each` call as `sim run` asks them), the default set's cases
 //! made from the case cache against generating them, and the evaluation of the cases under
 //! IDM with cv.
 
@@ -42,6 +43,15 @@ fn bench_idm(c: &mut Criterion) {
                     let out = reactors::Reactor::react(&idm, case, plan.kind, &plan.xy_m, 0);
                     black_box(out.expect("reaction"));
                 }
+            }
+        })
+    });
+    group.bench_function("react_each_1000_cases_one_thread", |b| {
+        b.iter(|| {
+            for (case, plans) in &work {
+                let asked: Vec<_> = plans.iter().map(|p| (p.kind, p.xy_m.as_slice())).collect();
+                let out = reactors::Reactor::react_each(&idm, case, &asked, 0);
+                black_box(out.expect("reactions"));
             }
         })
     });
