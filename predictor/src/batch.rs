@@ -186,15 +186,34 @@ impl PlanBatch {
 
     /// The model's input: observed steps, plans, and the object's start for the offsets.
     pub fn input(&self) -> Result<ModelInput, PredictorError> {
-        let b = self.len();
-        Ok(ModelInput {
-            observed_xy: self.observed_xy.clone(),
-            observed_valid: self.observed_valid.clone(),
-            plans: Some(self.plans.clone()),
-            start_xy: self.object_start.reshape((b, 1, 2))?,
-            scene: self.scene.clone(),
-        })
+        planned_input(
+            &self.observed_xy,
+            &self.observed_valid,
+            &self.plans,
+            &self.object_start,
+            &self.scene,
+        )
     }
+}
+
+/// The model input of a batch of one object under plans: observed steps [B, 2, T_p, 2] and
+/// validity, plans [B, P, T_f, 2], the object's start [B, 2] (as [B, 1, 2] for the offsets) and
+/// the scenes; shared by the planning and the proposal batches.
+fn planned_input(
+    observed_xy: &Tensor,
+    observed_valid: &Tensor,
+    plans: &Tensor,
+    object_start: &Tensor,
+    scene: &Option<SceneInput>,
+) -> Result<ModelInput, PredictorError> {
+    let b = object_start.dim(0)?;
+    Ok(ModelInput {
+        observed_xy: observed_xy.clone(),
+        observed_valid: observed_valid.clone(),
+        plans: Some(plans.clone()),
+        start_xy: object_start.reshape((b, 1, 2))?,
+        scene: scene.clone(),
+    })
 }
 
 /// The scenes of examples given as (case id, scene), or an error naming the first without.
@@ -436,12 +455,11 @@ impl ProposalBatch {
         let half: Vec<[f32; 2]> = examples.iter().map(|e| e.half_sum_m).collect();
         let dev = Device::Cpu;
         let r = rows.len();
-        let starts: Vec<f32> = examples.iter().flat_map(|e| e.object_start_xy_m).collect();
         Ok(Self {
             observed_xy,
             observed_valid,
             plans: Tensor::from_vec(plans, (b, p, steps, 2), &dev)?,
-            object_start: Tensor::from_vec(starts, (b, 2), &dev)?,
+            object_start: points(examples.iter().map(|e| e.object_start_xy_m))?,
             truths: Tensor::from_vec(truths, (r, steps, 2), &dev)?,
             real_rows: Tensor::from_vec(rows, r, &dev)?,
             padding: Tensor::from_vec(padding, (b, p), &dev)?,
@@ -463,13 +481,7 @@ impl ProposalBatch {
     ) -> Result<Self, PredictorError> {
         if let BackboneConfig::Vector(v) = &model.backbone {
             let p = self.plans.dim(1)?;
-            let mut scenes = Vec::with_capacity(examples.len());
-            for e in examples {
-                scenes.push(e.scene.as_ref().ok_or_else(|| PredictorError::Input {
-                    case: e.case_id.clone(),
-                    reason: "the example has no scene, and the vector backbone reads one".into(),
-                })?);
-            }
+            let scenes = scenes_of(examples.iter().map(|e| (e.case_id.as_str(), &e.scene)))?;
             let plans: Vec<Vec<&[[f32; 2]]>> = examples
                 .iter()
                 .map(|e| {
@@ -495,14 +507,13 @@ impl ProposalBatch {
 
     /// The model's input: observed steps, proposals, and the object's start.
     pub fn input(&self) -> Result<ModelInput, PredictorError> {
-        let b = self.len();
-        Ok(ModelInput {
-            observed_xy: self.observed_xy.clone(),
-            observed_valid: self.observed_valid.clone(),
-            plans: Some(self.plans.clone()),
-            start_xy: self.object_start.reshape((b, 1, 2))?,
-            scene: self.scene.clone(),
-        })
+        planned_input(
+            &self.observed_xy,
+            &self.observed_valid,
+            &self.plans,
+            &self.object_start,
+            &self.scene,
+        )
     }
 }
 
