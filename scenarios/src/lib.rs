@@ -23,6 +23,7 @@ pub mod mining;
 pub mod model;
 pub mod path;
 pub mod proto;
+mod record_parts;
 pub mod seed;
 pub mod source;
 pub mod stats;

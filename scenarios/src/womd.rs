@@ -2,13 +2,13 @@
 
 use prost::Message;
 
-use crate::decode::{ScenarioParts, TrackParts};
 use crate::model::{
     BoundarySegment, Difficulty, DynamicMapState, LaneCenter, LaneNeighbor, LaneType, MapFeature,
     MapFeatureKind, ObjectState, ObjectType, Point3, RequiredPrediction, RoadEdgeType,
     RoadLineType, RoadMap, Scenario, SensorPayloads, SignalState, Track, TrafficSignalLaneState,
 };
 use crate::proto;
+use crate::record_parts::{ScenarioParts, TrackParts};
 use crate::validate::{Checked, ScenarioProblem};
 
 /// Why a record's bytes are not a usable scenario.
