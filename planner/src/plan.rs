@@ -1,9 +1,9 @@
 //! The ego's three plan candidates: its logged future path, driven at 0.8x, 1.0x and 1.2x the
 //! logged progress (paper, Sec. V-A "Task details"; DESIGN "The evaluation loop", step 2).
 //!
-//! Each plan re-times the ego along its own logged path from its current position with
-//! [`scenarios::path::retime`]: the logged progress per step is scaled by [`PlanKind::scale`],
-//! the speed starts at the ego's current speed, stays >= 0 and at or below
+//! Each plan re-times the ego along its own logged path from its current position (the three
+//! at once, [`scenarios::path::retimed_progress_each`]): the logged progress per step is scaled
+//! by [`PlanKind::scale`], the speed starts at the ego's current speed, stays >= 0 and at or below
 //! [`scenarios::path::MAX_SPEED_MPS`] (the paper limits speed too; that constant's doc says
 //! where the figure comes from), and changes by at most [`scenarios::path::MAX_ACCEL_MPS2`] /
 //! [`scenarios::path::MAX_DECEL_MPS2`] per second; past the end of the logged path the plan goes
@@ -11,7 +11,7 @@
 
 use scenarios::case::{Case, PlanKind};
 use scenarios::geometry::dist;
-use scenarios::path::{MotionLimits, Polyline, progress_m, retime};
+use scenarios::path::{MotionLimits, Polyline, progress_m, retimed_progress_each};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
@@ -82,24 +82,21 @@ pub fn plan_candidates(case: &Case) -> Result<[Plan; 3]> {
     let path = Polyline::new(logged.iter().copied())
         .ok_or_else(|| bad_case(case, "empty ego path".to_owned()))?;
     let progress = progress_m(logged);
-    let plan = |kind: PlanKind| {
-        let mut xy_m = retime(
-            &path,
-            &progress,
-            kind.scale(),
-            case.step_s,
-            speed0_mps,
-            MotionLimits::default(),
-        );
-        // Progress 0 is the current position: keep it apart from the future points.
-        let start_xy_m = xy_m.remove(0);
-        Plan {
-            kind,
-            start_xy_m,
-            xy_m,
-        }
-    };
-    Ok(PlanKind::ALL.map(plan))
+    let retimed = retimed_progress_each(
+        &progress,
+        PlanKind::ALL.map(PlanKind::scale),
+        case.step_s,
+        speed0_mps,
+        MotionLimits::default(),
+    );
+    // Progress 0 (each re-timed trajectory's first) is the current position: kept apart from
+    // the future points.
+    let start_xy_m = path.point_at(0.0);
+    Ok(std::array::from_fn(|k| Plan {
+        kind: PlanKind::ALL[k],
+        start_xy_m,
+        xy_m: path.points_along(&retimed[k][1..]),
+    }))
 }
 
 fn bad_case(case: &Case, what: String) -> Error {

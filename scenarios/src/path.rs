@@ -61,8 +61,10 @@ pub struct Polyline {
 impl Polyline {
     /// A polyline through `points` (consecutive duplicates dropped). `None` without points.
     pub fn new(points: impl IntoIterator<Item = [f32; 2]>) -> Option<Self> {
-        let mut points_m: Vec<[f32; 2]> = Vec::new();
-        let (mut arc_m, mut dir) = (Vec::new(), Vec::new());
+        let points = points.into_iter();
+        let n = points.size_hint().0;
+        let mut points_m: Vec<[f32; 2]> = Vec::with_capacity(n);
+        let (mut arc_m, mut dir) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for p in points {
             let Some(&q) = points_m.last() else {
                 arc_m.push(0.0);
@@ -348,19 +350,37 @@ pub fn retimed_progress_m(
     speed0_mps: f32,
     limits: MotionLimits,
 ) -> Vec<f32> {
-    let mut out = Vec::with_capacity(progress_m.len());
-    let (mut s, mut v) = (0.0f32, speed0_mps.max(0.0));
-    out.push(s);
+    let [out] = retimed_progress_each(progress_m, [scale], step_s, speed0_mps, limits);
+    out
+}
+
+/// [`retimed_progress_m`] at each of `scales`, in one pass: each step's speed hangs on the
+/// last, so one trajectory is a chain of dependent operations, and several side by side keep
+/// the processor busy (the same operations per trajectory, so the same bits).
+pub fn retimed_progress_each<const N: usize>(
+    progress_m: &[f32],
+    scales: [f32; N],
+    step_s: f32,
+    speed0_mps: f32,
+    limits: MotionLimits,
+) -> [Vec<f32>; N] {
+    let mut out = [(); N].map(|()| Vec::with_capacity(progress_m.len()));
+    let (mut s, mut v) = ([0.0f32; N], [speed0_mps.max(0.0); N]);
+    for o in &mut out {
+        o.push(0.0);
+    }
     for w in progress_m.windows(2) {
-        let wanted = (scale * (w[1] - w[0]) / step_s).min(limits.max_speed_mps);
-        v = wanted
-            .clamp(
-                v - limits.max_decel_mps2 * step_s,
-                v + limits.max_accel_mps2 * step_s,
-            )
-            .max(0.0);
-        s += v * step_s;
-        out.push(s);
+        for k in 0..N {
+            let wanted = (scales[k] * (w[1] - w[0]) / step_s).min(limits.max_speed_mps);
+            v[k] = wanted
+                .clamp(
+                    v[k] - limits.max_decel_mps2 * step_s,
+                    v[k] + limits.max_accel_mps2 * step_s,
+                )
+                .max(0.0);
+            s[k] += v[k] * step_s;
+            out[k].push(s[k]);
+        }
     }
     out
 }

@@ -251,9 +251,23 @@ impl<'a> Reader<'a> {
     fn f64(&mut self) -> Option<f64> {
         self.array().map(f64::from_le_bytes)
     }
+    /// A length-prefixed list of items of `width` f32s each, as chunks of `4 * width` bytes
+    /// (an exact-size iterator: the caller's vector is allocated once).
+    fn floats(&mut self, width: usize) -> Option<std::slice::ChunksExact<'a, u8>> {
+        let n = self.len()?;
+        Some(
+            self.take(n.checked_mul(4 * width)?)?
+                .chunks_exact(4 * width),
+        )
+    }
     fn code<T: Copy>(&mut self, table: &[T]) -> Option<T> {
         table.get(usize::from(self.u8()?)).copied()
     }
+}
+
+/// The f32 of 4 little-endian bytes.
+fn le_f32(b: &[u8]) -> f32 {
+    f32::from_le_bytes(b.try_into().expect("4 bytes"))
 }
 
 fn decode_entry(r: &mut Reader<'_>) -> Option<Entry> {
@@ -299,22 +313,17 @@ fn agent(r: &mut Reader<'_>) -> Option<CaseAgent> {
     let object_type = ObjectType::from_code(i32::from_le_bytes(r.array()?))?;
     let length_m = r.f32()?;
     let width_m = r.f32()?;
+    let xy_m = r
+        .floats(2)?
+        .map(|c| [le_f32(&c[..4]), le_f32(&c[4..])])
+        .collect();
+    let heading_rad = r.floats(1)?.map(le_f32).collect();
     let n = r.len()?;
-    let xy_m = (0..n)
-        .map(|_| Some([r.f32()?, r.f32()?]))
-        .collect::<Option<Vec<_>>>()?;
-    let n = r.len()?;
-    let heading_rad = (0..n).map(|_| r.f32()).collect::<Option<Vec<_>>>()?;
-    let n = r.len()?;
-    let valid = r
-        .take(n)?
-        .iter()
-        .map(|&b| match b {
-            0 => Some(false),
-            1 => Some(true),
-            _ => None,
-        })
-        .collect::<Option<Vec<_>>>()?;
+    let flags = r.take(n)?;
+    if flags.iter().any(|&b| b > 1) {
+        return None;
+    }
+    let valid = flags.iter().map(|&b| b == 1).collect();
     Some(CaseAgent {
         track_index,
         track_id,
