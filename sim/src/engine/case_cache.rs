@@ -57,7 +57,7 @@ pub fn cache_file(dir: &Path, seed: u64, count: u64) -> PathBuf {
 /// The entries of `generator`'s first `count` scenarios from `path`, when the file passes every
 /// check of the module docs; `None` otherwise.
 pub fn load(path: &Path, generator: &Generator, count: u64) -> Option<Vec<Entry>> {
-    let bytes = std::fs::read(path).ok()?;
+    let (bytes, payload_crc) = read_with_crc(path).ok()?;
     let seed = generator.config().seed;
     let (header, rest) = bytes.split_at_checked(HEADER_LEN)?;
     let mut r = Reader(header);
@@ -68,7 +68,7 @@ pub fn load(path: &Path, generator: &Generator, count: u64) -> Option<Vec<Entry>
         && r.u64()? == count;
     let payload_len = usize::try_from(r.u64()?).ok()?;
     let crc = r.u32()?;
-    if !fields_match || rest.len() != payload_len || crc32c::crc32c(rest) != crc {
+    if !fields_match || rest.len() != payload_len || payload_crc != crc {
         return None;
     }
     let n = usize::try_from(count).ok()?;
@@ -97,6 +97,33 @@ pub fn load(path: &Path, generator: &Generator, count: u64) -> Option<Vec<Entry>
             r.0.is_empty().then_some(entry)
         })
         .collect()
+}
+
+/// Bytes read in parallel per piece of the file: the file is tens of MB, and one thread reads
+/// and checks it at about 2 GB/s.
+const READ_PIECE_BYTES: usize = 4 << 20;
+
+/// The bytes of the file at `path` and the CRC-32C of those past the header, both made in
+/// parallel pieces (the CRCs of the pieces combined in file order: the CRC of the whole).
+fn read_with_crc(path: &Path) -> std::io::Result<(Vec<u8>, u32)> {
+    use std::os::unix::fs::FileExt as _;
+    let file = std::fs::File::open(path)?;
+    let len = usize::try_from(file.metadata()?.len()).map_err(std::io::Error::other)?;
+    let mut bytes = vec![0u8; len];
+    let pieces: Vec<(u32, usize)> = bytes
+        .par_chunks_mut(READ_PIECE_BYTES)
+        .enumerate()
+        .map(|(k, piece)| {
+            let start = k * READ_PIECE_BYTES;
+            file.read_exact_at(piece, start as u64)?;
+            let payload = &piece[HEADER_LEN.saturating_sub(start).min(piece.len())..];
+            Ok((crc32c::crc32c(payload), payload.len()))
+        })
+        .collect::<std::io::Result<_>>()?;
+    let crc = pieces
+        .into_iter()
+        .fold(0, |crc, (piece, n)| crc32c::crc32c_combine(crc, piece, n));
+    Ok((bytes, crc))
 }
 
 /// Writes `entries` (generator `seed`'s first `entries.len()` scenarios) to `path`, through a
@@ -366,6 +393,20 @@ mod tests {
         assert_eq!(load(&path, &generator(12), 20), None);
         assert_eq!(load(&path, &g, 19), None);
         assert_eq!(load(&dir.path().join("absent.bin"), &g, 20), None);
+    }
+
+    #[test]
+    fn files_of_several_pieces_read_back_with_the_crc_of_their_payload() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("pieces.bin");
+        for len in [0, HEADER_LEN - 1, HEADER_LEN, 2 * READ_PIECE_BYTES + 12_345] {
+            let bytes: Vec<u8> = (0..len).map(|i| (i * 7919 % 251) as u8).collect();
+            std::fs::write(&path, &bytes).unwrap();
+            let (read, crc) = read_with_crc(&path).unwrap();
+            assert!(read == bytes, "{len} bytes");
+            let payload = bytes.get(HEADER_LEN..).unwrap_or_default();
+            assert_eq!(crc, crc32c::crc32c(payload), "{len} bytes");
+        }
     }
 
     #[test]

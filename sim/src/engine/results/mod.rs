@@ -3,11 +3,13 @@
 //! - [`labels`]: the labels and scores of a predictor's cases (the AUC-ROC's, the average
 //!   precision's and the ROC curves');
 //! - [`metrics`]: every metric of a predictor, from its case records;
-//! - [`table`]: the printed summary.
+//! - [`table`]: the printed summary;
+//! - [`write`]: the files, written atomically, their case records inline or apart.
 
 pub mod labels;
 pub mod metrics;
 pub mod table;
+pub mod write;
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -20,6 +22,11 @@ use serde::{Deserialize, Serialize};
 
 pub use labels::{LabelledScores, Ties};
 pub use metrics::{Metrics, PlanMetrics, SubsetMetrics, TaskMetrics, WarningMetrics};
+pub use write::{
+    CASE_RECORDS_KEY, CaseRecords, case_lines_path, write_atomic, write_atomic_with,
+    write_json_atomic,
+};
+pub(crate) use write::{CaseLists, write_results};
 
 /// A planning-task case as one predictor saw it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -196,168 +203,4 @@ impl CaseLists for RunResults {
             .map(|r| (r.predictor.clone(), &mut r.cases))
             .collect()
     }
-}
-
-/// A results file whose runs each hold a list of per-case records (`cases`, `rollouts`).
-pub(crate) trait CaseLists: Serialize {
-    /// One case's record.
-    type Record: Serialize;
-    /// The name of each run's list in the file.
-    const LIST: &'static str;
-    /// Each run's predictor and list, in run order.
-    fn lists(&mut self) -> Vec<(String, &mut Vec<Self::Record>)>;
-}
-
-/// Writes `results` to `path` atomically, its case records inline or, with
-/// [`CaseRecords::Jsonl`], apart ([`write_split`]): the lists are taken out for the write and put
-/// back after it.
-pub(crate) fn write_results<T: CaseLists>(
-    results: &mut T,
-    path: &Path,
-    records: CaseRecords,
-) -> std::io::Result<()> {
-    if records == CaseRecords::Inline {
-        return write_json_atomic(results, path);
-    }
-    let (names, taken): (Vec<String>, Vec<Vec<T::Record>>) = results
-        .lists()
-        .into_iter()
-        .map(|(name, list)| (name, std::mem::take(list)))
-        .unzip();
-    let written = write_split(path, &*results, T::LIST, &names, &taken);
-    for ((_, list), records) in results.lists().into_iter().zip(taken) {
-        *list = records;
-    }
-    written
-}
-
-/// Where a results file keeps its per-case records.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum CaseRecords {
-    /// In `results.json`, in each run's `cases` (closed loop: `rollouts`) list.
-    #[default]
-    Inline,
-    /// In a JSON-lines file beside it, `NAME.cases.jsonl` for `NAME.json` ([`case_lines_path`]):
-    /// one `{"predictor": NAME, ...record}` per line, run after run in case order; the summary
-    /// names it in its `case_records` field and holds no per-case list (a 50,000-case run's
-    /// `results.json` is tens of MB).
-    Jsonl,
-}
-
-impl std::str::FromStr for CaseRecords {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "inline" => Ok(CaseRecords::Inline),
-            "jsonl" => Ok(CaseRecords::Jsonl),
-            other => Err(format!(
-                "unknown case records form {other:?}: inline or jsonl"
-            )),
-        }
-    }
-}
-
-/// The summary's field that names its JSON-lines file of case records.
-pub const CASE_RECORDS_KEY: &str = "case_records";
-
-/// The JSON-lines file of the case records of the results file `summary`:
-/// `results.json` -> `results.cases.jsonl`.
-pub fn case_lines_path(summary: &Path) -> std::path::PathBuf {
-    let stem = summary
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "results".into());
-    summary.with_file_name(format!("{stem}.cases.jsonl"))
-}
-
-/// One line of the JSON-lines file: the predictor, then the record's fields.
-#[derive(Serialize)]
-struct CaseLine<'a, R> {
-    predictor: &'a str,
-    #[serde(flatten)]
-    record: &'a R,
-}
-
-/// Writes `summary` (a results value whose runs' `list` were taken out: they are `records`, by
-/// run, of the predictors `names`) to `path` with a `case_records` field naming the JSON-lines
-/// file ([`case_lines_path`]) that holds the records; both files atomically, the lines first.
-pub(crate) fn write_split<S: Serialize, R: Serialize>(
-    path: &Path,
-    summary: &S,
-    list: &str,
-    names: &[String],
-    records: &[Vec<R>],
-) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let lines = case_lines_path(path);
-    write_atomic_with(&lines, |w| {
-        for (name, run) in names.iter().zip(records) {
-            for record in run {
-                let line = CaseLine {
-                    predictor: name,
-                    record,
-                };
-                serde_json::to_writer(&mut *w, &line).map_err(std::io::Error::other)?;
-                w.write_all(b"\n")?;
-            }
-        }
-        Ok(())
-    })?;
-    let mut value = serde_json::to_value(summary).map_err(std::io::Error::other)?;
-    if let Some(runs) = value.get_mut("runs").and_then(|r| r.as_array_mut()) {
-        for run in runs.iter_mut().filter_map(|r| r.as_object_mut()) {
-            run.remove(list);
-        }
-    }
-    if let Some(map) = value.as_object_mut() {
-        let name = lines
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        map.insert(CASE_RECORDS_KEY.into(), name.into());
-    }
-    write_json_atomic(&value, path)
-}
-
-/// Writes `value` as pretty JSON to `path` atomically ([`write_atomic`]).
-pub fn write_json_atomic(value: &impl Serialize, path: &Path) -> std::io::Result<()> {
-    // Streamed: a 50,000-case file is not held whole in memory first.
-    write_atomic_with(path, |w| {
-        serde_json::to_writer_pretty(w, value).map_err(std::io::Error::other)
-    })
-}
-
-/// Writes `bytes` to `path` atomically: a temporary file beside it, renamed into place, so a
-/// reader never sees half a file and an interrupted write leaves the old one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    use std::io::Write as _;
-    write_atomic_with(path, |w| w.write_all(bytes))
-}
-
-/// Writes what `write` writes to `path` atomically ([`write_atomic`]), streamed through a
-/// buffer rather than held whole in memory.
-pub fn write_atomic_with(
-    path: &Path,
-    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    use std::io::Write as _;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}",
-        path.file_name()
-            .map(|n| n.to_string_lossy())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
-    let written = std::fs::File::create(&tmp).and_then(|file| {
-        let mut w = std::io::BufWriter::new(file);
-        write(&mut w)?;
-        w.flush()
-    });
-    written
-        .and_then(|()| std::fs::rename(&tmp, path))
-        .inspect_err(|_| {
-            let _ = std::fs::remove_file(&tmp);
-        })
 }

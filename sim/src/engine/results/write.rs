@@ -1,0 +1,339 @@
+//! Writing results files: atomically (a temporary file renamed into place), their per-case
+//! records inline or in a JSON-lines file beside them ([`CaseRecords`]).
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// A results file whose runs each hold a list of per-case records (`cases`, `rollouts`).
+pub(crate) trait CaseLists: Serialize {
+    /// One case's record.
+    type Record: Serialize + Sync;
+    /// The name of each run's list in the file.
+    const LIST: &'static str;
+    /// Each run's predictor and list, in run order.
+    fn lists(&mut self) -> Vec<(String, &mut Vec<Self::Record>)>;
+}
+
+/// Writes `results` to `path` atomically, its case records inline or, with
+/// [`CaseRecords::Jsonl`], apart ([`write_split`]): the lists are taken out for the write and put
+/// back after it.
+pub(crate) fn write_results<T: CaseLists>(
+    results: &mut T,
+    path: &Path,
+    records: CaseRecords,
+) -> std::io::Result<()> {
+    let (names, taken): (Vec<String>, Vec<Vec<T::Record>>) = results
+        .lists()
+        .into_iter()
+        .map(|(name, list)| (name, std::mem::take(list)))
+        .unzip();
+    let written = match records {
+        CaseRecords::Inline => write_inline(path, &*results, T::LIST, &taken),
+        CaseRecords::Jsonl => write_split(path, &*results, T::LIST, &names, &taken),
+    };
+    for ((_, list), records) in results.lists().into_iter().zip(taken) {
+        *list = records;
+    }
+    written
+}
+
+/// Records per piece of a case list rendered on one thread.
+const RENDER_PIECE: usize = 1024;
+
+/// Writes `summary` (a results value whose runs' `list` were taken out: they are `records`, by
+/// run) to `path` atomically with the records inline: the bytes [`write_json_atomic`] writes of
+/// the whole, with the lists rendered in parallel (tens of MB for 50,000 cases). The lists go
+/// where the summary has each run's empty list, in run order: JSON strings escape their quotes,
+/// so `"LIST": []` appears nowhere else before the runs' ends.
+fn write_inline<S: Serialize, R: Serialize + Sync>(
+    path: &Path,
+    summary: &S,
+    list: &str,
+    records: &[Vec<R>],
+) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let text = serde_json::to_vec_pretty(summary).map_err(std::io::Error::other)?;
+    let marker = format!("\"{list}\": []");
+    let mut places = Vec::with_capacity(records.len());
+    let mut from = 0;
+    for _ in records {
+        let Some(at) = find(&text[from..], marker.as_bytes()).map(|at| from + at) else {
+            return Err(std::io::Error::other(format!(
+                "no empty `{list}` list left in the results to put records in"
+            )));
+        };
+        let line_start = text[..at]
+            .iter()
+            .rposition(|&b| b == b'\n')
+            .map_or(0, |n| n + 1);
+        places.push((at + marker.len() - 2, at - line_start));
+        from = at + marker.len();
+    }
+    let lists = records
+        .iter()
+        .zip(&places)
+        .map(|(run, &(_, indent))| pretty_list(run, indent))
+        .collect::<std::io::Result<Vec<_>>>()?;
+    write_atomic_with(path, |w| {
+        let mut done = 0;
+        for ((at, _), list) in places.iter().zip(&lists) {
+            w.write_all(&text[done..*at])?;
+            w.write_all(list)?;
+            done = at + 2;
+        }
+        w.write_all(&text[done..])
+    })
+}
+
+/// The first place of `needle` in `haystack`.
+fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
+    haystack.windows(needle.len()).position(|w| w == needle)
+}
+
+/// `records` as serde_json's pretty printer writes them as the value of a field whose line is
+/// indented by `indent` spaces, rendered in parallel pieces: each record printed alone, its
+/// lines indented two spaces deeper than the field (the printer writes a newline only before
+/// indentation: strings escape theirs).
+fn pretty_list<R: Serialize + Sync>(records: &[R], indent: usize) -> std::io::Result<Vec<u8>> {
+    if records.is_empty() {
+        return Ok(b"[]".to_vec());
+    }
+    let pad = vec![b' '; indent + 2];
+    let pieces = records
+        .par_chunks(RENDER_PIECE)
+        .map(|piece| {
+            let mut out = Vec::new();
+            for record in piece {
+                let item = serde_json::to_vec_pretty(record).map_err(std::io::Error::other)?;
+                out.extend(b",\n");
+                out.extend(&pad);
+                for (k, line) in item.split(|&b| b == b'\n').enumerate() {
+                    if k > 0 {
+                        out.push(b'\n');
+                        out.extend(&pad);
+                    }
+                    out.extend(line);
+                }
+            }
+            Ok(out)
+        })
+        .collect::<std::io::Result<Vec<Vec<u8>>>>()?;
+    let mut out = Vec::with_capacity(pieces.iter().map(Vec::len).sum::<usize>() + indent + 2);
+    out.push(b'[');
+    for (k, piece) in pieces.iter().enumerate() {
+        // The first record follows the bracket on a new line, without a comma.
+        out.extend(&piece[usize::from(k == 0)..]);
+    }
+    out.push(b'\n');
+    out.extend(&pad[..indent]);
+    out.push(b']');
+    Ok(out)
+}
+
+/// Where a results file keeps its per-case records.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CaseRecords {
+    /// In `results.json`, in each run's `cases` (closed loop: `rollouts`) list.
+    #[default]
+    Inline,
+    /// In a JSON-lines file beside it, `NAME.cases.jsonl` for `NAME.json` ([`case_lines_path`]):
+    /// one `{"predictor": NAME, ...record}` per line, run after run in case order; the summary
+    /// names it in its `case_records` field and holds no per-case list (a 50,000-case run's
+    /// `results.json` is tens of MB).
+    Jsonl,
+}
+
+impl std::str::FromStr for CaseRecords {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "inline" => Ok(CaseRecords::Inline),
+            "jsonl" => Ok(CaseRecords::Jsonl),
+            other => Err(format!(
+                "unknown case records form {other:?}: inline or jsonl"
+            )),
+        }
+    }
+}
+
+/// The summary's field that names its JSON-lines file of case records.
+pub const CASE_RECORDS_KEY: &str = "case_records";
+
+/// The JSON-lines file of the case records of the results file `summary`:
+/// `results.json` -> `results.cases.jsonl`.
+pub fn case_lines_path(summary: &Path) -> std::path::PathBuf {
+    let stem = summary
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "results".into());
+    summary.with_file_name(format!("{stem}.cases.jsonl"))
+}
+
+/// One line of the JSON-lines file: the predictor, then the record's fields.
+#[derive(Serialize)]
+struct CaseLine<'a, R> {
+    predictor: &'a str,
+    #[serde(flatten)]
+    record: &'a R,
+}
+
+/// Writes `summary` (a results value whose runs' `list` were taken out: they are `records`, by
+/// run, of the predictors `names`) to `path` with a `case_records` field naming the JSON-lines
+/// file ([`case_lines_path`]) that holds the records; both files atomically, the lines first.
+fn write_split<S: Serialize, R: Serialize>(
+    path: &Path,
+    summary: &S,
+    list: &str,
+    names: &[String],
+    records: &[Vec<R>],
+) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let lines = case_lines_path(path);
+    write_atomic_with(&lines, |w| {
+        for (name, run) in names.iter().zip(records) {
+            for record in run {
+                let line = CaseLine {
+                    predictor: name,
+                    record,
+                };
+                serde_json::to_writer(&mut *w, &line).map_err(std::io::Error::other)?;
+                w.write_all(b"\n")?;
+            }
+        }
+        Ok(())
+    })?;
+    let mut value = serde_json::to_value(summary).map_err(std::io::Error::other)?;
+    if let Some(runs) = value.get_mut("runs").and_then(|r| r.as_array_mut()) {
+        for run in runs.iter_mut().filter_map(|r| r.as_object_mut()) {
+            run.remove(list);
+        }
+    }
+    if let Some(map) = value.as_object_mut() {
+        let name = lines
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        map.insert(CASE_RECORDS_KEY.into(), name.into());
+    }
+    write_json_atomic(&value, path)
+}
+
+/// Writes `value` as pretty JSON to `path` atomically ([`write_atomic`]).
+pub fn write_json_atomic(value: &impl Serialize, path: &Path) -> std::io::Result<()> {
+    // Streamed: a 50,000-case file is not held whole in memory first.
+    write_atomic_with(path, |w| {
+        serde_json::to_writer_pretty(w, value).map_err(std::io::Error::other)
+    })
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, renamed into place, so a
+/// reader never sees half a file and an interrupted write leaves the old one.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write as _;
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Writes what `write` writes to `path` atomically ([`write_atomic`]), streamed through a
+/// buffer rather than held whole in memory.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}",
+        path.file_name()
+            .map(|n| n.to_string_lossy())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    let written = std::fs::File::create(&tmp).and_then(|file| {
+        let mut w = std::io::BufWriter::new(file);
+        write(&mut w)?;
+        w.flush()
+    });
+    written
+        .and_then(|()| std::fs::rename(&tmp, path))
+        .inspect_err(|_| {
+            let _ = std::fs::remove_file(&tmp);
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Record {
+        id: String,
+        values: Vec<f64>,
+        nested: Option<Vec<Vec<u8>>>,
+    }
+
+    #[derive(Serialize)]
+    struct Run {
+        predictor: String,
+        metrics: BTreeMap<String, f64>,
+        cases: Vec<Record>,
+    }
+
+    #[derive(Serialize)]
+    struct Results {
+        data: String,
+        runs: Vec<Run>,
+        after: Vec<u8>,
+    }
+
+    impl CaseLists for Results {
+        type Record = Record;
+        const LIST: &'static str = "cases";
+
+        fn lists(&mut self) -> Vec<(String, &mut Vec<Record>)> {
+            self.runs
+                .iter_mut()
+                .map(|r| (r.predictor.clone(), &mut r.cases))
+                .collect()
+        }
+    }
+
+    fn record(i: usize) -> Record {
+        Record {
+            // Quotes, newlines and the list's own marker inside strings.
+            id: format!("case {i}\n\"cases\": []"),
+            values: (0..i % 4).map(|k| k as f64 / 3.0).collect(),
+            nested: (i % 3 == 0).then(|| vec![vec![1, 2], vec![]]),
+        }
+    }
+
+    fn results() -> Results {
+        let run = |name: &str, n: usize| Run {
+            predictor: name.into(),
+            metrics: [("cases".to_string(), n as f64)].into(),
+            cases: (0..n).map(record).collect(),
+        };
+        Results {
+            data: "\"cases\": [] in a string".into(),
+            runs: vec![run("a", 2 * RENDER_PIECE + 7), run("empty", 0), run("b", 3)],
+            after: vec![],
+        }
+    }
+
+    #[test]
+    fn inline_records_are_the_bytes_of_the_whole_printed_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("results.json");
+        let mut value = results();
+        write_results(&mut value, &path, CaseRecords::Inline).unwrap();
+        let whole = serde_json::to_vec_pretty(&results()).unwrap();
+        assert!(std::fs::read(&path).unwrap() == whole);
+        // The lists are back in place.
+        assert_eq!(value.runs[0].cases.len(), 2 * RENDER_PIECE + 7);
+        assert_eq!(value.runs[2].cases[1].id, record(1).id);
+    }
+}
