@@ -4,6 +4,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 use std::sync::Arc;
 
+use rayon::iter::Either;
 use rayon::prelude::*;
 use scenarios::case::{Case, CasePair, SkipReason, build_case};
 use scenarios::case_map::MapBudget;
@@ -330,14 +331,11 @@ pub fn cached_case_set(
             entries
         }
     };
-    let cases: Vec<Result<Case, SkipReason>> = entries
-        .into_par_iter()
-        .map(|entry| {
-            let pair = entry?;
-            let mut rng = case_rng(run_seed, &pair.id, Stream::EgoChoice);
-            pair.into_case(&mut rng)
-        })
-        .collect();
+    let cases = entries.into_par_iter().map(|entry| {
+        let pair = entry?;
+        let mut rng = case_rng(run_seed, &pair.id, Stream::EgoChoice);
+        pair.into_case(&mut rng)
+    });
     Ok(set_of(cases, ScenarioSource::Synthetic(config), source))
 }
 
@@ -350,21 +348,32 @@ pub fn synthetic_cases_at(
     source: String,
 ) -> Result<CaseSet> {
     let cases = synthetic_cases(config, indices, run_seed)?;
-    Ok(set_of(cases, ScenarioSource::Synthetic(config), source))
+    Ok(set_of(
+        cases.into_par_iter(),
+        ScenarioSource::Synthetic(config),
+        source,
+    ))
 }
 
+/// The set of `cases` (in their order) and the count of each reason for none, gathered on
+/// every thread (each case moved once: tens of thousands of them).
 fn set_of(
-    cases: Vec<Result<Case, SkipReason>>,
+    cases: impl ParallelIterator<Item = Result<Case, SkipReason>>,
     scenarios: ScenarioSource,
     source: String,
 ) -> CaseSet {
+    let (cases, reasons): (Vec<Case>, Vec<SkipReason>) = cases.partition_map(|case| match case {
+        Ok(case) => Either::Left(case),
+        Err(reason) => Either::Right(reason),
+    });
     let mut set = CaseSet {
         source,
         scenarios,
+        cases,
         ..CaseSet::default()
     };
-    for case in cases {
-        set.push(case);
+    for reason in reasons {
+        *set.skipped.entry(reason).or_default() += 1;
     }
     set
 }

@@ -7,6 +7,7 @@
 use std::path::Path;
 
 use predictor::LearnedPredictor;
+use rayon::prelude::*;
 use scenarios::case_map::MapBudget;
 
 use super::agents::Agents;
@@ -207,5 +208,7 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
     if let Some(recorder) = recorder {
         recorder.finish()?;
     }
+    // Tens of thousands of cases, each a few vectors, free faster on every thread.
+    set.cases.into_par_iter().for_each(drop);
     Ok(outcome)
 }
