@@ -132,13 +132,22 @@ impl Metrics {
     /// AUC-ROC of [`LabelledScores::of`] them (every case; and without tied truths), and the
     /// task's own metrics.
     pub fn of(records: &[CaseRecord]) -> Self {
-        let mut mean = AccuracyMean::default();
-        for a in records.iter().filter_map(CaseRecord::accuracy) {
-            mean.push(a);
-        }
-        let accuracy = mean.mean().ok();
-        let all = LabelledScores::of(records, Ties::Keep);
-        let (auc_roc, auc_error) = split(all.auc());
+        // Each metric is a pass (or a sort) over tens of thousands of records: side by side.
+        let (accuracy, (all, auc)) = rayon::join(
+            || {
+                let mut mean = AccuracyMean::default();
+                for a in records.iter().filter_map(CaseRecord::accuracy) {
+                    mean.push(a);
+                }
+                mean.mean().ok()
+            },
+            || {
+                let all = LabelledScores::of(records, Ties::Keep);
+                let auc = all.auc();
+                (all, auc)
+            },
+        );
+        let (auc_roc, auc_error) = split(auc);
         let task = match all.average_precision() {
             Some((ap, positive_share)) => TaskMetrics::Warning(WarningMetrics {
                 average_precision: ap.ok(),
@@ -182,19 +191,33 @@ fn plan_metrics(records: &[CaseRecord]) -> PlanMetrics {
             CaseRecord::Warning(_) => None,
         })
         .collect();
-    let (auc_roc_untied, auc_untied_error) = split(LabelledScores::of(records, Ties::Drop).auc());
     let contested = || records.iter().filter(|r| r.is_contested());
-    let (c_auc, c_error) = split(LabelledScores::of_iter(contested(), Ties::Keep).auc());
+    let ((untied, decision), (c_auc, c_decision)) = rayon::join(
+        || {
+            rayon::join(
+                || LabelledScores::of(records, Ties::Drop).auc(),
+                || DecisionColumns::of(plans.iter().copied()),
+            )
+        },
+        || {
+            (
+                LabelledScores::of_iter(contested(), Ties::Keep).auc(),
+                DecisionColumns::of(plans.iter().copied().filter(|p| p.contested)),
+            )
+        },
+    );
+    let (auc_roc_untied, auc_untied_error) = split(untied);
+    let (c_auc, c_error) = split(c_auc);
     PlanMetrics {
         auc_roc_untied,
         auc_untied_error,
         tied_cases: plans.iter().filter(|p| p.tied).count(),
-        decision: DecisionColumns::of(plans.iter().copied()),
+        decision,
         contested: SubsetMetrics {
             cases: contested().count(),
             auc_roc: c_auc,
             auc_error: c_error,
-            decision: DecisionColumns::of(plans.iter().copied().filter(|p| p.contested)),
+            decision: c_decision,
         },
     }
 }
