@@ -1,6 +1,7 @@
 //! Writing results files: atomically (a temporary file renamed into place), their per-case
 //! records inline or in a JSON-lines file beside them ([`CaseRecords`]).
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use rayon::prelude::*;
@@ -44,7 +45,7 @@ const RENDER_PIECE: usize = 1024;
 
 /// Writes `summary` (a results value whose runs' `list` were taken out: they are `records`, by
 /// run) to `path` atomically with the records inline: the bytes [`write_json_atomic`] writes of
-/// the whole, with the lists rendered in parallel (tens of MB for 50,000 cases). The lists go
+/// the whole, with the lists rendered in parallel ([`write_list`]: tens of MB for 50,000 cases). The lists go
 /// where the summary has each run's empty list, in run order: JSON strings escape their quotes,
 /// so `"LIST": []` appears nowhere else before the runs' ends.
 fn write_inline<S: Serialize, R: Serialize + Sync>(
@@ -71,16 +72,11 @@ fn write_inline<S: Serialize, R: Serialize + Sync>(
         places.push((at + marker.len() - 2, at - line_start));
         from = at + marker.len();
     }
-    let lists = records
-        .iter()
-        .zip(&places)
-        .map(|(run, &(_, indent))| pretty_list(run, indent))
-        .collect::<std::io::Result<Vec<_>>>()?;
     write_atomic_with(path, |w| {
         let mut done = 0;
-        for ((at, _), list) in places.iter().zip(&lists) {
-            w.write_all(&text[done..*at])?;
-            w.write_all(list)?;
+        for (&(at, indent), run) in places.iter().zip(records) {
+            w.write_all(&text[done..at])?;
+            write_list(w, run, indent)?;
             done = at + 2;
         }
         w.write_all(&text[done..])
@@ -92,43 +88,60 @@ fn find(haystack: &[u8], needle: &[u8]) -> Option<usize> {
     haystack.windows(needle.len()).position(|w| w == needle)
 }
 
-/// `records` as serde_json's pretty printer writes them as the value of a field whose line is
-/// indented by `indent` spaces, rendered in parallel pieces: each record printed alone, its
-/// lines indented two spaces deeper than the field (the printer writes a newline only before
-/// indentation: strings escape theirs).
-fn pretty_list<R: Serialize + Sync>(records: &[R], indent: usize) -> std::io::Result<Vec<u8>> {
+/// Writes `records` to `w` as serde_json's pretty printer writes them as the value of a field
+/// whose line is indented by `indent` spaces. Pieces are rendered in parallel and written in
+/// order as they come, so that writing the file (tens of MB copied by the kernel) overlaps the
+/// rendering.
+fn write_list<R: Serialize + Sync>(
+    w: &mut impl std::io::Write,
+    records: &[R],
+    indent: usize,
+) -> std::io::Result<()> {
     if records.is_empty() {
-        return Ok(b"[]".to_vec());
+        return w.write_all(b"[]");
     }
     let pad = vec![b' '; indent + 2];
-    let pieces = records
-        .par_chunks(RENDER_PIECE)
-        .map(|piece| {
-            let mut out = Vec::new();
-            for record in piece {
-                let item = serde_json::to_vec_pretty(record).map_err(std::io::Error::other)?;
-                out.extend(b",\n");
-                out.extend(&pad);
-                for (k, line) in item.split(|&b| b == b'\n').enumerate() {
-                    if k > 0 {
-                        out.push(b'\n');
-                        out.extend(&pad);
-                    }
-                    out.extend(line);
-                }
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::scope(|scope| {
+        scope.spawn(|| {
+            let pieces = records.par_chunks(RENDER_PIECE).enumerate();
+            pieces.for_each_with(tx, |tx, (k, piece)| {
+                // A closed channel means the write failed: nothing is waiting for the rest.
+                let _ = tx.send((k, render_piece(piece, &pad)));
+            });
+        });
+        w.write_all(b"[")?;
+        let (mut waiting, mut next) = (BTreeMap::new(), 0);
+        for (k, piece) in rx {
+            waiting.insert(k, piece);
+            while let Some(piece) = waiting.remove(&next) {
+                // The first record follows the bracket on a new line, without a comma.
+                w.write_all(&piece?[usize::from(next == 0)..])?;
+                next += 1;
             }
-            Ok(out)
-        })
-        .collect::<std::io::Result<Vec<Vec<u8>>>>()?;
-    let mut out = Vec::with_capacity(pieces.iter().map(Vec::len).sum::<usize>() + indent + 2);
-    out.push(b'[');
-    for (k, piece) in pieces.iter().enumerate() {
-        // The first record follows the bracket on a new line, without a comma.
-        out.extend(&piece[usize::from(k == 0)..]);
+        }
+        w.write_all(b"\n")?;
+        w.write_all(&pad[..indent])?;
+        w.write_all(b"]")
+    })
+}
+
+/// `records`, each after a comma and a new line, printed alone and indented by `pad` (the
+/// printer writes a newline only before indentation: strings escape theirs).
+fn render_piece<R: Serialize>(records: &[R], pad: &[u8]) -> std::io::Result<Vec<u8>> {
+    let mut out = Vec::new();
+    for record in records {
+        let item = serde_json::to_vec_pretty(record).map_err(std::io::Error::other)?;
+        out.extend(b",\n");
+        out.extend(pad);
+        for (k, line) in item.split(|&b| b == b'\n').enumerate() {
+            if k > 0 {
+                out.push(b'\n');
+                out.extend(pad);
+            }
+            out.extend(line);
+        }
     }
-    out.push(b'\n');
-    out.extend(&pad[..indent]);
-    out.push(b']');
     Ok(out)
 }
 
@@ -265,8 +278,6 @@ pub fn write_atomic_with(
 
 #[cfg(test)]
 mod tests {
-    use std::collections::BTreeMap;
-
     use super::*;
 
     #[derive(Serialize)]
