@@ -347,4 +347,30 @@ mod tests {
         assert_eq!(value.runs[0].cases.len(), 2 * RENDER_PIECE + 7);
         assert_eq!(value.runs[2].cases[1].id, record(1).id);
     }
+
+    /// A writer that takes `left` bytes, then fails.
+    struct Full {
+        left: usize,
+    }
+
+    impl std::io::Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.left == 0 {
+                return Err(std::io::Error::other("disk full"));
+            }
+            let n = buf.len().min(self.left);
+            self.left -= n;
+            Ok(n)
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_write_that_fails_mid_list_is_an_error_not_a_hang() {
+        let records: Vec<Record> = (0..3 * RENDER_PIECE).map(record).collect();
+        let err = write_list(&mut Full { left: 1000 }, &records, 6).unwrap_err();
+        assert_eq!(err.to_string(), "disk full");
+    }
 }
