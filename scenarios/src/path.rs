@@ -310,17 +310,40 @@ pub const LOG_SMOOTHING_HALF_STEPS: usize = 5;
 /// logged path while keeping where it starts.
 pub fn smooth_path(points: &[[f32; 2]], half: usize) -> Vec<[f32; 2]> {
     let n = points.len();
-    (0..n)
-        .map(|i| {
-            let h = half.min(i).min(n - 1 - i);
-            let window = &points[i - h..=i + h];
-            let k = window.len() as f32;
-            let sum = window
-                .iter()
-                .fold([0.0f32; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
-            [sum[0] / k, sum[1] / k]
-        })
-        .collect()
+    let mean = |i: usize| {
+        let h = half.min(i).min(n - 1 - i);
+        let window = &points[i - h..=i + h];
+        let k = window.len() as f32;
+        let sum = window
+            .iter()
+            .fold([0.0f32; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+        [sum[0] / k, sum[1] / k]
+    };
+    let mut out = Vec::with_capacity(n);
+    let interior = half..n.saturating_sub(half);
+    if interior.is_empty() {
+        out.extend((0..n).map(mean));
+        return out;
+    }
+    out.extend((0..half).map(mean));
+    // Full windows, LANES points side by side: each point's sum in the same order as `mean`'s
+    // (the same bits), the points independent of each other (no chain of dependent adds).
+    const LANES: usize = 8;
+    let k = (2 * half + 1) as f32;
+    let mut i = interior.start;
+    while i + LANES <= interior.end {
+        let mut sum = [[0.0f32; 2]; LANES];
+        for j in 0..=2 * half {
+            for (lane, s) in sum.iter_mut().enumerate() {
+                let p = points[i + lane - half + j];
+                *s = [s[0] + p[0], s[1] + p[1]];
+            }
+        }
+        out.extend(sum.map(|s| [s[0] / k, s[1] / k]));
+        i += LANES;
+    }
+    out.extend((i..n).map(mean));
+    out
 }
 
 /// Distance travelled at each step: 0 at the first point, then cumulative step lengths, m.
@@ -530,6 +553,43 @@ mod tests {
         assert_eq!(p.heading_at(-1.0), 0.1);
         assert_eq!(p.heading_at(25.0), -3.1);
         assert!(HeadedPath::new(&[[0.0, 0.0]], &[]).is_none());
+    }
+
+    #[test]
+    fn smoothing_side_by_side_gives_each_window_mean_bit_for_bit() {
+        // Each point's window summed alone, in order: what the lanes must give.
+        let alone = |points: &[[f32; 2]], half: usize| -> Vec<[f32; 2]> {
+            let n = points.len();
+            (0..n)
+                .map(|i| {
+                    let h = half.min(i).min(n - 1 - i);
+                    let w = &points[i - h..=i + h];
+                    let s = w
+                        .iter()
+                        .fold([0.0f32; 2], |a, p| [a[0] + p[0], a[1] + p[1]]);
+                    [s[0] / w.len() as f32, s[1] / w.len() as f32]
+                })
+                .collect()
+        };
+        let mut x = 0x2545_f491_u32;
+        let mut noise = || {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x as f32 / u32::MAX as f32 - 0.5) * 300.0
+        };
+        for n in [0, 1, 2, 9, 10, 11, 12, 18, 19, 20, 27, 91, 200] {
+            let points: Vec<[f32; 2]> = (0..n).map(|_| [noise(), noise()]).collect();
+            for half in [0, 1, 2, 5, 9] {
+                let bits =
+                    |v: Vec<[f32; 2]>| v.concat().into_iter().map(f32::to_bits).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(smooth_path(&points, half)),
+                    bits(alone(&points, half)),
+                    "n {n} half {half}"
+                );
+            }
+        }
     }
 
     #[test]
