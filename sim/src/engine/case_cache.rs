@@ -57,73 +57,107 @@ pub fn cache_file(dir: &Path, seed: u64, count: u64) -> PathBuf {
 /// The entries of `generator`'s first `count` scenarios from `path`, when the file passes every
 /// check of the module docs; `None` otherwise.
 pub fn load(path: &Path, generator: &Generator, count: u64) -> Option<Vec<Entry>> {
-    let (bytes, payload_crc) = read_with_crc(path).ok()?;
-    let seed = generator.config().seed;
-    let (header, rest) = bytes.split_at_checked(HEADER_LEN)?;
-    let mut r = Reader(header);
+    load_in_pieces(path, generator, count, READ_PIECE_BYTES)
+}
+
+/// Bytes of entries read, checked and decoded at once on one thread: the file is tens of MB,
+/// and a piece at a time keeps it out of memory as a whole (and its reads in the cache).
+const READ_PIECE_BYTES: usize = 4 << 20;
+
+/// [`load`], the entries read in runs of about `piece_bytes` bytes (at least one entry each),
+/// each run read, its CRC taken and decoded on one thread into a buffer that thread reuses; the
+/// CRCs combined in file order are the payload's.
+fn load_in_pieces(
+    path: &Path,
+    generator: &Generator,
+    count: u64,
+    piece_bytes: usize,
+) -> Option<Vec<Entry>> {
+    use std::os::unix::fs::FileExt as _;
+    let file = std::fs::File::open(path).ok()?;
+    let mut header = [0u8; HEADER_LEN];
+    file.read_exact_at(&mut header, 0).ok()?;
+    let mut r = Reader(&header);
     let fields_match = r.take(8)? == MAGIC
         && r.u32()? == FORMAT_VERSION
         && r.u32()? == GENERATOR_VERSION
-        && r.u64()? == seed
+        && r.u64()? == generator.config().seed
         && r.u64()? == count;
-    let payload_len = usize::try_from(r.u64()?).ok()?;
+    let payload_len = r.u64()?;
     let crc = r.u32()?;
-    if !fields_match || rest.len() != payload_len || payload_crc != crc {
+    let file_len = file.metadata().ok()?.len();
+    if !fields_match || file_len.checked_sub(HEADER_LEN as u64)? != payload_len {
         return None;
     }
     let n = usize::try_from(count).ok()?;
     let table_len = n.checked_mul(8)?.checked_add(8)?;
-    let (table, data) = rest.split_at_checked(table_len)?;
+    let mut table = vec![0u8; table_len];
+    file.read_exact_at(&mut table, HEADER_LEN as u64).ok()?;
     let offsets: Vec<usize> = table
         .chunks_exact(8)
         .map(|c| usize::try_from(u64::from_le_bytes(c.try_into().expect("8 bytes"))).ok())
         .collect::<Option<_>>()?;
-    let entry_bytes = |i: usize| {
-        let (a, b) = (offsets[i], offsets[i + 1]);
-        (a <= b).then(|| data.get(a..b)).flatten()
+    let data_start = (HEADER_LEN + table_len) as u64;
+    let data_len = usize::try_from(payload_len).ok()?.checked_sub(table_len)?;
+    if offsets[0] != 0 || offsets[n] != data_len || offsets.windows(2).any(|w| w[0] > w[1]) {
+        return None;
+    }
+    let read = |a: usize, b: usize, buf: &mut Vec<u8>| {
+        buf.resize(b - a, 0);
+        file.read_exact_at(buf, data_start + a as u64).ok()
     };
+    let mut fresh_bytes = Vec::new();
     for k in 0..FINGERPRINT_SAMPLES.min(count) {
-        let i = k * (count - 1) / (FINGERPRINT_SAMPLES - 1).max(1);
-        let fresh = CasePair::of(&generator.scenario(i));
-        if entry_bytes(usize::try_from(i).ok()?)? != encode_entry(&fresh) {
+        let i = usize::try_from(k * (count - 1) / (FINGERPRINT_SAMPLES - 1).max(1)).ok()?;
+        read(offsets[i], offsets[i + 1], &mut fresh_bytes)?;
+        if fresh_bytes != encode_entry(&CasePair::of(&generator.scenario(i as u64))) {
             return None;
         }
     }
-    (0..n)
+    let pieces: Vec<(u32, usize, Vec<Entry>)> = entry_runs(&offsets, piece_bytes)
         .into_par_iter()
-        .map(|i| {
-            let mut r = Reader(entry_bytes(i)?);
-            let entry = decode_entry(&mut r)?;
-            r.0.is_empty().then_some(entry)
+        .map_init(Vec::new, |buf, (lo, hi)| {
+            let (a, b) = (offsets[lo], offsets[hi]);
+            read(a, b, buf)?;
+            let entries = (lo..hi)
+                .map(|i| {
+                    let mut r = Reader(&buf[offsets[i] - a..offsets[i + 1] - a]);
+                    let entry = decode_entry(&mut r)?;
+                    r.0.is_empty().then_some(entry)
+                })
+                .collect::<Option<Vec<_>>>()?;
+            Some((crc32c::crc32c(buf), b - a, entries))
         })
-        .collect()
+        .collect::<Option<_>>()?;
+    let whole = pieces
+        .iter()
+        .fold(crc32c::crc32c(&table), |crc, (piece, len, _)| {
+            crc32c::crc32c_combine(crc, *piece, *len)
+        });
+    (whole == crc).then(|| {
+        pieces
+            .into_par_iter()
+            .flat_map_iter(|(_, _, entries)| entries)
+            .collect()
+    })
 }
 
-/// Bytes read in parallel per piece of the file: the file is tens of MB, and one thread reads
-/// and checks it at about 2 GB/s.
-const READ_PIECE_BYTES: usize = 4 << 20;
-
-/// The bytes of the file at `path` and the CRC-32C of those past the header, both made in
-/// parallel pieces (the CRCs of the pieces combined in file order: the CRC of the whole).
-fn read_with_crc(path: &Path) -> std::io::Result<(Vec<u8>, u32)> {
-    use std::os::unix::fs::FileExt as _;
-    let file = std::fs::File::open(path)?;
-    let len = usize::try_from(file.metadata()?.len()).map_err(std::io::Error::other)?;
-    let mut bytes = vec![0u8; len];
-    let pieces: Vec<(u32, usize)> = bytes
-        .par_chunks_mut(READ_PIECE_BYTES)
-        .enumerate()
-        .map(|(k, piece)| {
-            let start = k * READ_PIECE_BYTES;
-            file.read_exact_at(piece, start as u64)?;
-            let payload = &piece[HEADER_LEN.saturating_sub(start).min(piece.len())..];
-            Ok((crc32c::crc32c(payload), payload.len()))
-        })
-        .collect::<std::io::Result<_>>()?;
-    let crc = pieces
-        .into_iter()
-        .fold(0, |crc, (piece, n)| crc32c::crc32c_combine(crc, piece, n));
-    Ok((bytes, crc))
+/// Runs `(first, past_last)` of the entries at `offsets` (one more than there are entries: each
+/// entry's start, then the end) that cover them all in order, each about `piece_bytes` long and
+/// at least one entry.
+fn entry_runs(offsets: &[usize], piece_bytes: usize) -> Vec<(usize, usize)> {
+    let n = offsets.len() - 1;
+    let mut runs = Vec::new();
+    let mut lo = 0;
+    while lo < n {
+        let mut hi = lo + 1;
+        while hi < n && offsets[hi + 1] - offsets[lo] <= piece_bytes {
+            hi += 1;
+        }
+        runs.push((lo, hi));
+        lo = hi;
+    }
+    runs
 }
 
 /// Writes `entries` (generator `seed`'s first `entries.len()` scenarios) to `path`, through a
@@ -396,16 +430,27 @@ mod tests {
     }
 
     #[test]
-    fn files_of_several_pieces_read_back_with_the_crc_of_their_payload() {
+    fn a_set_read_in_many_pieces_loads_back_exactly_and_any_damaged_piece_is_refused() {
         let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("pieces.bin");
-        for len in [0, HEADER_LEN - 1, HEADER_LEN, 2 * READ_PIECE_BYTES + 12_345] {
-            let bytes: Vec<u8> = (0..len).map(|i| (i * 7919 % 251) as u8).collect();
-            std::fs::write(&path, &bytes).unwrap();
-            let (read, crc) = read_with_crc(&path).unwrap();
-            assert!(read == bytes, "{len} bytes");
-            let payload = bytes.get(HEADER_LEN..).unwrap_or_default();
-            assert_eq!(crc, crc32c::crc32c(payload), "{len} bytes");
+        let g = generator(11);
+        let set = entries(&g, 20);
+        let path = cache_file(dir.path(), 11, 20);
+        store(&path, 11, &set).unwrap();
+        // Pieces of one to three entries (each a few kB), and one piece of everything.
+        for piece_bytes in [1, 6_000, 1 << 30] {
+            assert_eq!(load_in_pieces(&path, &g, 20, piece_bytes).unwrap(), set);
+        }
+        let good = std::fs::read(&path).unwrap();
+        for at in [
+            HEADER_LEN + 3,
+            good.len() / 3,
+            good.len() / 2,
+            good.len() - 1,
+        ] {
+            let mut bad = good.clone();
+            bad[at] ^= 0x10;
+            std::fs::write(&path, &bad).unwrap();
+            assert_eq!(load_in_pieces(&path, &g, 20, 6_000), None, "byte {at}");
         }
     }
 
