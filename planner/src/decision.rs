@@ -151,8 +151,7 @@ pub fn optimal_plan(
     object_start_xy_m: [f32; 2],
     truths: [&[[f32; 2]]; 3],
 ) -> Result<OptimalPlan> {
-    let [a, b, c] = truths.map(|t| Forecast::certain(t.to_vec()));
-    let forecasts = [a?, b?, c?];
+    let forecasts = Forecast::certain_each(truths)?;
     let utilities = plan_utilities(task, plans, object_start_xy_m, &forecasts)?;
     Ok(OptimalPlan {
         utilities,

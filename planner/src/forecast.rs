@@ -39,6 +39,15 @@ impl Forecast {
         Self::new(vec![xy_m], vec![1.0])
     }
 
+    /// [`Forecast::certain`] of each trajectory (the truths under a case's plans).
+    pub fn certain_each<const N: usize>(xy_m: [&[[f32; 2]]; N]) -> Result<[Self; N]> {
+        let mut each = Vec::with_capacity(N);
+        for xy in xy_m {
+            each.push(Self::certain(xy.to_vec())?);
+        }
+        Ok(each.try_into().expect("one forecast per trajectory"))
+    }
+
     /// The samples, K x T_f positions, m.
     pub fn samples(&self) -> &[Vec<[f32; 2]>] {
         &self.samples

@@ -68,6 +68,11 @@ pub enum Truth {
 pub enum Scorer {
     /// A predictor: its forecasts, through the task utility.
     Predictor(Box<dyn Predictor>),
+    /// The `log` predictor, the truth itself: its forecast under each plan is the reactor's
+    /// answer that the loop computed for the case's truth (one sample, weight 1), not asked of
+    /// the reactor again. [`super::oracle::Oracle`] is the same predictor where the loop has no
+    /// truth at hand (the closed loop).
+    Log,
     /// The object-blind baseline, `blind`: the task's utility with nothing known of the object
     /// ([`TaskUtility::blind_utility`]: the safety term at its cap, so plans rank by their own
     /// progress under u_P and tie under u_Pa); for warning, u_W(warn) = 0 (no sample comes
@@ -81,6 +86,7 @@ impl Scorer {
     pub fn name(&self) -> String {
         match self {
             Scorer::Predictor(p) => p.name(),
+            Scorer::Log => "log".into(),
             Scorer::Blind => "blind".into(),
         }
     }
@@ -89,7 +95,7 @@ impl Scorer {
     pub fn needs_map(&self) -> bool {
         match self {
             Scorer::Predictor(p) => p.needs_map(),
-            Scorer::Blind => false,
+            Scorer::Log | Scorer::Blind => false,
         }
     }
 
@@ -97,7 +103,7 @@ impl Scorer {
     pub fn masked_inputs(&self, case: &Case) -> Option<SceneFlags> {
         match self {
             Scorer::Predictor(p) => p.masked_inputs(case),
-            Scorer::Blind => None,
+            Scorer::Log | Scorer::Blind => None,
         }
     }
 }
@@ -233,22 +239,24 @@ fn record(
             let Some(utility) = utility else {
                 unreachable!("plan truths are only built with a plan utility")
             };
-            let (utilities, forecasts, accuracy) = match scorer {
-                Scorer::Predictor(p) => {
-                    let forecasts = forecasts_for_three(p.as_ref(), case, plans)
-                        .map_err(Error::predictor(case, p.as_ref()))?;
-                    let utilities =
-                        plan_utilities(utility, plans, case.object.xy_m[case.current], &forecasts)
-                            .map_err(Error::planner(case))?;
-                    let accuracy =
-                        mean_over_plans(&forecasts, truths).map_err(Error::planner(case))?;
-                    (utilities, Some(forecasts), Some(accuracy))
-                }
-                Scorer::Blind => (
-                    plans.each_ref().map(|p| utility.blind_utility(p)),
-                    None,
-                    None,
+            let forecasts = match scorer {
+                Scorer::Predictor(p) => Some(
+                    forecasts_for_three(p.as_ref(), case, plans)
+                        .map_err(Error::predictor(case, p.as_ref()))?,
                 ),
+                Scorer::Log => Some(
+                    Forecast::certain_each([&truths[0], &truths[1], &truths[2]])
+                        .map_err(Error::planner(case))?,
+                ),
+                Scorer::Blind => None,
+            };
+            let (utilities, accuracy) = match &forecasts {
+                Some(forecasts) => (
+                    plan_utilities(utility, plans, case.object.xy_m[case.current], forecasts)
+                        .map_err(Error::planner(case))?,
+                    Some(mean_over_plans(forecasts, truths).map_err(Error::planner(case))?),
+                ),
+                None => (plans.each_ref().map(|p| utility.blind_utility(p)), None),
             };
             let decision = PlanDecision::from_utilities(utilities);
             let record = CaseRecord::Plan(PlanCaseRecord {
@@ -276,21 +284,32 @@ fn record(
             others,
             label,
         } => {
-            let (forecast, decision, accuracy) = match scorer {
-                Scorer::Predictor(p) => {
-                    let forecast = p
-                        .forecast_joint(case)
-                        .map_err(Error::predictor(case, p.as_ref()))?;
-                    let decision = decide_warning(&WarningUtility::default(), &forecast);
+            let forecast = match scorer {
+                Scorer::Predictor(p) => Some(
+                    p.forecast_joint(case)
+                        .map_err(Error::predictor(case, p.as_ref()))?,
+                ),
+                Scorer::Log => Some(
+                    JointForecast::certain(ego.clone(), object.clone())
+                        .and_then(|f| {
+                            f.with_others(others.iter().map(|xy| vec![xy.clone()]).collect())
+                        })
+                        .map_err(Error::planner(case))?,
+                ),
+                Scorer::Blind => None,
+            };
+            let (decision, accuracy) = match &forecast {
+                Some(forecast) => {
                     let truths: Vec<&[[f32; 2]]> = [ego.as_slice(), object.as_slice()]
                         .into_iter()
                         .chain(others.iter().map(Vec::as_slice))
                         .collect();
-                    let accuracy =
-                        joint_accuracy(&forecast, &truths).map_err(Error::planner(case))?;
-                    (Some(forecast), decision, Some(accuracy))
+                    (
+                        decide_warning(&WarningUtility::default(), forecast),
+                        Some(joint_accuracy(forecast, &truths).map_err(Error::planner(case))?),
+                    )
                 }
-                Scorer::Blind => (None, WarningDecision::blind(), None),
+                None => (WarningDecision::blind(), None),
             };
             let record = CaseRecord::Warning(WarningCaseRecord {
                 case_id: case.id.clone(),

@@ -40,11 +40,12 @@ impl PredictorSpec {
     pub const BUILT_IN: [PredictorSpec; 3] =
         [PredictorSpec::Log, PredictorSpec::Blind, PredictorSpec::Cv];
 
-    /// The scorer of an open-loop run: the blind baseline, or [`PredictorSpec::build`]'s
-    /// predictor.
+    /// The scorer of an open-loop run: the blind baseline, the truth ([`Scorer::Log`]), or
+    /// [`PredictorSpec::build`]'s predictor.
     pub fn scorer(&self, settings: &EvalSettings) -> Result<Scorer> {
         match self {
             PredictorSpec::Blind => Ok(Scorer::Blind),
+            PredictorSpec::Log => Ok(Scorer::Log),
             PredictorSpec::Aggressive => Err(Error::ClosedLoopOnly {
                 predictor: self.to_string(),
             }),
