@@ -7,7 +7,6 @@
 use std::path::Path;
 
 use predictor::LearnedPredictor;
-use rayon::prelude::*;
 use scenarios::case_map::MapBudget;
 
 use super::agents::Agents;
@@ -208,7 +207,8 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
     if let Some(recorder) = recorder {
         recorder.finish()?;
     }
-    // Tens of thousands of cases, each a few vectors, free faster on every thread.
-    set.cases.into_par_iter().for_each(drop);
+    // Tens of thousands of cases, each a few vectors: freed on a thread of their own while the
+    // caller goes on (writing the results), not waited for.
+    std::thread::spawn(move || drop(set));
     Ok(outcome)
 }
