@@ -318,7 +318,7 @@ mod tests {
             // Quotes, newlines and the list's own marker inside strings.
             id: format!("case {i}\n\"cases\": []"),
             values: (0..i % 4).map(|k| k as f64 / 3.0).collect(),
-            nested: (i % 3 == 0).then(|| vec![vec![1, 2], vec![]]),
+            nested: i.is_multiple_of(3).then(|| vec![vec![1, 2], vec![]]),
         }
     }
 
