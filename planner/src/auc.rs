@@ -30,7 +30,8 @@ type TieGroup = (f64, u64, u64);
 /// (score, is positive) pairs grouped by equal score, ascending: (positives, negatives) per
 /// distinct score, with the score.
 fn tie_groups(pairs: &mut [(f64, bool)]) -> Vec<TieGroup> {
-    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Unstable: pairs of one score (by the total order: the same bits) count alike in any order.
+    pairs.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
     let mut groups: Vec<TieGroup> = Vec::new();
     for &(s, positive) in pairs.iter() {
         match groups.last_mut() {
