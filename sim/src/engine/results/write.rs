@@ -126,23 +126,108 @@ fn write_list<R: Serialize + Sync>(
     })
 }
 
-/// `records`, each after a comma and a new line, printed alone and indented by `pad` (the
-/// printer writes a newline only before indentation: strings escape theirs).
+/// `records`, each after a comma and a new line, printed as serde_json's pretty printer prints
+/// them at the depth whose indentation is `pad` ([`Nested`]).
 fn render_piece<R: Serialize>(records: &[R], pad: &[u8]) -> std::io::Result<Vec<u8>> {
     let mut out = Vec::new();
     for record in records {
-        let item = serde_json::to_vec_pretty(record).map_err(std::io::Error::other)?;
         out.extend(b",\n");
         out.extend(pad);
-        for (k, line) in item.split(|&b| b == b'\n').enumerate() {
-            if k > 0 {
-                out.push(b'\n');
-                out.extend(pad);
-            }
-            out.extend(line);
-        }
+        let nested = Nested {
+            depth: pad.len() / INDENT.len(),
+            has_value: false,
+        };
+        let mut printer = serde_json::Serializer::with_formatter(&mut out, nested);
+        record
+            .serialize(&mut printer)
+            .map_err(std::io::Error::other)?;
     }
     Ok(out)
+}
+
+/// serde_json's pretty printer's indentation unit.
+const INDENT: &[u8] = b"  ";
+
+/// serde_json's pretty formatter (`PrettyFormatter`, two spaces) started `depth` levels deep, as
+/// a value inside a larger document is printed: the same bytes, without printing it alone and
+/// indenting every line after.
+struct Nested {
+    depth: usize,
+    has_value: bool,
+}
+
+impl Nested {
+    fn open<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        bracket: &[u8],
+    ) -> std::io::Result<()> {
+        self.depth += 1;
+        self.has_value = false;
+        w.write_all(bracket)
+    }
+
+    fn close<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        bracket: &[u8],
+    ) -> std::io::Result<()> {
+        self.depth -= 1;
+        if self.has_value {
+            w.write_all(b"\n")?;
+            self.indent(w)?;
+        }
+        w.write_all(bracket)
+    }
+
+    fn next<W: ?Sized + std::io::Write>(&mut self, w: &mut W, first: bool) -> std::io::Result<()> {
+        w.write_all(if first { b"\n" } else { b",\n" })?;
+        self.indent(w)
+    }
+
+    fn indent<W: ?Sized + std::io::Write>(&self, w: &mut W) -> std::io::Result<()> {
+        (0..self.depth).try_for_each(|_| w.write_all(INDENT))
+    }
+}
+
+impl serde_json::ser::Formatter for Nested {
+    fn begin_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.open(w, b"[")
+    }
+    fn end_array<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.close(w, b"]")
+    }
+    fn begin_array_value<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.next(w, first)
+    }
+    fn end_array_value<W: ?Sized + std::io::Write>(&mut self, _: &mut W) -> std::io::Result<()> {
+        self.has_value = true;
+        Ok(())
+    }
+    fn begin_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.open(w, b"{")
+    }
+    fn end_object<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        self.close(w, b"}")
+    }
+    fn begin_object_key<W: ?Sized + std::io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> std::io::Result<()> {
+        self.next(w, first)
+    }
+    fn begin_object_value<W: ?Sized + std::io::Write>(&mut self, w: &mut W) -> std::io::Result<()> {
+        w.write_all(b": ")
+    }
+    fn end_object_value<W: ?Sized + std::io::Write>(&mut self, _: &mut W) -> std::io::Result<()> {
+        self.has_value = true;
+        Ok(())
+    }
 }
 
 /// Where a results file keeps its per-case records.
