@@ -208,7 +208,7 @@ pub fn run(plan: &RunPlan, progress: &mut dyn TrainProgress) -> Result<RunOutcom
         recorder.finish()?;
     }
     // Tens of thousands of cases, each a few vectors: freed on a thread of their own while the
-    // caller goes on (writing the results), not waited for.
-    std::thread::spawn(move || drop(set));
+    // caller goes on (writing the results), not waited for (here, when no thread can be made).
+    let _ = std::thread::Builder::new().spawn(move || drop(set));
     Ok(outcome)
 }

@@ -103,13 +103,13 @@ fn write_list<R: Serialize + Sync>(
     let pad = vec![b' '; indent + 2];
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::scope(|scope| {
-        scope.spawn(|| {
+        std::thread::Builder::new().spawn_scoped(scope, || {
             let pieces = records.par_chunks(RENDER_PIECE).enumerate();
             pieces.for_each_with(tx, |tx, (k, piece)| {
                 // A closed channel means the write failed: nothing is waiting for the rest.
                 let _ = tx.send((k, render_piece(piece, &pad)));
             });
-        });
+        })?;
         w.write_all(b"[")?;
         let (mut waiting, mut next) = (BTreeMap::new(), 0);
         for (k, piece) in rx {
