@@ -13,6 +13,12 @@ const CHUNK: usize = 8;
 /// Segments whose directions make a sine of at most this are parallel: they do not cross.
 const PARALLEL: Parallel<f32> = Parallel::SineAtMost(1e-6);
 
+/// Segment pairs whose bounds are farther apart than this are not tried, m
+/// ([`geometry::first_crossing_within`]): a crossing counts only at 30 degrees or more, where
+/// a computed crossing lies within about 1e-5 m of both segments (f32 case-frame coordinates a
+/// few hundred metres out, pairs within a few tens of metres), far below this.
+const NEAR_M: f32 = 0.01;
+
 /// Where the ego's path first crosses the object's along the object's path.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct Crossing {
@@ -35,8 +41,21 @@ pub(super) fn first_crossing(
     ego_points: &[[f32; 2]],
     ego_arc_m: &[f32],
 ) -> Option<Crossing> {
+    crossing_within(object_points, object_arc_m, ego_points, ego_arc_m, NEAR_M)
+}
+
+/// [`first_crossing`] trying the segment pairs whose bounds come within `near_m` of each
+/// other, m (infinite: all of them).
+fn crossing_within(
+    object_points: &[[f32; 2]],
+    object_arc_m: &[f32],
+    ego_points: &[[f32; 2]],
+    ego_arc_m: &[f32],
+    near_m: f32,
+) -> Option<Crossing> {
     let min_sin = (MERGE_ANGLE_RAD as f32).sin();
-    geometry::first_crossing(object_points, ego_points, CHUNK, PARALLEL, |hit| {
+    let (a, b) = (object_points, ego_points);
+    geometry::first_crossing_within(a, b, CHUNK, PARALLEL, near_m, |hit| {
         let ((i, t), (j, k)) = (hit.a, hit.b);
         let len_o = object_arc_m[i + 1] - object_arc_m[i];
         let len_e = ego_arc_m[j + 1] - ego_arc_m[j];
@@ -122,6 +141,65 @@ mod tests {
         let standing = [[3.0, -0.0002], [3.0, 0.0002]];
         let found = first_crossing(&object, &arcs(&object), &standing, &arcs(&standing));
         assert_eq!(found, None);
+    }
+
+    /// A random walk of `n` steps from `start`: step lengths from 0 to `step_m` (some under a
+    /// millimetre), headings turning by up to `turn_rad` a step, on a 1 cm grid now and then
+    /// (collinear and touching segments), m.
+    fn walk(rng: &mut u64, start: [f32; 2], n: usize, step_m: f32, turn_rad: f32) -> Vec<[f32; 2]> {
+        let mut uniform = || {
+            *rng ^= *rng << 13;
+            *rng ^= *rng >> 7;
+            *rng ^= *rng << 17;
+            (*rng >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let (mut p, mut h) = (start, uniform() * std::f32::consts::TAU);
+        let mut out = vec![p];
+        for _ in 0..n {
+            h += (2.0 * uniform() - 1.0) * turn_rad;
+            let len = match (uniform() * 10.0) as u32 {
+                0 => uniform() * 2e-3,
+                _ => uniform() * step_m,
+            };
+            p = [p[0] + len * h.cos(), p[1] + len * h.sin()];
+            if uniform() < 0.2 {
+                p = p.map(|x| (x * 100.0).round() / 100.0);
+            }
+            out.push(p);
+        }
+        out
+    }
+
+    #[test]
+    fn the_pruned_search_finds_what_the_full_one_finds() {
+        // Random walks around a point a few hundred metres out, crossing and running along each
+        // other: the search that skips pairs farther apart than NEAR_M returns the very
+        // crossing (bits included) of the one that tries every pair.
+        let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+        let (mut found, mut cases) = (0, 0);
+        for round in 0..3000 {
+            let centre = [300.0 + (round % 7) as f32, -200.0];
+            let turn = [0.02f32, 0.3, 1.5][round % 3];
+            let object = walk(&mut rng, centre, 60, 2.0, turn);
+            let ego_start = [centre[0] + 10.0, centre[1] - 10.0];
+            let ego = if round % 5 == 0 {
+                // Along the object's own path, a little off it.
+                object.iter().map(|p| [p[0] + 0.005, p[1] - 0.003]).collect()
+            } else {
+                walk(&mut rng, ego_start, 80, 1.5, turn)
+            };
+            let (oa, ea) = (arcs(&object), arcs(&ego));
+            let full = crossing_within(&object, &oa, &ego, &ea, f32::INFINITY);
+            let pruned = first_crossing(&object, &oa, &ego, &ea);
+            let bits = |c: Option<Crossing>| {
+                c.map(|c| [c.object_arc_m, c.ego_arc_m, c.sin, c.cos].map(f32::to_bits))
+            };
+            assert_eq!(bits(pruned), bits(full), "round {round}");
+            cases += 1;
+            found += usize::from(full.is_some());
+        }
+        // Both kinds of answer were asked for.
+        assert!(found > cases / 10 && found < cases * 9 / 10, "{found} of {cases}");
     }
 
     #[test]

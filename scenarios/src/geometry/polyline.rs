@@ -77,6 +77,28 @@ pub fn first_crossing<P: Planar, K: PartialOrd, H>(
     b: &[P],
     chunk: usize,
     parallel: Parallel<P::Real>,
+    rank: impl FnMut(SegmentHit<P::Real>) -> Option<(K, H)>,
+) -> Option<H> {
+    first_crossing_within(a, b, chunk, parallel, P::Real::INFINITY, rank)
+}
+
+/// [`first_crossing`] that skips the segments of `a` whose bounds are more than `near_m` from
+/// those of a chunk of `b`, and the pairs of segments whose bounds are more than `near_m`
+/// apart (m; infinite: every pair, as [`first_crossing`]); a segment of `a` that spans less
+/// than `near_m` along both axes is tried against every segment as before. The same answer
+/// wherever `rank` rejects every crossing that rounding could compute for segments that far
+/// apart. A computed crossing of segments at an angle lies within a few roundings of the
+/// coordinates (`|t - t*| |q - p|` is at most about `6 eps (|p - u| + |q - p|) / sin`) of
+/// both; only near-parallel segments, where the fractions divide by a small cross product,
+/// can be found crossing from far apart. So a `rank` that asks for an angle (from lengths
+/// within rounding of the segments': `a`'s segments shorter than `near_m` are never pruned),
+/// with `near_m` far above the rounding, prunes nothing that it would offer.
+pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
+    a: &[P],
+    b: &[P],
+    chunk: usize,
+    parallel: Parallel<P::Real>,
+    near_m: P::Real,
     mut rank: impl FnMut(SegmentHit<P::Real>) -> Option<(K, H)>,
 ) -> Option<H> {
     let (boxes_a, boxes_b) = (chunk_boxes(a, chunk), chunk_boxes(b, chunk));
@@ -88,14 +110,23 @@ pub fn first_crossing<P: Planar, K: PartialOrd, H>(
             }
             for i in ia..(ia + chunk).min(a.len() - 1) {
                 let (p, q) = (a[i].xy(), a[i + 1].xy());
+                let box_p = segment_box(p, q);
+                let short = box_p[2] - box_p[0] < near_m && box_p[3] - box_p[1] < near_m;
+                let near_m = if short { P::Real::INFINITY } else { near_m };
+                if aabbs_apart(&box_p, &box_b, near_m) {
+                    continue;
+                }
                 for j in ib..(ib + chunk).min(b.len() - 1) {
-                    let Some((t, u)) = segment_crossing(p, q, b[j].xy(), b[j + 1].xy(), parallel)
-                    else {
+                    let (u, v) = (b[j].xy(), b[j + 1].xy());
+                    if aabbs_apart(&box_p, &segment_box(u, v), near_m) {
+                        continue;
+                    }
+                    let Some((t, k)) = segment_crossing(p, q, u, v, parallel) else {
                         continue;
                     };
                     let hit = SegmentHit {
                         a: (i, t),
-                        b: (j, u),
+                        b: (j, k),
                     };
                     if let Some((key, value)) = rank(hit)
                         && best.as_ref().is_none_or(|(k, _)| key < *k)
@@ -110,6 +141,17 @@ pub fn first_crossing<P: Planar, K: PartialOrd, H>(
         }
     }
     None
+}
+
+/// The bounds of segment `p-q`.
+fn segment_box<F: Real>(p: Vec2<F>, q: Vec2<F>) -> Aabb<F> {
+    [p[0].min(q[0]), p[1].min(q[1]), p[0].max(q[0]), p[1].max(q[1])]
+}
+
+/// Whether two boxes are more than `near_m` apart along x or y (never for an infinite
+/// `near_m`, nor where a bound is NaN).
+fn aabbs_apart<F: Real>(a: &Aabb<F>, b: &Aabb<F>, near_m: F) -> bool {
+    a[0] > b[2] + near_m || b[0] > a[2] + near_m || a[1] > b[3] + near_m || b[1] > a[3] + near_m
 }
 
 #[cfg(test)]
