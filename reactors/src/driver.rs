@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 use scenarios::case::Case;
 
-use crate::ego::{EgoAtStep, EgoStart, ego_along_plan};
+use crate::ego::{EgoAtStep, EgoPose, EgoStart, ego_poses};
 use crate::idm::driver::IdmDriver;
 use crate::traffic::Footprint;
 
@@ -31,9 +31,8 @@ pub fn drive(
     intent.push(start.xy_m);
     intent.extend_from_slice(plan_xy_m);
     driver.set_intent(&intent);
-    ego_along_plan(start, plan_xy_m, dt_s)
-        .iter()
-        .map(|ego| driver.step(ego))
+    ego_poses(start, plan_xy_m, dt_s)
+        .map(|ego| driver.step_pose(&ego, &[]))
         .collect()
 }
 
@@ -107,12 +106,17 @@ impl ObjectDriver {
     /// [`ObjectDriver::step`] in traffic: an IDM object also follows any of `traffic` ahead
     /// on its path ([`IdmDriver::step_among`]); log replay ignores it.
     pub fn step_among(&mut self, ego: &EgoAtStep, traffic: &[Footprint]) -> [f32; 2] {
+        self.step_pose(&EgoPose::from(ego), traffic)
+    }
+
+    /// [`ObjectDriver::step_among`] with the ego's heading found only if IDM needs it.
+    fn step_pose(&mut self, ego: &EgoPose, traffic: &[Footprint]) -> [f32; 2] {
         match self {
             ObjectDriver::Log(d) => {
                 d.k += 1;
                 d.position_m()
             }
-            ObjectDriver::Idm(d) => d.step_among(ego, traffic),
+            ObjectDriver::Idm(d) => d.step_pose(ego, traffic),
         }
     }
 
@@ -136,6 +140,7 @@ impl ObjectDriver {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ego::ego_along_plan;
     use crate::testing::{crossing_case, logged_plan};
     use crate::{Heuristic, Idm, LogReplay, Reactor, ReactorError};
     use scenarios::case::PlanKind;

@@ -53,33 +53,94 @@ impl EgoStart {
     }
 }
 
+/// The ego's heading at a step, found only when asked: the direction of travel as a vector
+/// (its `atan2` is the heading), or a heading given or kept while the ego stands. An IDM step
+/// needs the angle only for a box found near the object's corridor, and most steps find none.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum Heading {
+    /// This angle, rad.
+    Rad(f32),
+    /// The angle of this displacement, m.
+    Towards([f32; 2]),
+}
+
+impl Heading {
+    /// The angle, rad: the same bits as [`heading_towards`] gives.
+    pub(crate) fn rad(self) -> f32 {
+        match self {
+            Heading::Rad(h) => h,
+            Heading::Towards(d) => d[1].atan2(d[0]),
+        }
+    }
+}
+
+/// The ego at one step with its heading found on demand: [`EgoAtStep`] before the `atan2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct EgoPose {
+    /// Box centre, m.
+    pub(crate) centre_m: [f32; 2],
+    pub(crate) heading: Heading,
+    /// Velocity, m/s.
+    pub(crate) vel_mps: [f32; 2],
+}
+
+impl From<&EgoAtStep> for EgoPose {
+    fn from(ego: &EgoAtStep) -> Self {
+        Self {
+            centre_m: ego.centre_m,
+            heading: Heading::Rad(ego.heading_rad),
+            vel_mps: ego.vel_mps,
+        }
+    }
+}
+
 /// The ego's state at each step of a planned future: step `k` is the ego at `ego_points[k]`
 /// (the start, then the plan), heading towards the next point (kept while it stands), moving
 /// at its last displacement over `dt_s`. One value per plan point.
 pub fn ego_along_plan(start: &EgoStart, plan_xy_m: &[[f32; 2]], dt_s: f32) -> Vec<EgoAtStep> {
-    let mut out = Vec::with_capacity(plan_xy_m.len());
-    let (mut before, mut at, mut heading_rad) = (start.before_xy_m, start.xy_m, start.heading_rad);
-    for &next in plan_xy_m {
-        heading_rad = heading_towards(at, next, heading_rad);
-        out.push(EgoAtStep {
+    ego_poses(start, plan_xy_m, dt_s)
+        .map(|pose| EgoAtStep {
+            centre_m: pose.centre_m,
+            heading_rad: pose.heading.rad(),
+            vel_mps: pose.vel_mps,
+        })
+        .collect()
+}
+
+/// [`ego_along_plan`] with the headings left to be found ([`Heading`]).
+pub(crate) fn ego_poses<'p>(
+    start: &EgoStart,
+    plan_xy_m: &'p [[f32; 2]],
+    dt_s: f32,
+) -> impl Iterator<Item = EgoPose> + 'p {
+    let (mut before, mut at) = (start.before_xy_m, start.xy_m);
+    let mut heading = Heading::Rad(start.heading_rad);
+    plan_xy_m.iter().map(move |&next| {
+        if is_moving(at, next) {
+            heading = Heading::Towards(sub(next, at));
+        }
+        let pose = EgoPose {
             centre_m: at,
-            heading_rad,
+            heading,
             vel_mps: [(at[0] - before[0]) / dt_s, (at[1] - before[1]) / dt_s],
-        });
+        };
         (before, at) = (at, next);
-    }
-    out
+        pose
+    })
 }
 
 /// The heading from `at` towards `next`, or `kept_rad` when they are closer than 1 mm
 /// (`STILL_M`).
 pub fn heading_towards(at: [f32; 2], next: [f32; 2], kept_rad: f32) -> f32 {
-    // `dist(next, at) > STILL_M`, from the squares where they decide it (every step of every
-    // plan asks).
-    if dist_cmp(next, at, STILL_M) == Some(std::cmp::Ordering::Greater) {
-        let d = sub(next, at);
-        d[1].atan2(d[0])
+    if is_moving(at, next) {
+        Heading::Towards(sub(next, at)).rad()
     } else {
         kept_rad
     }
+}
+
+/// Whether `next` is farther than 1 mm (`STILL_M`) from `at`, from the squares where they
+/// decide it (every step of every plan asks).
+fn is_moving(at: [f32; 2], next: [f32; 2]) -> bool {
+    dist_cmp(next, at, STILL_M) == Some(std::cmp::Ordering::Greater)
 }

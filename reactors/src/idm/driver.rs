@@ -13,7 +13,7 @@ use super::crossing::{arrival_s, first_crossing};
 use super::lane::Lane;
 use super::leader::{Corridor, EgoBox, ObjectBox, leader};
 use super::params::IdmParams;
-use crate::ego::EgoAtStep;
+use crate::ego::{EgoAtStep, EgoPose, Heading};
 use crate::traffic::Footprint;
 
 /// An object whose logged future stays within this distance of its current position does not
@@ -191,6 +191,11 @@ impl IdmDriver {
     /// step) that lies on the corridor ahead is a leader too, and the smallest acceleration
     /// wins.
     pub fn step_among(&mut self, ego: &EgoAtStep, traffic: &[Footprint]) -> [f32; 2] {
+        self.step_pose(&EgoPose::from(ego), traffic)
+    }
+
+    /// [`IdmDriver::step_among`] with the ego's heading found only if a leader test needs it.
+    pub(crate) fn step_pose(&mut self, ego: &EgoPose, traffic: &[Footprint]) -> [f32; 2] {
         if let Some(prev) = self.last_ego_m {
             self.ego_travelled_m += norm(sub(ego.centre_m, prev));
         }
@@ -201,7 +206,7 @@ impl IdmDriver {
         let lookahead_m = p.lookahead_m(v, self.ego_length_m);
         let ego_box = EgoBox::of(
             ego.centre_m,
-            ego.heading_rad,
+            ego.heading,
             (self.ego_half_m, self.ego_radius_m),
             ego.vel_mps,
         );
@@ -212,7 +217,10 @@ impl IdmDriver {
             let r = reach_m + radius_m;
             let d = sub(f.centre_m, here);
             (d[0] * d[0] + d[1] * d[1] <= r * r)
-                .then(|| EgoBox::of(f.centre_m, f.heading_rad, (f.half_m, radius_m), f.vel_mps))
+                .then(|| {
+                let heading = Heading::Rad(f.heading_rad);
+                EgoBox::of(f.centre_m, heading, (f.half_m, radius_m), f.vel_mps)
+            })
         });
         let to_m = self.s_m + self.object.half_length_m + lookahead_m;
         let corridor = Corridor {

@@ -1,5 +1,5 @@
-//! The object's lane: its logged path from the current step, with the arc length, direction
-//! and heading of every segment.
+//! The object's lane: its logged path from the current step, with the arc length and
+//! direction of every segment (the heading on demand).
 
 use scenarios::geometry::{norm, sub};
 use scenarios::path::Polyline;
@@ -13,8 +13,6 @@ pub(super) struct Lane {
     pub(super) arc_m: Vec<f32>,
     /// Unit direction of each segment.
     pub(super) dir: Vec<[f32; 2]>,
-    /// Heading of each segment, rad.
-    pub(super) heading_rad: Vec<f32>,
     /// Bounds of every [`CHUNK_SEGMENTS`] segments but the last, which goes on forever: what the leader
     /// test skips the ego's far pieces of the corridor by.
     pub(super) chunks: Vec<Chunk>,
@@ -45,12 +43,10 @@ impl Lane {
         }
         let arc_m = line.arc_m().to_vec();
         let mut dir = Vec::with_capacity(points.len() - 1);
-        let mut heading_rad = Vec::with_capacity(points.len() - 1);
         for w in points.windows(2) {
             let d = sub(w[1], w[0]);
             let len = norm(d);
             dir.push([d[0] / len, d[1] / len]);
-            heading_rad.push(d[1].atan2(d[0]));
         }
         let bounded = points.len() - 2;
         let chunks = (0..bounded)
@@ -75,7 +71,6 @@ impl Lane {
             line,
             arc_m,
             dir,
-            heading_rad,
             chunks,
         })
     }
@@ -98,6 +93,13 @@ impl Lane {
         // The chunk's end, which for the last chunk is the unbounded last segment.
         let end = ((i / CHUNK_SEGMENTS + 1) * CHUNK_SEGMENTS).min(self.segments() - 1);
         (dx * dx + dy * dy > near_m * near_m).then_some(end)
+    }
+
+    /// Heading of segment `i`, rad (only a piece on the edge of the ego's box needs it).
+    pub(super) fn heading_rad(&self, i: usize) -> f32 {
+        let points = self.line.points_m();
+        let d = sub(points[i + 1], points[i]);
+        d[1].atan2(d[0])
     }
 
     pub(super) fn segments(&self) -> usize {

@@ -4,11 +4,16 @@
 use scenarios::geometry::{OrientedBox, cross, dot, sub};
 
 use super::lane::{CHUNK_SEGMENTS, FAR_SLACK_M, Lane};
+use crate::ego::Heading;
 
-/// The ego at one step.
+/// The ego (or another road user) at one step.
 pub(super) struct EgoBox {
-    /// Its footprint.
-    pub(super) body: OrientedBox<f32>,
+    /// Box centre, m.
+    centre_m: [f32; 2],
+    /// Its heading, found only for a box near the corridor.
+    heading: Heading,
+    /// Half length and half width, m.
+    half_m: [f32; 2],
     /// The footprint's radius ([`OrientedBox::radius_m`]), m.
     radius_m: f32,
     /// Velocity, m/s.
@@ -16,22 +21,20 @@ pub(super) struct EgoBox {
 }
 
 impl EgoBox {
-    /// The box centred at `centre_m` along `heading_rad` with half length and width and
-    /// radius `(half_m, radius_m)` (the radius as [`OrientedBox::radius_m`] gives it, from the
+    /// The box centred at `centre_m` along `heading` with half length and width and radius
+    /// `(half_m, radius_m)` (the radius as [`OrientedBox::radius_m`] gives it, from the
     /// caller: the ego's halves never change, so its driver computes it once), moving at
     /// `vel_mps`.
     pub(super) fn of(
         centre_m: [f32; 2],
-        heading_rad: f32,
+        heading: Heading,
         (half_m, radius_m): ([f32; 2], f32),
         vel_mps: [f32; 2],
     ) -> Self {
         Self {
-            body: OrientedBox {
-                centre_m,
-                heading_rad,
-                half_m,
-            },
+            centre_m,
+            heading,
+            half_m,
             radius_m,
             vel_mps,
         }
@@ -39,8 +42,17 @@ impl EgoBox {
 
     /// Unit heading (only a box found on the corridor needs it: most steps find none).
     fn dir(&self) -> [f32; 2] {
-        let (sin, cos) = self.body.heading_rad.sin_cos();
+        let (sin, cos) = self.heading.rad().sin_cos();
         [cos, sin]
+    }
+
+    /// The footprint, for parry2d.
+    fn body(&self) -> OrientedBox<f32> {
+        OrientedBox {
+            centre_m: self.centre_m,
+            heading_rad: self.heading.rad(),
+            half_m: self.half_m,
+        }
     }
 }
 
@@ -101,14 +113,13 @@ pub(super) struct Corridor<'l> {
 pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> Option<(f32, f32)> {
     let (lane, s_m) = (corridor.lane, corridor.s_m);
     let (from_m, to_m) = (s_m, corridor.to_m);
-    let body = &ego.body;
     let radius_m = ego.radius_m;
     // The whole corridor at once: a path is never shorter than its chord, so every point of
     // the corridor lies within its length plus the object's half width of its start, and a
     // box whose centre is farther than that plus its radius (and a slack far above the
     // rounding) touches none of its pieces.
     let window_m = (to_m - from_m) + object.half_width_m + radius_m + FAR_SLACK_M;
-    let apart = sub(body.centre_m, corridor.here_m);
+    let apart = sub(ego.centre_m, corridor.here_m);
     if dot(apart, apart) > window_m * window_m {
         return None;
     }
@@ -121,7 +132,7 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         // Whole chunks of the corridor far from the box go at once: each of their pieces
         // would fail the distance test below.
         if i / CHUNK_SEGMENTS != near_chunk {
-            if let Some(next) = lane.skip_far(i, body.centre_m, object.half_width_m + radius_m) {
+            if let Some(next) = lane.skip_far(i, ego.centre_m, object.half_width_m + radius_m) {
                 i = next;
                 continue;
             }
@@ -141,30 +152,30 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         // Squared distances: this prefilter runs for every segment of the corridor at every
         // step, and hypot is slow.
         let (apart, reach_m) = (
-            sub(centre_m, body.centre_m),
+            sub(centre_m, ego.centre_m),
             half_m + object.half_width_m + radius_m,
         );
         if dot(apart, apart) > reach_m * reach_m {
             continue;
         }
-        let ego_s_m = lane.arc_m[seg] + dot(sub(body.centre_m, p), d);
+        let ego_s_m = lane.arc_m[seg] + dot(sub(ego.centre_m, p), d);
         if ego_s_m <= s_m {
             continue;
         }
         // The four separating axes of two rectangles (the piece's two, the box's two) decide
         // most pairs; parry2d only those on the edge.
         let dir = *ego_dir.get_or_insert_with(|| ego.dir());
-        let rel = sub(body.centre_m, centre_m);
+        let rel = sub(ego.centre_m, centre_m);
         let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
-        let ego_along_m = body.half_m[0] * along + body.half_m[1] * across;
-        let ego_across_m = body.half_m[0] * across + body.half_m[1] * along;
+        let ego_along_m = ego.half_m[0] * along + ego.half_m[1] * across;
+        let ego_across_m = ego.half_m[0] * across + ego.half_m[1] * along;
         let piece_along_m = half_m * along + object.half_width_m * across;
         let piece_across_m = half_m * across + object.half_width_m * along;
         let axes = [
             on_axis(dot(rel, d).abs(), half_m + ego_along_m),
             on_axis(cross(d, rel).abs(), object.half_width_m + ego_across_m),
-            on_axis(dot(rel, dir).abs(), body.half_m[0] + piece_along_m),
-            on_axis(cross(dir, rel).abs(), body.half_m[1] + piece_across_m),
+            on_axis(dot(rel, dir).abs(), ego.half_m[0] + piece_along_m),
+            on_axis(cross(dir, rel).abs(), ego.half_m[1] + piece_across_m),
         ];
         let overlaps = if axes.contains(&Axis::Apart) {
             false
@@ -173,16 +184,16 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         } else {
             let piece = OrientedBox {
                 centre_m,
-                heading_rad: lane.heading_rad[seg],
+                heading_rad: lane.heading_rad(seg),
                 half_m: [half_m, object.half_width_m],
             };
-            piece.overlaps(body)
+            piece.overlaps(&ego.body())
         };
         if !overlaps {
             continue;
         }
         let extent_m =
-            (body.half_m[0] * dot(dir, d)).abs() + (body.half_m[1] * cross(d, dir)).abs();
+            (ego.half_m[0] * dot(dir, d)).abs() + (ego.half_m[1] * cross(d, dir)).abs();
         let gap_m = ego_s_m - extent_m - (s_m + object.half_length_m);
         return Some((gap_m, dot(ego.vel_mps, d)));
     }
