@@ -67,7 +67,8 @@ pub struct IdmDriver {
     /// Speed, m/s.
     v_mps: f32,
     yielding: Option<Yield>,
-    /// The ego's distance travelled since the intent was set, m.
+    /// The ego's distance travelled since the intent was set, m (summed only while a yield is
+    /// owed).
     ego_travelled_m: f32,
     /// The ego's centre at the last step, m (`None` right after an intent).
     last_ego_m: Option<[f32; 2]>,
@@ -196,7 +197,11 @@ impl IdmDriver {
 
     /// [`IdmDriver::step_among`] with the ego's heading found only if a leader test needs it.
     pub(crate) fn step_pose(&mut self, ego: &EgoPose, traffic: &[Footprint]) -> [f32; 2] {
-        if let Some(prev) = self.last_ego_m {
+        // The distance travelled is read only while a yield is owed, and a yield is owed only
+        // from an intent on (which resets it): without one it need not be summed.
+        if self.yielding.is_some()
+            && let Some(prev) = self.last_ego_m
+        {
             self.ego_travelled_m += norm(sub(ego.centre_m, prev));
         }
         self.last_ego_m = Some(ego.centre_m);
