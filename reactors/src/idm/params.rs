@@ -204,7 +204,13 @@ impl IdmParams {
     /// The free-road term `1 - (v / v0)^delta` at speed `v_mps` with desired speed `v0_mps`
     /// (dimensionless): a step with leaders computes its `powf` once for all of them.
     pub(super) fn free_term(&self, v_mps: f32, v0_mps: f32) -> f32 {
-        1.0 - (v_mps / v0_mps).powf(self.accel_exponent)
+        let ratio = v_mps / v0_mps;
+        let power = if self.accel_exponent == 4.0 {
+            fourth_power_as_powf(ratio).unwrap_or_else(|| ratio.powf(4.0))
+        } else {
+            ratio.powf(self.accel_exponent)
+        };
+        1.0 - power
     }
 
     /// [`IdmParams::accel_mps2`] from its free-road term `free` ([`IdmParams::free_term`]).
@@ -252,6 +258,26 @@ impl IdmParams {
             .max(stopping)
             .max(MIN_LOOKAHEAD_M)
     }
+}
+
+/// The fourth power of `x` rounded from f64, where that is what `x.powf(4.0)` gives: for `x`
+/// in [2^-30, 4] whose exact fourth power lies more than 1/64 of an f32 ulp from a rounding
+/// midpoint (`None` otherwise, 1 in 32 of them, and beyond the range). The f64 product is
+/// within 2^-29 ulp of exact, so it rounds correctly there; glibc's `powf` is not correctly
+/// rounded, but its result differs from the correct one only within 1.7e-3 ulp of a midpoint,
+/// and the test `the_fourth_power_is_powf_wherever_it_answers` checks every f32 of the range.
+/// Four multiplications for BARK's `delta = 4` instead of a `powf` at every step.
+fn fourth_power_as_powf(x: f32) -> Option<f32> {
+    const FROM: f32 = 1.0 / (1u64 << 30) as f32;
+    if !(FROM..=4.0).contains(&x) {
+        return None;
+    }
+    let square = f64::from(x) * f64::from(x);
+    let exact = square * square;
+    let rounded = exact as f32;
+    let ulp = f64::from(f32::from_bits(rounded.to_bits() + 1)) - f64::from(rounded);
+    let from_midpoint = 0.5 - (exact - f64::from(rounded)).abs() / ulp;
+    (from_midpoint > 1.0 / 64.0).then_some(rounded)
 }
 
 /// IDM parameters per kind of object: pedestrians and cyclists get their own, every other type
@@ -390,5 +416,28 @@ mod tests {
         // Closing at 10 m/s on a standing leader 20 m ahead: s* = 2 + 15 + 100 / (2 sqrt(1.7 *
         // 1.67)) = 46.69; the raw value is far below -5, so it is clipped to -5.
         assert_eq!(p.accel_mps2(10.0, 20.0, Some((20.0, 10.0))), -5.0);
+    }
+
+    #[test]
+    fn the_fourth_power_is_powf_wherever_it_answers() {
+        // Every f32 of [2^-30, 4] in a release build (every 97th in a debug one), and the
+        // edges of the range; it answers for all but a few of them.
+        let step = if cfg!(debug_assertions) { 97 } else { 1 };
+        let (from, to) = ((1.0f32 / (1u64 << 30) as f32).to_bits(), 4.0f32.to_bits());
+        let exponent = std::hint::black_box(4.0f32);
+        let (mut answered, mut asked) = (0u64, 0u64);
+        for bits in (from..=to).step_by(step) {
+            let x = f32::from_bits(bits);
+            asked += 1;
+            if let Some(p) = fourth_power_as_powf(x) {
+                answered += 1;
+                assert_eq!(p.to_bits(), x.powf(exponent).to_bits(), "{x:e}");
+            }
+        }
+        assert!(answered > asked / 100 * 96, "{answered} of {asked}");
+        for x in [0.0, 1e-10, 4.000_001, f32::INFINITY, f32::NAN, -1.0] {
+            assert_eq!(fourth_power_as_powf(x), None, "{x}");
+        }
+        assert_eq!(fourth_power_as_powf(0.5), Some(0.0625));
     }
 }
