@@ -275,9 +275,17 @@ fn fourth_power_as_powf(x: f32) -> Option<f32> {
     let square = f64::from(x) * f64::from(x);
     let exact = square * square;
     let rounded = exact as f32;
-    let ulp = f64::from(f32::from_bits(rounded.to_bits() + 1)) - f64::from(rounded);
-    let from_midpoint = 0.5 - (exact - f64::from(rounded)).abs() / ulp;
-    (from_midpoint > 1.0 / 64.0).then_some(rounded)
+    // The f32 neighbour on the side of the exact value (the spacing halves below a power of
+    // two); all of it exact in f64.
+    let off = exact - f64::from(rounded);
+    let neighbour = if off < 0.0 {
+        rounded.to_bits() - 1
+    } else {
+        rounded.to_bits() + 1
+    };
+    let spacing = (f64::from(f32::from_bits(neighbour)) - f64::from(rounded)).abs();
+    // More than 1/64 of the spacing from the midpoint (at half of it).
+    (off.abs() < (0.5 - 1.0 / 64.0) * spacing).then_some(rounded)
 }
 
 /// IDM parameters per kind of object: pedestrians and cyclists get their own, every other type
