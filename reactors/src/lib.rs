@@ -153,6 +153,20 @@ impl FromStr for ReactorKind {
 /// with the current step inside them, a plan of one finite point per future step, the ego valid
 /// and finite at the current step, the object valid and finite from the current step to the end.
 pub fn check_inputs(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorError> {
+    let longest = check_layout(case)?;
+    check_plan(case, plan_xy_m, longest)?;
+    check_states(case, longest)
+}
+
+/// [`check_inputs`] of another plan of a case that passed it with one: only what depends on the
+/// plan (the case's states are checked once per case, not once per plan).
+pub(crate) fn check_another_plan(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorError> {
+    let longest = check_layout(case)?;
+    check_plan(case, plan_xy_m, longest)
+}
+
+/// The step period and the layout of the per-step vectors; their length.
+fn check_layout(case: &Case) -> Result<usize, ReactorError> {
     let case_id = || case.id.clone();
     if !(case.step_s.is_finite() && case.step_s > 0.0) {
         return Err(ReactorError::StepPeriod {
@@ -186,6 +200,12 @@ pub fn check_inputs(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorEr
             current: case.current,
         });
     }
+    Ok(longest)
+}
+
+/// A plan of one finite point per future step of a case `longest` steps long.
+fn check_plan(case: &Case, plan_xy_m: &[[f32; 2]], longest: usize) -> Result<(), ReactorError> {
+    let case_id = || case.id.clone();
     let expected = longest - case.current - 1;
     if plan_xy_m.len() != expected {
         return Err(ReactorError::PlanLength {
@@ -194,7 +214,6 @@ pub fn check_inputs(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorEr
             got: plan_xy_m.len(),
         });
     }
-    let finite = |p: &[f32; 2]| p[0].is_finite() && p[1].is_finite();
     if let Some(step) = plan_xy_m.iter().position(|p| !finite(p)) {
         return Err(ReactorError::NonFinite {
             case_id: case_id(),
@@ -202,6 +221,13 @@ pub fn check_inputs(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorEr
             step,
         });
     }
+    Ok(())
+}
+
+/// The ego valid and finite at the current step, the object from the current step to the end.
+fn check_states(case: &Case, longest: usize) -> Result<(), ReactorError> {
+    let case_id = || case.id.clone();
+    let (ego, object) = (&case.ego, &case.object);
     if !ego.valid[case.current] {
         return Err(ReactorError::InvalidStep {
             case_id: case_id(),
@@ -233,6 +259,11 @@ pub fn check_inputs(case: &Case, plan_xy_m: &[[f32; 2]]) -> Result<(), ReactorEr
         }
     }
     Ok(())
+}
+
+/// Whether both coordinates are finite.
+fn finite(p: &[f32; 2]) -> bool {
+    p[0].is_finite() && p[1].is_finite()
 }
 
 /// The object's logged future (steps `current + 1` to the end); call after [`check_inputs`].

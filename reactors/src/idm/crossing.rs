@@ -184,7 +184,10 @@ mod tests {
             let ego_start = [centre[0] + 10.0, centre[1] - 10.0];
             let ego = if round % 5 == 0 {
                 // Along the object's own path, a little off it.
-                object.iter().map(|p| [p[0] + 0.005, p[1] - 0.003]).collect()
+                object
+                    .iter()
+                    .map(|p| [p[0] + 0.005, p[1] - 0.003])
+                    .collect()
             } else {
                 walk(&mut rng, ego_start, 80, 1.5, turn)
             };
@@ -199,7 +202,10 @@ mod tests {
             found += usize::from(full.is_some());
         }
         // Both kinds of answer were asked for.
-        assert!(found > cases / 10 && found < cases * 9 / 10, "{found} of {cases}");
+        assert!(
+            found > cases / 10 && found < cases * 9 / 10,
+            "{found} of {cases}"
+        );
     }
 
     #[test]

@@ -221,8 +221,7 @@ impl IdmDriver {
             let radius_m = f.half_m[0].hypot(f.half_m[1]);
             let r = reach_m + radius_m;
             let d = sub(f.centre_m, here);
-            (d[0] * d[0] + d[1] * d[1] <= r * r)
-                .then(|| {
+            (d[0] * d[0] + d[1] * d[1] <= r * r).then(|| {
                 let heading = Heading::Rad(f.heading_rad);
                 EgoBox::of(f.centre_m, heading, (f.half_m, radius_m), f.vel_mps)
             })

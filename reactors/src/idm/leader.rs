@@ -192,8 +192,7 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         if !overlaps {
             continue;
         }
-        let extent_m =
-            (ego.half_m[0] * dot(dir, d)).abs() + (ego.half_m[1] * cross(d, dir)).abs();
+        let extent_m = (ego.half_m[0] * dot(dir, d)).abs() + (ego.half_m[1] * cross(d, dir)).abs();
         let gap_m = ego_s_m - extent_m - (s_m + object.half_length_m);
         return Some((gap_m, dot(ego.vel_mps, d)));
     }

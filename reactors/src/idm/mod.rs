@@ -115,7 +115,7 @@ pub use params::{IdmConfig, IdmParams, IdmPreset, LOOKAHEAD_TIME_S, MIN_GAP_M, M
 
 use crate::driver::{LogDriver, ObjectDriver, drive};
 use crate::ego::EgoStart;
-use crate::{Reactor, ReactorError, check_inputs, logged_future};
+use crate::{Reactor, ReactorError, check_another_plan, check_inputs, logged_future};
 
 /// The IDM reactor (see the module docs).
 #[derive(Debug, Clone, PartialEq)]
@@ -238,13 +238,16 @@ impl Reactor for Idm {
         plans: &[(PlanKind, &[[f32; 2]])],
         _case_seed: u64,
     ) -> Result<Vec<Vec<[f32; 2]>>, ReactorError> {
-        // The driver depends on the case alone: built once, cloned for each plan.
+        // The driver depends on the case alone: built once, cloned for each plan; the case's
+        // states are checked with the first plan.
         let mut built: Option<ObjectDriver> = None;
         plans
             .iter()
             .map(|&(_, plan_xy_m)| {
-                check_inputs(case, plan_xy_m)?;
-                if built.is_none() {
+                if built.is_some() {
+                    check_another_plan(case, plan_xy_m)?;
+                } else {
+                    check_inputs(case, plan_xy_m)?;
                     built = Some(self.driver_of(case)?);
                 }
                 let driver = built.as_ref().expect("built above");

@@ -518,3 +518,38 @@ fn bad_parameters_and_boxes_are_errors() {
         })
     ));
 }
+
+#[test]
+fn react_each_answers_and_fails_as_react_plan_by_plan() {
+    // The case's states are checked with the first plan only: a second plan of the wrong
+    // length, a non-finite one, and an object invalid at its last step still give react's
+    // error (for the first plan that has one), and good plans react's answers.
+    let idm = Idm::bark();
+    let case = crossing_case();
+    let good = logged_plan(&case);
+    let short = good[..40].to_vec();
+    let mut nan = good.clone();
+    nan[7] = [f32::NAN, 0.0];
+    let each = |case: &Case, plans: &[&[[f32; 2]]]| {
+        let asked: Vec<_> = plans.iter().map(|p| (PlanKind::Normal, *p)).collect();
+        idm.react_each(case, &asked, 0)
+    };
+    let one = |case: &Case, plan: &[[f32; 2]]| idm.react(case, PlanKind::Normal, plan, 0);
+    let whole = one(&case, &good).unwrap();
+    assert_eq!(
+        each(&case, &[&good, &good]).unwrap(),
+        [whole.clone(), whole]
+    );
+    for bad in [&short, &nan] {
+        assert_eq!(
+            each(&case, &[&good, bad, &good]).unwrap_err(),
+            one(&case, bad).unwrap_err()
+        );
+    }
+    let mut broken = case.clone();
+    let last = broken.object.valid.len() - 1;
+    broken.object.valid[last] = false;
+    let err = one(&broken, &good).unwrap_err();
+    assert!(matches!(err, ReactorError::InvalidStep { .. }), "{err}");
+    assert_eq!(each(&broken, &[&good, &good]).unwrap_err(), err);
+}

@@ -145,7 +145,12 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
 
 /// The bounds of segment `p-q`.
 fn segment_box<F: Real>(p: Vec2<F>, q: Vec2<F>) -> Aabb<F> {
-    [p[0].min(q[0]), p[1].min(q[1]), p[0].max(q[0]), p[1].max(q[1])]
+    [
+        p[0].min(q[0]),
+        p[1].min(q[1]),
+        p[0].max(q[0]),
+        p[1].max(q[1]),
+    ]
 }
 
 /// Whether two boxes are more than `near_m` apart along x or y (never for an infinite
