@@ -260,8 +260,8 @@ impl IdmParams {
     }
 }
 
-/// The fourth power of `x` rounded from f64, where that is what `x.powf(4.0)` gives: for `x`
-/// in [2^-30, 4] whose exact fourth power lies more than 1/64 of an f32 ulp from a rounding
+/// The fourth power of `x` rounded from f64, where that is what `x.powf(4.0)` gives: for 0 and
+/// for `x` in [2^-30, 4] whose exact fourth power lies more than 1/64 of an f32 ulp from a rounding
 /// midpoint (`None` otherwise, 1 in 32 of them, and beyond the range). The f64 product is
 /// within 2^-29 ulp of exact, so it rounds correctly there; glibc's `powf` is not correctly
 /// rounded, but its result differs from the correct one only within 1.7e-3 ulp of a midpoint,
@@ -269,6 +269,10 @@ impl IdmParams {
 /// Four multiplications for BARK's `delta = 4` instead of a `powf` at every step.
 fn fourth_power_as_powf(x: f32) -> Option<f32> {
     const FROM: f32 = 1.0 / (1u64 << 30) as f32;
+    if x == 0.0 {
+        // A standing object: `powf(±0, 4)` is +0.
+        return Some(0.0);
+    }
     if !(FROM..=4.0).contains(&x) {
         return None;
     }
@@ -443,8 +447,12 @@ mod tests {
             }
         }
         assert!(answered > asked / 100 * 96, "{answered} of {asked}");
-        for x in [0.0, 1e-10, 4.000_001, f32::INFINITY, f32::NAN, -1.0] {
+        for x in [1e-10, 4.000_001, f32::INFINITY, f32::NAN, -1.0] {
             assert_eq!(fourth_power_as_powf(x), None, "{x}");
+        }
+        for zero in [0.0f32, -0.0] {
+            let p = fourth_power_as_powf(zero).map(f32::to_bits);
+            assert_eq!(p, Some(zero.powf(exponent).to_bits()));
         }
         assert_eq!(fourth_power_as_powf(0.5), Some(0.0625));
     }
