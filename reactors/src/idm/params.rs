@@ -206,7 +206,7 @@ impl IdmParams {
     pub(super) fn free_term(&self, v_mps: f32, v0_mps: f32) -> f32 {
         let ratio = v_mps / v0_mps;
         let power = if self.accel_exponent == 4.0 {
-            fourth_power_as_powf(ratio).unwrap_or_else(|| ratio.powf(4.0))
+            fourth_power_as_powf(ratio).unwrap_or_else(|| powf_when_asked(ratio, 4.0))
         } else {
             ratio.powf(self.accel_exponent)
         };
@@ -258,6 +258,14 @@ impl IdmParams {
             .max(stopping)
             .max(MIN_LOOKAHEAD_M)
     }
+}
+
+/// `x.powf(y)` out of line: LLVM takes its `powf` for free of side effects and would call it
+/// ahead of the test that makes it needless.
+#[cold]
+#[inline(never)]
+fn powf_when_asked(x: f32, y: f32) -> f32 {
+    x.powf(y)
 }
 
 /// The fourth power of `x` rounded from f64, where that is what `x.powf(4.0)` gives: for 0 and
