@@ -530,3 +530,32 @@ pub fn tally(
         stratified: None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::engine::dataset::synthetic_case_set;
+    use crate::engine::oracle::Oracle;
+
+    #[test]
+    fn the_log_scorer_scores_what_the_oracle_predictor_forecasts() {
+        let set = synthetic_case_set(7, 40, 3).unwrap();
+        for task in [Task::Planning, Task::Altruistic, Task::Warning] {
+            for reactor in [ReactorKind::Idm, ReactorKind::Heuristic, ReactorKind::Log] {
+                let settings = EvalSettings {
+                    task,
+                    reactor,
+                    seed: 3,
+                };
+                let oracle = Scorer::Predictor(Box::new(Oracle::new(reactor, 3)));
+                let results = evaluate(&set, &settings, &[Scorer::Log, oracle]).unwrap();
+                let [log, asked] = &results.runs[..] else {
+                    panic!("two runs")
+                };
+                assert_eq!(log.predictor, "log");
+                assert_eq!(log.cases, asked.cases, "{task:?} {reactor:?}");
+                assert_eq!(log.metrics, asked.metrics, "{task:?} {reactor:?}");
+            }
+        }
+    }
+}
