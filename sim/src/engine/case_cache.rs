@@ -415,13 +415,19 @@ mod tests {
         (0..count).map(|i| CasePair::of(&g.scenario(i))).collect()
     }
 
+    /// Generator 11's first 20 pairs, stored in `dir`: the generator, the pairs and the file.
+    fn stored(dir: &Path) -> (Generator, Vec<Entry>, PathBuf) {
+        let g = generator(11);
+        let set = entries(&g, 20);
+        let path = cache_file(dir, 11, 20);
+        store(&path, 11, &set).unwrap();
+        (g, set, path)
+    }
+
     #[test]
     fn a_stored_set_loads_back_exactly() {
         let dir = tempfile::tempdir().unwrap();
-        let g = generator(11);
-        let set = entries(&g, 20);
-        let path = cache_file(dir.path(), 11, 20);
-        store(&path, 11, &set).unwrap();
+        let (g, set, path) = stored(dir.path());
         assert_eq!(load(&path, &g, 20).unwrap(), set);
         // Another seed or count never reads it.
         assert_eq!(load(&path, &generator(12), 20), None);
@@ -432,10 +438,7 @@ mod tests {
     #[test]
     fn a_set_read_in_many_pieces_loads_back_exactly_and_any_damaged_piece_is_refused() {
         let dir = tempfile::tempdir().unwrap();
-        let g = generator(11);
-        let set = entries(&g, 20);
-        let path = cache_file(dir.path(), 11, 20);
-        store(&path, 11, &set).unwrap();
+        let (g, set, path) = stored(dir.path());
         // Pieces of one to three entries (each a few kB), and one piece of everything.
         for piece_bytes in [1, 6_000, 1 << 30] {
             assert_eq!(load_in_pieces(&path, &g, 20, piece_bytes).unwrap(), set);
@@ -457,10 +460,7 @@ mod tests {
     #[test]
     fn damaged_or_stale_files_are_refused() {
         let dir = tempfile::tempdir().unwrap();
-        let g = generator(11);
-        let set = entries(&g, 20);
-        let path = cache_file(dir.path(), 11, 20);
-        store(&path, 11, &set).unwrap();
+        let (g, _, path) = stored(dir.path());
         let good = std::fs::read(&path).unwrap();
         // One flipped bit in the payload: the CRC catches it.
         let mut bad = good.clone();
