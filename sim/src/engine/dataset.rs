@@ -373,7 +373,7 @@ fn set_of(
         ..CaseSet::default()
     };
     for reason in reasons {
-        *set.skipped.entry(reason).or_default() += 1;
+        set.push(Err(reason));
     }
     set
 }

@@ -16,7 +16,7 @@ use scenarios::case::{Case, PlanKind, SkipReason};
 use serde::{Deserialize, Serialize};
 
 use super::dataset::CaseSet;
-use super::oracle::{ego_future, truth, truths_of_three};
+use super::oracle::{ego_future, joint_truth, truth, truths_of_three};
 use super::results::{
     CaseRecord, Metrics, PlanCaseRecord, PredictorRun, RunResults, WarningCaseRecord,
 };
@@ -290,10 +290,7 @@ fn record(
                         .map_err(Error::predictor(case, p.as_ref()))?,
                 ),
                 Scorer::Log => Some(
-                    JointForecast::certain(ego.clone(), object.clone())
-                        .and_then(|f| {
-                            f.with_others(others.iter().map(|xy| vec![xy.clone()]).collect())
-                        })
+                    joint_truth(ego.clone(), object.clone(), others.clone())
                         .map_err(Error::planner(case))?,
                 ),
                 Scorer::Blind => None,

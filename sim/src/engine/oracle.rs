@@ -67,6 +67,17 @@ pub fn truths_of_three(
     Ok([a, b, c])
 }
 
+/// The certain joint forecast of the ego's, the object's and the other agents' futures (one
+/// sample each, weight 1): the truth of the warning task as a forecast.
+pub fn joint_truth(
+    ego: Vec<[f32; 2]>,
+    object: Vec<[f32; 2]>,
+    others: Vec<Vec<[f32; 2]>>,
+) -> planner::Result<JointForecast> {
+    JointForecast::certain(ego, object)?
+        .with_others(others.into_iter().map(|xy| vec![xy]).collect())
+}
+
 /// The ego's logged future, steps after the current one: the ego's truth for warning.
 pub fn ego_future(case: &Case) -> Vec<[f32; 2]> {
     case.ego.xy_m[case.current + 1..].to_vec()
@@ -107,7 +118,6 @@ impl Predictor for Oracle {
             case: case.id.clone(),
             reason: "another agent's logged future is not valid at every step".into(),
         })?;
-        Ok(JointForecast::certain(ego, object)?
-            .with_others(others.into_iter().map(|xy| vec![xy]).collect())?)
+        Ok(joint_truth(ego, object, others)?)
     }
 }

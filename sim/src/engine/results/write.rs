@@ -45,9 +45,9 @@ const RENDER_PIECE: usize = 1024;
 
 /// Writes `summary` (a results value whose runs' `list` were taken out: they are `records`, by
 /// run) to `path` atomically with the records inline: the bytes [`write_json_atomic`] writes of
-/// the whole, with the lists rendered in parallel ([`write_list`]: tens of MB for 50,000 cases). The lists go
-/// where the summary has each run's empty list, in run order: JSON strings escape their quotes,
-/// so `"LIST": []` appears nowhere else before the runs' ends.
+/// the whole, with the lists rendered in parallel ([`write_list`]: tens of MB for 50,000
+/// cases). The lists go where the summary has each run's empty list, in run order: JSON
+/// strings escape their quotes, so `"LIST": []` appears nowhere else before the runs' ends.
 fn write_inline<S: Serialize, R: Serialize + Sync>(
     path: &Path,
     summary: &S,
