@@ -2,7 +2,7 @@
 //! gets there: what the object's decision to yield is made of (see the module docs of
 //! [`crate::idm`]).
 
-use scenarios::geometry::{self, Parallel, cross, dot, sub};
+use scenarios::geometry::{self, Parallel, Untried, cross, dot, sub};
 use scenarios::interaction::MERGE_ANGLE_RAD;
 
 use crate::ego::STILL_M;
@@ -13,11 +13,18 @@ const CHUNK: usize = 8;
 /// Segments whose directions make a sine of at most this are parallel: they do not cross.
 const PARALLEL: Parallel<f32> = Parallel::SineAtMost(1e-6);
 
-/// Segment pairs whose bounds are farther apart than this are not tried, m
-/// ([`geometry::first_crossing_within`]): a crossing counts only at 30 degrees or more, where
-/// a computed crossing lies within about 1e-5 m of both segments (f32 case-frame coordinates a
-/// few hundred metres out, pairs within a few tens of metres), far below this.
-const NEAR_M: f32 = 0.01;
+/// The segment pairs not tried ([`geometry::first_crossing_within`]). Far: bounds more than 1
+/// cm apart; a crossing counts only at 30 degrees or more, where a computed crossing lies
+/// within about 1e-5 m of both segments (f32 case-frame coordinates a few hundred metres out,
+/// pairs within a few tens of metres), far below that. Shallow: segments both at least 10 cm
+/// long at a sine below 0.45; a crossing counts from a sine of 0.5 (11% more), computed from
+/// the paths' arc lengths, which are the segments' lengths within a few roundings of arc
+/// lengths of at most a few kilometres (1e-3 m), 1% of 10 cm.
+const UNTRIED: Untried<f32> = Untried {
+    near_m: 0.01,
+    sine_below: 0.45,
+    long_m: 0.1,
+};
 
 /// Where the ego's path first crosses the object's along the object's path.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,21 +48,20 @@ pub(super) fn first_crossing(
     ego_points: &[[f32; 2]],
     ego_arc_m: &[f32],
 ) -> Option<Crossing> {
-    crossing_within(object_points, object_arc_m, ego_points, ego_arc_m, NEAR_M)
+    crossing_within(object_points, object_arc_m, ego_points, ego_arc_m, UNTRIED)
 }
 
-/// [`first_crossing`] trying the segment pairs whose bounds come within `near_m` of each
-/// other, m (infinite: all of them).
+/// [`first_crossing`] leaving the `untried` pairs out ([`Untried::none`]: trying all).
 fn crossing_within(
     object_points: &[[f32; 2]],
     object_arc_m: &[f32],
     ego_points: &[[f32; 2]],
     ego_arc_m: &[f32],
-    near_m: f32,
+    untried: Untried<f32>,
 ) -> Option<Crossing> {
     let min_sin = (MERGE_ANGLE_RAD as f32).sin();
     let (a, b) = (object_points, ego_points);
-    geometry::first_crossing_within(a, b, CHUNK, PARALLEL, near_m, |hit| {
+    geometry::first_crossing_within(a, b, CHUNK, PARALLEL, untried, |hit| {
         let ((i, t), (j, k)) = (hit.a, hit.b);
         let len_o = object_arc_m[i + 1] - object_arc_m[i];
         let len_e = ego_arc_m[j + 1] - ego_arc_m[j];
@@ -173,8 +179,8 @@ mod tests {
     #[test]
     fn the_pruned_search_finds_what_the_full_one_finds() {
         // Random walks around a point a few hundred metres out, crossing and running along each
-        // other: the search that skips pairs farther apart than NEAR_M returns the very
-        // crossing (bits included) of the one that tries every pair.
+        // other: the search that leaves the UNTRIED pairs out returns the very crossing (bits
+        // included) of the one that tries every pair.
         let mut rng = 0x9e37_79b9_7f4a_7c15u64;
         let (mut found, mut cases) = (0, 0);
         for round in 0..3000 {
@@ -192,7 +198,7 @@ mod tests {
                 walk(&mut rng, ego_start, 80, 1.5, turn)
             };
             let (oa, ea) = (arcs(&object), arcs(&ego));
-            let full = crossing_within(&object, &oa, &ego, &ea, f32::INFINITY);
+            let full = crossing_within(&object, &oa, &ego, &ea, Untried::none());
             let pruned = first_crossing(&object, &oa, &ego, &ea);
             let bits = |c: Option<Crossing>| {
                 c.map(|c| [c.object_arc_m, c.ego_arc_m, c.sin, c.cos].map(f32::to_bits))

@@ -18,7 +18,7 @@ mod vector;
 pub use float::Real;
 pub use oriented_box::OrientedBox;
 pub use polyline::{
-    Aabb, SegmentHit, aabb, aabb_gap, aabb_point_gap, aabbs_touch, chunk_boxes, first_crossing,
+    Aabb, SegmentHit, Untried, aabb, aabb_gap, aabb_point_gap, aabbs_touch, chunk_boxes, first_crossing,
     first_crossing_within,
 };
 pub use segment::{

@@ -3,7 +3,7 @@
 
 use super::float::Real;
 use super::segment::{Parallel, segment_crossing};
-use super::vector::{Planar, Vec2};
+use super::vector::{Planar, Vec2, cross, dot, sub};
 
 /// An axis-aligned box, m: `[min x, min y, max x, max y]`.
 pub type Aabb<F> = [F; 4];
@@ -79,29 +79,59 @@ pub fn first_crossing<P: Planar, K: PartialOrd, H>(
     parallel: Parallel<P::Real>,
     rank: impl FnMut(SegmentHit<P::Real>) -> Option<(K, H)>,
 ) -> Option<H> {
-    first_crossing_within(a, b, chunk, parallel, P::Real::INFINITY, rank)
+    first_crossing_within(a, b, chunk, parallel, Untried::none(), rank)
 }
 
-/// [`first_crossing`] that skips the segments of `a` whose bounds are more than `near_m` from
-/// those of a chunk of `b`, and the pairs of segments whose bounds are more than `near_m`
-/// apart (m; infinite: every pair, as [`first_crossing`]); a segment of `a` that spans less
-/// than `near_m` along both axes is tried against every segment as before. The same answer
-/// wherever `rank` rejects every crossing that rounding could compute for segments that far
-/// apart. A computed crossing of segments at an angle lies within a few roundings of the
+/// The segment pairs that [`first_crossing_within`] leaves untried, for a `rank` that offers
+/// only crossings at an angle: its sine from lengths within rounding of the segments'.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Untried<F> {
+    /// Pairs whose bounds are more than this apart, m; a segment of `a` that spans less than
+    /// this along both axes is tried against every segment.
+    pub near_m: F,
+    /// Pairs of segments both at least [`Untried::long_m`] long whose directions make a sine
+    /// below this, found from the squares of their cross product and lengths before any
+    /// division (two paths running side by side give dozens of such pairs).
+    pub sine_below: F,
+    /// The length from which a segment's pairs may be shallow, m.
+    pub long_m: F,
+}
+
+impl<F: Real> Untried<F> {
+    /// Every pair is tried: [`first_crossing`].
+    pub fn none() -> Self {
+        Self {
+            near_m: F::INFINITY,
+            sine_below: F::ZERO,
+            long_m: F::INFINITY,
+        }
+    }
+}
+
+/// [`first_crossing`] that leaves `untried` pairs out: the segments of `a` whose bounds are
+/// more than `near_m` from those of a chunk of `b`, the pairs of segments whose bounds are more
+/// than `near_m` apart, and the long shallow pairs. The same answer wherever `rank` rejects
+/// every crossing that rounding could compute for such pairs.
+///
+/// Far pairs: a computed crossing of segments at an angle lies within a few roundings of the
 /// coordinates (`|t - t*| |q - p|` is at most about `6 eps (|p - u| + |q - p|) / sin`) of
 /// both; only near-parallel segments, where the fractions divide by a small cross product,
-/// can be found crossing from far apart. So a `rank` that asks for an angle (from lengths
-/// within rounding of the segments': `a`'s segments shorter than `near_m` are never pruned),
-/// with `near_m` far above the rounding, prunes nothing that it would offer.
+/// can be found crossing from far apart. So a `rank` that asks for an angle (`a`'s segments
+/// shorter than `near_m` are never pruned), with `near_m` far above the rounding, prunes
+/// nothing that it would offer. Shallow pairs: a `rank` that asks for a sine of at least
+/// `sine_below` times `1 + e` prunes nothing when its lengths are within a fraction `e / 2`
+/// of the segments' from `long_m` on.
 pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
     a: &[P],
     b: &[P],
     chunk: usize,
     parallel: Parallel<P::Real>,
-    near_m: P::Real,
+    untried: Untried<P::Real>,
     mut rank: impl FnMut(SegmentHit<P::Real>) -> Option<(K, H)>,
 ) -> Option<H> {
     let (boxes_a, boxes_b) = (chunk_boxes(a, chunk), chunk_boxes(b, chunk));
+    let long2 = untried.long_m * untried.long_m;
+    let sine2 = untried.sine_below * untried.sine_below;
     for &(ia, box_a) in &boxes_a {
         let mut best: Option<(K, H)> = None;
         for &(ib, box_b) in &boxes_b {
@@ -111,14 +141,22 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
             for i in ia..(ia + chunk).min(a.len() - 1) {
                 let (p, q) = (a[i].xy(), a[i + 1].xy());
                 let box_p = segment_box(p, q);
+                let near_m = untried.near_m;
                 let short = box_p[2] - box_p[0] < near_m && box_p[3] - box_p[1] < near_m;
                 let near_m = if short { P::Real::INFINITY } else { near_m };
                 if aabbs_apart(&box_p, &box_b, near_m) {
                     continue;
                 }
+                let r = sub(q, p);
+                let r2 = dot(r, r);
                 for j in ib..(ib + chunk).min(b.len() - 1) {
                     let (u, v) = (b[j].xy(), b[j + 1].xy());
                     if aabbs_apart(&box_p, &segment_box(u, v), near_m) {
+                        continue;
+                    }
+                    let s = sub(v, u);
+                    let (s2, c) = (dot(s, s), cross(r, s));
+                    if r2 >= long2 && s2 >= long2 && c * c < sine2 * r2 * s2 {
                         continue;
                     }
                     let Some((t, k)) = segment_crossing(p, q, u, v, parallel) else {
