@@ -75,14 +75,16 @@ impl Lane {
         })
     }
 
-    /// Where the segments after `i` begin that may lie within `reach_m` of `centre_m`: the end
-    /// of `i`'s chunk when no piece of it (a piece is at most half its segment long around a
-    /// point of it) comes within `reach_m` plus its half length; `None` when `i` may.
-    pub(super) fn skip_far(&self, i: usize, centre_m: [f32; 2], reach_m: f32) -> Option<usize> {
-        if i + 1 >= self.segments() {
-            return None;
-        }
-        let chunk = self.chunks.get(i / CHUNK_SEGMENTS)?;
+    /// Where the run of segments from `i` to the end of its chunk ends, and whether no piece
+    /// of them (a piece is at most half its segment long around a point of it) comes
+    /// within `reach_m` plus its half length of `centre_m`. The last segment goes on forever:
+    /// a run of its own, never far.
+    pub(super) fn chunk_from(&self, i: usize, centre_m: [f32; 2], reach_m: f32) -> (usize, bool) {
+        let last = self.segments() - 1;
+        let Some(chunk) = self.chunks.get(i / CHUNK_SEGMENTS).filter(|_| i < last) else {
+            return (i + 1, false);
+        };
+        let end = ((i / CHUNK_SEGMENTS + 1) * CHUNK_SEGMENTS).min(last);
         let dx = (chunk.lo_m[0] - centre_m[0])
             .max(centre_m[0] - chunk.hi_m[0])
             .max(0.0);
@@ -90,9 +92,7 @@ impl Lane {
             .max(centre_m[1] - chunk.hi_m[1])
             .max(0.0);
         let near_m = reach_m + 0.5 * chunk.longest_m + FAR_SLACK_M;
-        // The chunk's end, which for the last chunk is the unbounded last segment.
-        let end = ((i / CHUNK_SEGMENTS + 1) * CHUNK_SEGMENTS).min(self.segments() - 1);
-        (dx * dx + dy * dy > near_m * near_m).then_some(end)
+        (end, dx * dx + dy * dy > near_m * near_m)
     }
 
     /// Heading of segment `i`, rad (only a piece on the edge of the ego's box needs it).
@@ -128,16 +128,16 @@ mod tests {
         let lane = Lane::new(line).unwrap();
         assert_eq!(lane.chunks.len(), 3);
         // On the first chunk: searched.
-        assert_eq!(lane.skip_far(0, [4.0, 0.0], 1.0), None);
+        assert_eq!(lane.chunk_from(0, [4.0, 0.0], 1.0), (8, false));
         // 1.5 m off it: within 1 m + half a 1 m segment + the slack (1.55 m), searched; 1.6 m
         // off, skipped to the next chunk, from any of its segments.
-        assert_eq!(lane.skip_far(0, [4.0, 1.5], 1.0), None);
-        assert_eq!(lane.skip_far(0, [4.0, 1.6], 1.0), Some(8));
-        assert_eq!(lane.skip_far(5, [4.0, 10.0], 1.0), Some(8));
+        assert_eq!(lane.chunk_from(0, [4.0, 1.5], 1.0), (8, false));
+        assert_eq!(lane.chunk_from(0, [4.0, 1.6], 1.0), (8, true));
+        assert_eq!(lane.chunk_from(5, [4.0, 10.0], 1.0), (8, true));
         // The third chunk (x 16-19) is 10 m above and 12 m beside (4, 10): skipped to its end,
         // the last segment, which is searched.
-        assert_eq!(lane.skip_far(17, [4.0, 10.0], 1.0), Some(19));
+        assert_eq!(lane.chunk_from(17, [4.0, 10.0], 1.0), (19, true));
         // The last segment is unbounded: never skipped.
-        assert_eq!(lane.skip_far(19, [100.0, 100.0], 1.0), None);
+        assert_eq!(lane.chunk_from(19, [100.0, 100.0], 1.0), (20, false));
     }
 }

@@ -3,7 +3,7 @@
 
 use scenarios::geometry::{OrientedBox, cross, dot, sub};
 
-use super::lane::{CHUNK_SEGMENTS, FAR_SLACK_M, Lane};
+use super::lane::{FAR_SLACK_M, Lane};
 use crate::ego::Heading;
 
 /// The ego (or another road user) at one step.
@@ -124,77 +124,78 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         return None;
     }
     let points = lane.line.points_m();
-    let mut i = corridor.segment;
     let mut ego_dir: Option<[f32; 2]> = None;
-    // The chunk last found near the box: the far test is the same for all its segments.
-    let mut near_chunk = usize::MAX;
-    while i < lane.segments() && lane.arc_m[i] < to_m {
-        // Whole chunks of the corridor far from the box go at once: each of their pieces
-        // would fail the distance test below.
-        if i / CHUNK_SEGMENTS != near_chunk {
-            if let Some(next) = lane.skip_far(i, ego.centre_m, object.half_width_m + radius_m) {
-                i = next;
+    let reach_m = object.half_width_m + radius_m;
+    let mut next = corridor.segment;
+    while next < lane.segments() && lane.arc_m[next] < to_m {
+        // A chunk of the corridor at a time, skipped whole when far from the box: each of its
+        // pieces would fail the distance test below.
+        let (first, (end, far)) = (next, lane.chunk_from(next, ego.centre_m, reach_m));
+        next = end;
+        if far {
+            continue;
+        }
+        for seg in first..end {
+            if !(lane.arc_m[seg] < to_m) {
+                return None;
+            }
+            let lo = from_m.max(lane.arc_m[seg]);
+            let hi = to_m.min(lane.segment_end_m(seg));
+            let (p, d) = (points[seg], lane.dir[seg]);
+            if hi <= lo {
                 continue;
             }
-            near_chunk = i / CHUNK_SEGMENTS;
-        }
-        let lo = from_m.max(lane.arc_m[i]);
-        let hi = to_m.min(lane.segment_end_m(i));
-        let (p, d) = (points[i], lane.dir[i]);
-        let seg = i;
-        i += 1;
-        if hi <= lo {
-            continue;
-        }
-        let half_m = 0.5 * (hi - lo);
-        let along_m = lo + half_m - lane.arc_m[seg];
-        let centre_m = [p[0] + d[0] * along_m, p[1] + d[1] * along_m];
-        // Squared distances: this prefilter runs for every segment of the corridor at every
-        // step, and hypot is slow.
-        let (apart, reach_m) = (
-            sub(centre_m, ego.centre_m),
-            half_m + object.half_width_m + radius_m,
-        );
-        if dot(apart, apart) > reach_m * reach_m {
-            continue;
-        }
-        let ego_s_m = lane.arc_m[seg] + dot(sub(ego.centre_m, p), d);
-        if ego_s_m <= s_m {
-            continue;
-        }
-        // The four separating axes of two rectangles (the piece's two, the box's two) decide
-        // most pairs; parry2d only those on the edge.
-        let dir = *ego_dir.get_or_insert_with(|| ego.dir());
-        let rel = sub(ego.centre_m, centre_m);
-        let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
-        let ego_along_m = ego.half_m[0] * along + ego.half_m[1] * across;
-        let ego_across_m = ego.half_m[0] * across + ego.half_m[1] * along;
-        let piece_along_m = half_m * along + object.half_width_m * across;
-        let piece_across_m = half_m * across + object.half_width_m * along;
-        let axes = [
-            on_axis(dot(rel, d).abs(), half_m + ego_along_m),
-            on_axis(cross(d, rel).abs(), object.half_width_m + ego_across_m),
-            on_axis(dot(rel, dir).abs(), ego.half_m[0] + piece_along_m),
-            on_axis(cross(dir, rel).abs(), ego.half_m[1] + piece_across_m),
-        ];
-        let overlaps = if axes.contains(&Axis::Apart) {
-            false
-        } else if axes.iter().all(|&a| a == Axis::Overlap) {
-            true
-        } else {
-            let piece = OrientedBox {
-                centre_m,
-                heading_rad: lane.heading_rad(seg),
-                half_m: [half_m, object.half_width_m],
+            let half_m = 0.5 * (hi - lo);
+            let along_m = lo + half_m - lane.arc_m[seg];
+            let centre_m = [p[0] + d[0] * along_m, p[1] + d[1] * along_m];
+            // Squared distances: this prefilter runs for every segment of the corridor at every
+            // step, and hypot is slow.
+            let (apart, reach_m) = (
+                sub(centre_m, ego.centre_m),
+                half_m + object.half_width_m + radius_m,
+            );
+            if dot(apart, apart) > reach_m * reach_m {
+                continue;
+            }
+            let ego_s_m = lane.arc_m[seg] + dot(sub(ego.centre_m, p), d);
+            if ego_s_m <= s_m {
+                continue;
+            }
+            // The four separating axes of two rectangles (the piece's two, the box's two) decide
+            // most pairs; parry2d only those on the edge.
+            let dir = *ego_dir.get_or_insert_with(|| ego.dir());
+            let rel = sub(ego.centre_m, centre_m);
+            let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
+            let ego_along_m = ego.half_m[0] * along + ego.half_m[1] * across;
+            let ego_across_m = ego.half_m[0] * across + ego.half_m[1] * along;
+            let piece_along_m = half_m * along + object.half_width_m * across;
+            let piece_across_m = half_m * across + object.half_width_m * along;
+            let axes = [
+                on_axis(dot(rel, d).abs(), half_m + ego_along_m),
+                on_axis(cross(d, rel).abs(), object.half_width_m + ego_across_m),
+                on_axis(dot(rel, dir).abs(), ego.half_m[0] + piece_along_m),
+                on_axis(cross(dir, rel).abs(), ego.half_m[1] + piece_across_m),
+            ];
+            let overlaps = if axes.contains(&Axis::Apart) {
+                false
+            } else if axes.iter().all(|&a| a == Axis::Overlap) {
+                true
+            } else {
+                let piece = OrientedBox {
+                    centre_m,
+                    heading_rad: lane.heading_rad(seg),
+                    half_m: [half_m, object.half_width_m],
+                };
+                piece.overlaps(&ego.body())
             };
-            piece.overlaps(&ego.body())
-        };
-        if !overlaps {
-            continue;
+            if !overlaps {
+                continue;
+            }
+            let extent_m =
+                (ego.half_m[0] * dot(dir, d)).abs() + (ego.half_m[1] * cross(d, dir)).abs();
+            let gap_m = ego_s_m - extent_m - (s_m + object.half_length_m);
+            return Some((gap_m, dot(ego.vel_mps, d)));
         }
-        let extent_m = (ego.half_m[0] * dot(dir, d)).abs() + (ego.half_m[1] * cross(d, dir)).abs();
-        let gap_m = ego_s_m - extent_m - (s_m + object.half_length_m);
-        return Some((gap_m, dot(ego.vel_mps, d)));
     }
     None
 }

@@ -18,8 +18,8 @@ mod vector;
 pub use float::Real;
 pub use oriented_box::OrientedBox;
 pub use polyline::{
-    Aabb, SegmentHit, Untried, aabb, aabb_gap, aabb_point_gap, aabbs_touch, chunk_boxes, first_crossing,
-    first_crossing_within,
+    Aabb, SegmentHit, Untried, aabb, aabb_gap, aabb_point_gap, aabbs_touch, chunk_boxes,
+    first_crossing, first_crossing_within,
 };
 pub use segment::{
     Parallel, PreparedSegment, nearest_fraction, point_segment_distance2, segment_crossing,
