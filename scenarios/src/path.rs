@@ -93,11 +93,13 @@ impl Polyline {
     }
 
     /// The points.
+    #[inline]
     pub fn points_m(&self) -> &[[f32; 2]] {
         &self.points_m
     }
 
     /// Arc length of each point from the first, m.
+    #[inline]
     pub fn arc_m(&self) -> &[f32] {
         &self.arc_m
     }
@@ -105,6 +107,12 @@ impl Polyline {
     /// Total length, m.
     pub fn length_m(&self) -> f32 {
         self.arc_m.last().copied().unwrap_or(0.0)
+    }
+
+    /// Unit direction of each segment (one, +x, for a one-point polyline).
+    #[inline]
+    pub fn directions(&self) -> &[[f32; 2]] {
+        &self.dir
     }
 
     /// Unit direction of segment `i` (clamped to the last; +x for a one-point polyline).

@@ -288,7 +288,7 @@ impl IdmDriver {
         let mut object_arc_m = Vec::with_capacity(points.len() + 2);
         object_points.push(self.position_m());
         object_arc_m.push(0.0);
-        for (p, &a) in points.iter().zip(&lane.arc_m) {
+        for (p, &a) in points.iter().zip(lane.arc_m()) {
             if a > self.s_m {
                 object_points.push(*p);
                 object_arc_m.push(a - self.s_m);
@@ -297,7 +297,7 @@ impl IdmDriver {
         let end_m = object_arc_m.last().copied().unwrap_or(0.0);
         if reach_m > end_m {
             let last = lane.segments() - 1;
-            let d = lane.dir[last];
+            let d = lane.dir()[last];
             let p = object_points.last().copied().unwrap_or(points[last + 1]);
             let more_m = reach_m - end_m;
             object_points.push([p[0] + d[0] * more_m, p[1] + d[1] * more_m]);

@@ -1,18 +1,14 @@
 //! The object's lane: its logged path from the current step, with the arc length and
 //! direction of every segment (the heading on demand).
 
-use scenarios::geometry::{norm, sub};
+use scenarios::geometry::sub;
 use scenarios::path::Polyline;
 
 /// The object's path with per-segment geometry.
 #[derive(Debug)]
 pub(super) struct Lane {
+    /// The path, with the arc length of each point and the unit direction of each segment.
     pub(super) line: Polyline,
-    /// Arc length of each point, m: the line's own ([`Polyline::arc_m`]), so that a segment
-    /// the line finds for an arc length ([`Polyline::point_at_from`]) is the lane's.
-    pub(super) arc_m: Vec<f32>,
-    /// Unit direction of each segment.
-    pub(super) dir: Vec<[f32; 2]>,
     /// Bounds of every [`CHUNK_SEGMENTS`] segments but the last, which goes on forever: what the leader
     /// test skips the ego's far pieces of the corridor by.
     pub(super) chunks: Vec<Chunk>,
@@ -41,13 +37,7 @@ impl Lane {
         if points.len() < 2 {
             return None;
         }
-        let arc_m = line.arc_m().to_vec();
-        let mut dir = Vec::with_capacity(points.len() - 1);
-        for w in points.windows(2) {
-            let d = sub(w[1], w[0]);
-            let len = norm(d);
-            dir.push([d[0] / len, d[1] / len]);
-        }
+        let arc_m = line.arc_m();
         let bounded = points.len() - 2;
         let chunks = (0..bounded)
             .step_by(CHUNK_SEGMENTS)
@@ -67,12 +57,7 @@ impl Lane {
                 chunk
             })
             .collect();
-        Some(Self {
-            line,
-            arc_m,
-            dir,
-            chunks,
-        })
+        Some(Self { line, chunks })
     }
 
     /// Where the run of segments from `i` to the end of its chunk ends, and whether no piece
@@ -103,7 +88,18 @@ impl Lane {
     }
 
     pub(super) fn segments(&self) -> usize {
-        self.dir.len()
+        self.line.points_m().len() - 1
+    }
+
+    /// Arc length of each point, m: the line's own ([`Polyline::arc_m`]), so that a segment
+    /// the line finds for an arc length ([`Polyline::point_at_from`]) is the lane's.
+    pub(super) fn arc_m(&self) -> &[f32] {
+        self.line.arc_m()
+    }
+
+    /// Unit direction of each segment.
+    pub(super) fn dir(&self) -> &[[f32; 2]] {
+        self.line.directions()
     }
 
     /// Arc length where segment `i` ends: the last one goes on forever.
@@ -111,7 +107,7 @@ impl Lane {
         if i + 1 >= self.segments() {
             f32::INFINITY
         } else {
-            self.arc_m[i + 1]
+            self.arc_m()[i + 1]
         }
     }
 }
