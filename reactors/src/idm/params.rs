@@ -286,18 +286,11 @@ fn fourth_power_as_powf(x: f32) -> Option<f32> {
     }
     let square = f64::from(x) * f64::from(x);
     let exact = square * square;
-    let rounded = exact as f32;
-    // The f32 neighbour on the side of the exact value (the spacing halves below a power of
-    // two); all of it exact in f64.
-    let off = exact - f64::from(rounded);
-    let neighbour = if off < 0.0 {
-        rounded.to_bits() - 1
-    } else {
-        rounded.to_bits() + 1
-    };
-    let spacing = (f64::from(f32::from_bits(neighbour)) - f64::from(rounded)).abs();
-    // More than 1/64 of the spacing from the midpoint (at half of it).
-    (off.abs() < (0.5 - 1.0 / 64.0) * spacing).then_some(rounded)
+    // The 29 low bits of the f64 significand are where `exact` lies between two f32s of its
+    // binade (a normal f32: `x^4 >= 2^-120`), in 2^-29 of their spacing; the midpoint is at
+    // 2^28 of them, 1/64 of the spacing is 2^23.
+    let within = exact.to_bits() & ((1 << 29) - 1);
+    (within.abs_diff(1 << 28) > 1 << 23).then_some(exact as f32)
 }
 
 /// IDM parameters per kind of object: pedestrians and cyclists get their own, every other type
