@@ -123,11 +123,11 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
     if dot(apart, apart) > window_m * window_m {
         return None;
     }
-    let points = lane.line.points_m();
+    let (points, arc_m, dirs) = (lane.line.points_m(), lane.arc_m(), lane.dir());
     let mut ego_dir: Option<[f32; 2]> = None;
     let reach_m = object.half_width_m + radius_m;
     let mut next = corridor.segment;
-    while next < lane.segments() && lane.arc_m()[next] < to_m {
+    while next < lane.segments() && arc_m[next] < to_m {
         // A chunk of the corridor at a time, skipped whole when far from the box: each of its
         // pieces would fail the distance test below.
         let (first, (end, far)) = (next, lane.chunk_from(next, ego.centre_m, reach_m));
@@ -135,18 +135,19 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
         if far {
             continue;
         }
-        for seg in first..end {
-            if !(lane.arc_m()[seg] < to_m) {
+        let run = points[first..end].iter().zip(&dirs[first..end]);
+        for (seg, (&p, &d)) in (first..end).zip(run) {
+            // The corridor ends before this segment (a NaN end has no segments).
+            if arc_m[seg].partial_cmp(&to_m) != Some(std::cmp::Ordering::Less) {
                 return None;
             }
-            let lo = from_m.max(lane.arc_m()[seg]);
+            let lo = from_m.max(arc_m[seg]);
             let hi = to_m.min(lane.segment_end_m(seg));
-            let (p, d) = (points[seg], lane.dir()[seg]);
             if hi <= lo {
                 continue;
             }
             let half_m = 0.5 * (hi - lo);
-            let along_m = lo + half_m - lane.arc_m()[seg];
+            let along_m = lo + half_m - arc_m[seg];
             let centre_m = [p[0] + d[0] * along_m, p[1] + d[1] * along_m];
             // Squared distances: this prefilter runs for every segment of the corridor at every
             // step, and hypot is slow.
@@ -157,7 +158,7 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
             if dot(apart, apart) > reach_m * reach_m {
                 continue;
             }
-            let ego_s_m = lane.arc_m()[seg] + dot(sub(ego.centre_m, p), d);
+            let ego_s_m = arc_m[seg] + dot(sub(ego.centre_m, p), d);
             if ego_s_m <= s_m {
                 continue;
             }
