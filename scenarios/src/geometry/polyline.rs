@@ -130,6 +130,7 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
     mut rank: impl FnMut(SegmentHit<P::Real>) -> Option<(K, H)>,
 ) -> Option<H> {
     let (boxes_a, boxes_b) = (chunk_boxes(a, chunk), chunk_boxes(b, chunk));
+    let shallow = untried.sine_below > P::Real::ZERO;
     let long2 = untried.long_m * untried.long_m;
     let sine2 = untried.sine_below * untried.sine_below;
     for &(ia, box_a) in &boxes_a {
@@ -154,10 +155,12 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
                     if aabbs_apart(&box_p, &segment_box(u, v), near_m) {
                         continue;
                     }
-                    let s = sub(v, u);
-                    let (s2, c) = (dot(s, s), cross(r, s));
-                    if r2 >= long2 && s2 >= long2 && c * c < sine2 * r2 * s2 {
-                        continue;
+                    if shallow {
+                        let s = sub(v, u);
+                        let (s2, c) = (dot(s, s), cross(r, s));
+                        if r2 >= long2 && s2 >= long2 && c * c < sine2 * r2 * s2 {
+                            continue;
+                        }
                     }
                     let Some((t, k)) = segment_crossing(p, q, u, v, parallel) else {
                         continue;
