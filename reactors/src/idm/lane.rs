@@ -64,6 +64,7 @@ impl Lane {
     /// of them (a piece is at most half its segment long around a point of it) comes
     /// within `reach_m` plus its half length of `centre_m`. The last segment goes on forever:
     /// a run of its own, never far.
+    #[inline]
     pub(super) fn chunk_from(&self, i: usize, centre_m: [f32; 2], reach_m: f32) -> (usize, bool) {
         let last = self.segments() - 1;
         let Some(chunk) = self.chunks.get(i / CHUNK_SEGMENTS).filter(|_| i < last) else {
@@ -87,22 +88,26 @@ impl Lane {
         d[1].atan2(d[0])
     }
 
+    #[inline]
     pub(super) fn segments(&self) -> usize {
         self.line.points_m().len() - 1
     }
 
     /// Arc length of each point, m: the line's own ([`Polyline::arc_m`]), so that a segment
     /// the line finds for an arc length ([`Polyline::point_at_from`]) is the lane's.
+    #[inline]
     pub(super) fn arc_m(&self) -> &[f32] {
         self.line.arc_m()
     }
 
     /// Unit direction of each segment.
+    #[inline]
     pub(super) fn dir(&self) -> &[[f32; 2]] {
         self.line.directions()
     }
 
     /// Arc length where segment `i` ends: the last one goes on forever.
+    #[inline]
     pub(super) fn segment_end_m(&self, i: usize) -> f32 {
         if i + 1 >= self.segments() {
             f32::INFINITY

@@ -75,6 +75,7 @@ enum Axis {
 
 /// The projections on an axis of two boxes whose centres are `distance_m` apart along it and
 /// whose half extents along it sum to `extents_m` (NaN: [`Axis::Edge`], for parry2d).
+#[inline]
 fn on_axis(distance_m: f32, extents_m: f32) -> Axis {
     if distance_m > extents_m + SEPARATED_M {
         Axis::Apart
@@ -110,6 +111,7 @@ pub(super) struct Corridor<'l> {
 
 /// The ego's box as a leader of the object on `corridor`: the gap from the object's front
 /// bumper to the ego's rear along the path and the ego's speed along it, m and m/s.
+#[inline]
 pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> Option<(f32, f32)> {
     let (lane, s_m) = (corridor.lane, corridor.s_m);
     let (from_m, to_m) = (s_m, corridor.to_m);
