@@ -110,6 +110,7 @@ impl ObjectDriver {
     }
 
     /// [`ObjectDriver::step_among`] with the ego's heading found only if IDM needs it.
+    #[inline]
     fn step_pose(&mut self, ego: &EgoPose, traffic: &[Footprint]) -> [f32; 2] {
         match self {
             ObjectDriver::Log(d) => {

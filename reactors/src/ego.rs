@@ -66,6 +66,7 @@ pub(crate) enum Heading {
 
 impl Heading {
     /// The angle, rad: the same bits as [`heading_towards`] gives.
+    #[inline]
     pub(crate) fn rad(self) -> f32 {
         match self {
             Heading::Rad(h) => h,
@@ -141,6 +142,7 @@ pub fn heading_towards(at: [f32; 2], next: [f32; 2], kept_rad: f32) -> f32 {
 
 /// Whether `next` is farther than 1 mm (`STILL_M`) from `at`, from the squares where they
 /// decide it (every step of every plan asks).
+#[inline]
 fn is_moving(at: [f32; 2], next: [f32; 2]) -> bool {
     dist_cmp(next, at, STILL_M) == Some(std::cmp::Ordering::Greater)
 }

@@ -399,6 +399,7 @@ pub fn top_logged_speed_mps(agent: &CaseAgent, dt_s: f32) -> f32 {
 
 /// Integrates one step of the ballistic update from `(s_m, v_mps)` with `a_mps2` over `dt_s`
 /// (see the module docs of [`crate::idm`]).
+#[inline]
 pub fn integrate(s_m: &mut f32, v_mps: &mut f32, a_mps2: f32, dt_s: f32) {
     let v_next = *v_mps + a_mps2 * dt_s;
     if v_next < 0.0 {

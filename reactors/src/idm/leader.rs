@@ -25,6 +25,7 @@ impl EgoBox {
     /// `(half_m, radius_m)` (the radius as [`OrientedBox::radius_m`] gives it, from the
     /// caller: the ego's halves never change, so its driver computes it once), moving at
     /// `vel_mps`.
+    #[inline]
     pub(super) fn of(
         centre_m: [f32; 2],
         heading: Heading,
@@ -41,6 +42,7 @@ impl EgoBox {
     }
 
     /// Unit heading (only a box found on the corridor needs it: most steps find none).
+    #[inline]
     fn dir(&self) -> [f32; 2] {
         let (sin, cos) = self.heading.rad().sin_cos();
         [cos, sin]

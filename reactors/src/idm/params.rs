@@ -197,12 +197,14 @@ impl IdmParams {
 
     /// The IDM acceleration at speed `v_mps` with desired speed `v0_mps`, with a leader at gap
     /// `gap_m` approached at `dv_mps` when `leader` is `Some((gap_m, dv_mps))`, clipped; m/s^2.
+    #[inline]
     pub fn accel_mps2(&self, v_mps: f32, v0_mps: f32, leader: Option<(f32, f32)>) -> f32 {
         self.accel_from_free_mps2(self.free_term(v_mps, v0_mps), v_mps, leader)
     }
 
     /// The free-road term `1 - (v / v0)^delta` at speed `v_mps` with desired speed `v0_mps`
     /// (dimensionless): a step with leaders computes its `powf` once for all of them.
+    #[inline]
     pub(super) fn free_term(&self, v_mps: f32, v0_mps: f32) -> f32 {
         let ratio = v_mps / v0_mps;
         let power = if self.accel_exponent == 4.0 {
@@ -214,6 +216,7 @@ impl IdmParams {
     }
 
     /// [`IdmParams::accel_mps2`] from its free-road term `free` ([`IdmParams::free_term`]).
+    #[inline]
     pub(super) fn accel_from_free_mps2(
         &self,
         free: f32,
@@ -233,6 +236,7 @@ impl IdmParams {
     }
 
     /// Distance to stop from `v_mps` at the lower acceleration clip, m (0 without a clip).
+    #[inline]
     pub(super) fn braking_distance_m(&self, v_mps: f32) -> f32 {
         let lo = self.accel_clip_mps2[0];
         if lo.is_finite() {
@@ -244,12 +248,14 @@ impl IdmParams {
 
     /// Distance to stop from `v_mps` at the comfortable deceleration `b`, m: how far ahead an
     /// object must see a reason to yield to stop for it without braking harder than it likes.
+    #[inline]
     pub(super) fn comfortable_stop_m(&self, v_mps: f32) -> f32 {
         v_mps * v_mps / (2.0 * self.comfort_decel_mps2)
     }
 
     /// The corridor's length ahead of the object's front bumper at speed `v_mps` with an ego
     /// `ego_length_m` long, m (see the module docs).
+    #[inline]
     pub(super) fn lookahead_m(&self, v_mps: f32, ego_length_m: f32) -> f32 {
         let desired = self.min_gap_m + v_mps * self.time_headway_s + ego_length_m;
         let stopping = self.braking_distance_m(v_mps) + self.min_gap_m + ego_length_m;
@@ -275,6 +281,7 @@ fn powf_when_asked(x: f32, y: f32) -> f32 {
 /// rounded, but its result differs from the correct one only within 1.7e-3 ulp of a midpoint,
 /// and the test `the_fourth_power_is_powf_wherever_it_answers` checks every f32 of the range.
 /// Four multiplications for BARK's `delta = 4` instead of a `powf` at every step.
+#[inline]
 fn fourth_power_as_powf(x: f32) -> Option<f32> {
     const FROM: f32 = 1.0 / (1u64 << 30) as f32;
     if x == 0.0 {
