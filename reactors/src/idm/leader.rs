@@ -111,6 +111,54 @@ pub(super) struct Corridor<'l> {
     pub(super) segment: usize,
 }
 
+/// A piece of the corridor: part of one lane segment, widened by the object's half width.
+struct Piece {
+    /// The lane's segment.
+    seg: usize,
+    /// Centre, m.
+    centre_m: [f32; 2],
+    /// The segment's unit direction.
+    dir: [f32; 2],
+    /// Half its length, m.
+    half_m: f32,
+    /// The object's half width, m.
+    half_width_m: f32,
+}
+
+impl Piece {
+    /// Whether the ego's box, heading along `ego_dir`, overlaps it: the four separating axes of
+    /// two rectangles (the piece's two, the box's two) decide most pairs; parry2d only those
+    /// on the edge.
+    #[inline]
+    fn overlaps(&self, lane: &Lane, ego: &EgoBox, ego_dir: [f32; 2]) -> bool {
+        let (d, dir, half_m, half_width_m) = (self.dir, ego_dir, self.half_m, self.half_width_m);
+        let rel = sub(ego.centre_m, self.centre_m);
+        let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
+        let ego_along_m = ego.half_m[0] * along + ego.half_m[1] * across;
+        let ego_across_m = ego.half_m[0] * across + ego.half_m[1] * along;
+        let piece_along_m = half_m * along + half_width_m * across;
+        let piece_across_m = half_m * across + half_width_m * along;
+        let axes = [
+            on_axis(dot(rel, d).abs(), half_m + ego_along_m),
+            on_axis(cross(d, rel).abs(), half_width_m + ego_across_m),
+            on_axis(dot(rel, dir).abs(), ego.half_m[0] + piece_along_m),
+            on_axis(cross(dir, rel).abs(), ego.half_m[1] + piece_across_m),
+        ];
+        if axes.contains(&Axis::Apart) {
+            false
+        } else if axes.iter().all(|&a| a == Axis::Overlap) {
+            true
+        } else {
+            let body = OrientedBox {
+                centre_m: self.centre_m,
+                heading_rad: lane.heading_rad(self.seg),
+                half_m: [half_m, half_width_m],
+            };
+            body.overlaps(&ego.body())
+        }
+    }
+}
+
 /// The ego's box as a leader of the object on `corridor`: the gap from the object's front
 /// bumper to the ego's rear along the path and the ego's speed along it, m and m/s.
 #[inline]
@@ -166,34 +214,15 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
             if ego_s_m <= s_m {
                 continue;
             }
-            // The four separating axes of two rectangles (the piece's two, the box's two) decide
-            // most pairs; parry2d only those on the edge.
             let dir = *ego_dir.get_or_insert_with(|| ego.dir());
-            let rel = sub(ego.centre_m, centre_m);
-            let (along, across) = (dot(dir, d).abs(), cross(d, dir).abs());
-            let ego_along_m = ego.half_m[0] * along + ego.half_m[1] * across;
-            let ego_across_m = ego.half_m[0] * across + ego.half_m[1] * along;
-            let piece_along_m = half_m * along + object.half_width_m * across;
-            let piece_across_m = half_m * across + object.half_width_m * along;
-            let axes = [
-                on_axis(dot(rel, d).abs(), half_m + ego_along_m),
-                on_axis(cross(d, rel).abs(), object.half_width_m + ego_across_m),
-                on_axis(dot(rel, dir).abs(), ego.half_m[0] + piece_along_m),
-                on_axis(cross(dir, rel).abs(), ego.half_m[1] + piece_across_m),
-            ];
-            let overlaps = if axes.contains(&Axis::Apart) {
-                false
-            } else if axes.iter().all(|&a| a == Axis::Overlap) {
-                true
-            } else {
-                let piece = OrientedBox {
-                    centre_m,
-                    heading_rad: lane.heading_rad(seg),
-                    half_m: [half_m, object.half_width_m],
-                };
-                piece.overlaps(&ego.body())
+            let piece = Piece {
+                seg,
+                centre_m,
+                dir: d,
+                half_m,
+                half_width_m: object.half_width_m,
             };
-            if !overlaps {
+            if !piece.overlaps(lane, ego, dir) {
                 continue;
             }
             let extent_m =
