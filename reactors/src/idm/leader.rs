@@ -203,11 +203,11 @@ pub(super) fn leader(corridor: &Corridor, object: &ObjectBox, ego: &EgoBox) -> O
             let centre_m = [p[0] + d[0] * along_m, p[1] + d[1] * along_m];
             // Squared distances: this prefilter runs for every segment of the corridor at every
             // step, and hypot is slow.
-            let (apart, reach_m) = (
+            let (apart, piece_reach_m) = (
                 sub(centre_m, ego.centre_m),
                 half_m + object.half_width_m + radius_m,
             );
-            if dot(apart, apart) > reach_m * reach_m {
+            if dot(apart, apart) > piece_reach_m * piece_reach_m {
                 continue;
             }
             let ego_s_m = arc_m[seg] + dot(sub(ego.centre_m, p), d);

@@ -133,6 +133,7 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
     let shallow = untried.sine_below > P::Real::ZERO;
     let long2 = untried.long_m * untried.long_m;
     let sine2 = untried.sine_below * untried.sine_below;
+    let near_m = untried.near_m;
     for &(ia, box_a) in &boxes_a {
         let mut best: Option<(K, H)> = None;
         for &(ib, box_b) in &boxes_b {
@@ -142,17 +143,17 @@ pub fn first_crossing_within<P: Planar, K: PartialOrd, H>(
             for i in ia..(ia + chunk).min(a.len() - 1) {
                 let (p, q) = (a[i].xy(), a[i + 1].xy());
                 let box_p = segment_box(p, q);
-                let near_m = untried.near_m;
                 let short = box_p[2] - box_p[0] < near_m && box_p[3] - box_p[1] < near_m;
-                let near_m = if short { P::Real::INFINITY } else { near_m };
-                if aabbs_apart(&box_p, &box_b, near_m) {
+                // A short segment of `a` is tried against every segment.
+                let apart_m = if short { P::Real::INFINITY } else { near_m };
+                if aabbs_apart(&box_p, &box_b, apart_m) {
                     continue;
                 }
                 let r = sub(q, p);
                 let r2 = dot(r, r);
                 for j in ib..(ib + chunk).min(b.len() - 1) {
                     let (u, v) = (b[j].xy(), b[j + 1].xy());
-                    if aabbs_apart(&box_p, &segment_box(u, v), near_m) {
+                    if aabbs_apart(&box_p, &segment_box(u, v), apart_m) {
                         continue;
                     }
                     if shallow {
